@@ -1,0 +1,45 @@
+"""Conversions between ROS messages and numpy (SI units, REP 103)."""
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
+
+from needle_model.so3 import matrix_from_quat, quat_from_matrix
+
+
+def stamp_to_sec(stamp: Time) -> float:
+    """A message stamp in seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def sec_to_stamp(t: float) -> Time:
+    """Seconds to a message stamp."""
+    sec = int(np.floor(t))
+    return Time(sec=sec, nanosec=min(int(round((t - sec) * 1e9)), 999_999_999))
+
+
+def xyz(msg) -> np.ndarray:
+    """A Point or Vector3 as a numpy 3-vector."""
+    return np.array([msg.x, msg.y, msg.z], dtype=float)
+
+
+def point(v) -> Point:
+    """A numpy 3-vector as a Point."""
+    return Point(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def vector3(v) -> Vector3:
+    """A numpy 3-vector as a Vector3."""
+    return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def pose(r, p) -> Pose:
+    """A tip frame (R, p) as a Pose."""
+    q = quat_from_matrix(r)
+    return Pose(position=point(p),
+                orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])))
+
+
+def frame(msg: Pose):
+    """A Pose as a tip frame (R, p)."""
+    o = msg.orientation
+    return matrix_from_quat([o.x, o.y, o.z, o.w]), xyz(msg.position)

@@ -1,0 +1,10 @@
+"""QoS profiles of the graph.
+
+Streams (samples, states, commands) are reliable, keep-last, volatile: a late
+joiner must not act on old data. Status and diagnostics likewise.
+"""
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                    reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.VOLATILE)

@@ -1,0 +1,8 @@
+"""Sliding-mode steering of bevel-tipped needles (Rucker et al. 2013): pure core.
+
+Modules: ``sliding_surface`` (4), ``laws`` (5), (19)-(22), ``reachability`` (6),
+``error_bound`` (14), ``termination`` (Sec. V-F), ``closed_loop`` (fixed-rate
+simulation), ``exact_sign_law`` (event-exact simulation of (5)),
+``bound_study`` (Sec. VI), ``tracking_study`` (Sec. VIII-C, Fig. 3) and the
+``design_study`` command line tool. No module here imports rclpy.
+"""

@@ -1,0 +1,1 @@
+"""Experiment tooling: node processes, recording, echo, bag info, experiment runner, reports."""

@@ -1,0 +1,108 @@
+"""Rotation helpers on SO(3): hat/vee, exponential, logarithm, quaternions.
+
+All functions broadcast over leading dimensions: vectors are ``(..., 3)``,
+matrices ``(..., 3, 3)``. Quaternions are ``(x, y, z, w)``, the order of
+``geometry_msgs/Quaternion``.
+"""
+import numpy as np
+
+_SMALL = 1e-6
+
+
+def hat(w):
+    """Skew-symmetric matrix of ``w``: ``hat(w) @ v == cross(w, v)``."""
+    w = np.asarray(w, dtype=float)
+    out = np.zeros(w.shape[:-1] + (3, 3))
+    out[..., 0, 1] = -w[..., 2]
+    out[..., 0, 2] = w[..., 1]
+    out[..., 1, 0] = w[..., 2]
+    out[..., 1, 2] = -w[..., 0]
+    out[..., 2, 0] = -w[..., 1]
+    out[..., 2, 1] = w[..., 0]
+    return out
+
+
+def vee(m):
+    """Inverse of :func:`hat` (takes the skew part of ``m``)."""
+    m = np.asarray(m, dtype=float)
+    return 0.5 * np.stack([m[..., 2, 1] - m[..., 1, 2],
+                           m[..., 0, 2] - m[..., 2, 0],
+                           m[..., 1, 0] - m[..., 0, 1]], axis=-1)
+
+
+def exp_coefficients(theta):
+    """Coefficients a = sin(t)/t, b = (1-cos t)/t^2, c = (t-sin t)/t^3.
+
+    Taylor series below a small angle, so that the Rodrigues and SE(3)
+    formulas stay exact to double precision at every angle.
+    """
+    theta = np.asarray(theta, dtype=float)
+    small = np.abs(theta) < _SMALL
+    t = np.where(small, 1.0, theta)
+    t2 = theta * theta
+    a = np.where(small, 1.0 - t2 / 6.0, np.sin(t) / t)
+    b = np.where(small, 0.5 - t2 / 24.0, (1.0 - np.cos(t)) / (t * t))
+    c = np.where(small, 1.0 / 6.0 - t2 / 120.0, (t - np.sin(t)) / (t * t * t))
+    return a, b, c
+
+
+def exp_so3(phi):
+    """Rodrigues' formula: rotation matrix of the rotation vector ``phi``."""
+    phi = np.asarray(phi, dtype=float)
+    theta = np.linalg.norm(phi, axis=-1)
+    a, b, _ = exp_coefficients(theta)
+    k = hat(phi)
+    eye = np.broadcast_to(np.eye(3), k.shape)
+    return eye + a[..., None, None] * k + b[..., None, None] * (k @ k)
+
+
+def quat_from_matrix(r):
+    """Unit quaternion (x, y, z, w), w >= 0, of ``r`` (Shepperd's method)."""
+    r = np.asarray(r, dtype=float)
+    tr = np.trace(r, axis1=-2, axis2=-1)
+    d = np.diagonal(r, axis1=-2, axis2=-1)
+    # four candidate 4*q_i^2 - 1 values; use the largest for conditioning
+    cand = np.stack([1 + 2 * d[..., 0] - tr, 1 + 2 * d[..., 1] - tr,
+                     1 + 2 * d[..., 2] - tr, 1 + tr], axis=-1)
+    i = np.argmax(cand, axis=-1)
+    s = 2.0 * np.sqrt(np.maximum(np.take_along_axis(cand, i[..., None], -1)[..., 0], 1e-300))
+    r21, r12 = r[..., 2, 1], r[..., 1, 2]
+    r02, r20 = r[..., 0, 2], r[..., 2, 0]
+    r10, r01 = r[..., 1, 0], r[..., 0, 1]
+    rows = [
+        [s / 4, (r01 + r10) / s, (r02 + r20) / s, (r21 - r12) / s],
+        [(r01 + r10) / s, s / 4, (r12 + r21) / s, (r02 - r20) / s],
+        [(r02 + r20) / s, (r12 + r21) / s, s / 4, (r10 - r01) / s],
+        [(r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s, s / 4],
+    ]
+    q = np.stack([np.stack(row, -1) for row in rows], -2)
+    q = np.take_along_axis(q, i[..., None, None].repeat(4, -1), -2)[..., 0, :]
+    q = np.where((q[..., 3] < 0)[..., None], -q, q)
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def log_so3(r):
+    """Rotation vector of the rotation matrix ``r`` (angle in [0, pi])."""
+    q = quat_from_matrix(r)
+    s = np.linalg.norm(q[..., :3], axis=-1)
+    half = np.arctan2(s, q[..., 3])
+    a, _, _ = exp_coefficients(half)
+    return q[..., :3] / (0.5 * a[..., None])
+
+
+def matrix_from_quat(q):
+    """Rotation matrix of the quaternion (x, y, z, w); normalises ``q``."""
+    q = np.asarray(q, dtype=float)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+    ], -2)
+
+
+def rot_z(angle):
+    """Rotation about z by ``angle`` (the needle's axial rotation)."""
+    return exp_so3(np.stack([np.zeros_like(angle), np.zeros_like(angle),
+                             np.asarray(angle, dtype=float)], axis=-1))
