@@ -1,0 +1,45 @@
+"""The true needle: model (1) from shaft motion, and its disturbances."""
+import numpy as np
+
+from needle_model.unicycle import propagate
+from sim_plant.needle_truth import NeedleDisturbances, TrueNeedle
+
+K = 1 / 0.128
+
+
+def test_matches_model_for_constant_inputs():
+    n = TrueNeedle(K)
+    n.advance(2.0, 0.005, 1.0)
+    r, p = propagate(np.eye(3), np.zeros(3), 0.005, 1.0, K, 2.0)
+    assert np.allclose(n.position, p, atol=1e-12) and np.allclose(n.rotation, r, atol=1e-12)
+    assert np.isclose(n.depth, 0.01) and np.isclose(n.base_angle, 2.0)
+
+
+def test_substeps_at_most_1ms_and_step_independent():
+    a, b = TrueNeedle(K), TrueNeedle(K)
+    a.advance(0.05, 0.005, 3.0)
+    for _ in range(50):
+        b.advance(0.001, 0.005, 3.0)
+    assert np.allclose(a.position, b.position, atol=1e-15)
+
+
+def test_torsional_lag_delays_tip_rotation():
+    n = TrueNeedle(K, NeedleDisturbances(torsion_tau=0.2))
+    n.advance(0.2, 0.0, np.pi)            # base turns pi/5
+    lag = n.base_angle - n.tip_angle
+    # first-order lag of a ramp: lag = w tau (1 - exp(-t/tau)) = pi * 0.2 * (1 - e^-1)
+    assert np.isclose(lag, np.pi * 0.2 * (1 - np.exp(-1)), rtol=1e-2)   # 1 ms sub-steps
+
+
+def test_curvature_grows_with_depth():
+    flat, graded = TrueNeedle(K), TrueNeedle(K, NeedleDisturbances(curvature_slope=5.0))
+    for n in (flat, graded):
+        n.advance(10.0, 0.005, 0.0)
+    assert graded.position[1] < flat.position[1] < 0      # bends harder towards -y
+    assert np.isclose(graded.curvature(), K * (1 + 5.0 * 0.05))
+
+
+def test_buckling_stalls_the_tip():
+    n = TrueNeedle(K, NeedleDisturbances(buckle_start=0.01, buckle_length=0.005))
+    n.advance(6.0, 0.005, 0.0)          # 30 mm of carriage travel
+    assert np.isclose(n.carriage, 0.03) and np.isclose(n.depth, 0.025)
