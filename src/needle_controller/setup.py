@@ -15,6 +15,7 @@ setup(
     description='Sliding-mode needle steering laws (Rucker et al. 2013, eq. 4-24) and the controller node.',
     license='Apache-2.0',
     entry_points={'console_scripts': [
+        'design_study = needle_controller.design_study:main',
         'controller_node = needle_controller.controller_node:main',
     ]},
 )

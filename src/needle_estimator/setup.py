@@ -15,6 +15,7 @@ setup(
     description='Error-state Kalman filter on SE(3) fusing 5-DOF tip samples with model (1); curvature calibration; estimator node.',
     license='Apache-2.0',
     entry_points={'console_scripts': [
+        'estimator_study = needle_estimator.estimator_study:main',
         'estimator_node = needle_estimator.estimator_node:main',
     ]},
 )

@@ -1,8 +1,10 @@
-"""Sliding-mode steering of bevel-tipped needles (Rucker et al. 2013): pure core.
+"""Sliding-mode steering of bevel-tipped needles (Rucker et al. 2013).
 
-Modules: ``sliding_surface`` (4), ``laws`` (5), (19)-(22), ``reachability`` (6),
-``error_bound`` (14), ``termination`` (Sec. V-F), ``closed_loop`` (fixed-rate
-simulation), ``exact_sign_law`` (event-exact simulation of (5)),
-``bound_study`` (Sec. VI), ``tracking_study`` (Sec. VIII-C, Fig. 3) and the
-``design_study`` command line tool. No module here imports rclpy.
+Pure core (numpy only): ``sliding_surface`` (4), ``laws`` (5), (19)-(22),
+``reachability`` (6), ``error_bound`` (14), ``termination`` (Sec. V-F),
+``controller`` (one update: held-input integration, termination, command),
+``closed_loop`` (fixed-rate simulation), ``exact_sign_law`` (event-exact
+simulation of (5)), ``bound_study`` (Sec. VI), ``tracking_study`` (Sec.
+VIII-C, Fig. 3) and the ``design_study`` command line tool (matplotlib).
+Only ``controller_node`` imports rclpy.
 """

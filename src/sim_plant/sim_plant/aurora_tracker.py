@@ -1,8 +1,9 @@
 """A simulated 5-DOF electromagnetic tracker (NDI Aurora-like) on the needle tip.
 
-Samples at ``rate`` Hz: position with isotropic Gaussian noise of 3-D RMS
-``position_noise_rms``, tangent (tip z axis) tilted by a Gaussian angle of RMS
-``tangent_noise_rms``; the coil's roll is not measured. Each sample carries
+Samples at ``rate`` Hz: position with isotropic Gaussian noise of standard
+deviation ``position_noise`` per axis, tangent (tip z axis) tilted about the
+tip x and y axes by Gaussian angles of standard deviation ``tangent_noise``
+each; the coil's roll is not measured. Each sample carries
 its frame number and the time it was measured, and is released ``latency``
 seconds later. Occasional dropouts (coil not visible for ``dropout_duration``)
 and outliers (an offset of ``outlier_magnitude`` in a random direction) occur
@@ -22,8 +23,8 @@ class TrackerModel:
     """Tracker settings (SI units)."""
 
     rate: float = 40.0
-    position_noise_rms: float = 0.25e-3
-    tangent_noise_rms: float = np.radians(0.3)
+    position_noise: float = 0.25e-3     # m, per axis
+    tangent_noise: float = np.radians(0.3)  # rad, per tilt axis
     latency: float = 0.0
     dropout_probability: float = 0.0
     dropout_duration: float = 0.5
@@ -68,8 +69,8 @@ class AuroraTracker:
         self.frame += 1
         if m.dropout_probability > 0 and self.rng.random() < m.dropout_probability:
             self.hidden_until = t + m.dropout_duration
-        pos = position + self.rng.normal(scale=m.position_noise_rms / np.sqrt(3), size=3)
-        tilt = np.array([*self.rng.normal(scale=m.tangent_noise_rms / np.sqrt(2), size=2), 0.0])
+        pos = position + self.rng.normal(scale=m.position_noise, size=3)
+        tilt = np.array([*self.rng.normal(scale=m.tangent_noise, size=2), 0.0])
         tangent = rotation @ exp_so3(tilt) @ np.array([0.0, 0.0, 1.0])
         if m.outlier_probability > 0 and self.rng.random() < m.outlier_probability:
             direction = self.rng.normal(size=3)
@@ -78,4 +79,4 @@ class AuroraTracker:
         if not visible:
             pos, tangent = np.full(3, np.nan), np.full(3, np.nan)
         return Sample(stamp=t, position=pos, tangent=tangent, visible=visible, frame_number=self.frame,
-                      rms_error=m.position_noise_rms, release=t + m.latency)
+                      rms_error=m.position_noise, release=t + m.latency)

@@ -19,9 +19,9 @@ def test_noise_rms_and_rate():
     r = exp_so3([0.3, -0.2, 1.0])
     s = run(TrackerModel(), r=r, p=np.array([0.01, 0.02, 0.03]))
     err = np.array([x.position for x in s]) - [0.01, 0.02, 0.03]
-    assert np.isclose(np.sqrt((err ** 2).sum(1).mean()), 0.25e-3, rtol=0.05)
+    assert np.isclose(np.sqrt((err ** 2).mean()), 0.25e-3, rtol=0.05)      # per axis
     ang = np.arccos(np.clip([x.tangent @ r[:, 2] for x in s], -1, 1))
-    assert np.isclose(np.sqrt((ang ** 2).mean()), np.radians(0.3), rtol=0.05)
+    assert np.isclose(np.sqrt((ang ** 2).mean() / 2), np.radians(0.3), rtol=0.05)  # per tilt axis
     stamps = np.array([x.stamp for x in s])
     assert np.allclose(np.diff(stamps), 1 / 40, atol=1.5e-3)
     assert [x.frame_number for x in s[:3]] == [1, 2, 3]

@@ -1,0 +1,172 @@
+"""Error-state Kalman filter of the needle tip pose on SE(3) (Sec. IX-A).
+
+The nominal pose ``(R, p)`` is a rotation matrix and a position; it moves by
+the exact solution (7)-(9) of model (1) (``needle_model.propagate``) driven by
+the joint motion (joint_motion.py).  Its uncertainty is the covariance of a
+6-D error state in the tangent space (ordering in error_state.py), so no
+orientation is singular.
+
+filterpy component: ``filterpy.kalman.KalmanFilter`` on the error state (an
+error-state EKF).  Around the nominal pose the error dynamics and the residual
+are linear to first order, so the linear filter's predict (``F``, ``Q``) and
+Joseph-form update (``H``, ``R``) are exactly what is needed, while the
+nonlinear parts -- exact propagation, the residual on the sphere of tangents,
+injection of the correction into ``(R, p)`` -- stay outside it.  Its
+``ExtendedKalmanFilter`` would need the same manifold handling around a
+vector-space residual, and the ``UnscentedKalmanFilter`` would need sigma
+points, mean and residual on SO(3) for no gain: the prediction is exact and
+the steps are small.
+
+Each sample is gated: a Mahalanobis distance (NIS) above the chi-square
+quantile of ``gate_probability`` (5 DOF) rejects it unfused.
+"""
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+from scipy.stats import chi2
+
+from needle_model.so3 import exp_so3
+from needle_model.unicycle import propagate
+
+from .error_state import inject, noise_jacobian, reset_jacobian, transition
+from .joint_motion import JointMotion
+from .measurement import JACOBIAN, residual, tilt
+from .noise import ProcessNoise, TrackerNoise
+
+UNKNOWN_ROLL_SIGMA = np.pi / np.sqrt(3.0)   # rad: the spread of a roll uniform on the circle
+
+
+class SampleOutcome(Enum):
+    INITIALISED = "initialised"   # the sample started the filter
+    FUSED = "fused"
+    REJECTED = "rejected"         # failed the innovation gate
+    SKIPPED = "skipped"           # not visible, or NaN
+    DROPPED = "dropped"           # older than the filter's state time
+
+
+@dataclass
+class FilterDiagnostics:
+    fused: int = 0
+    rejected: int = 0
+    skipped: int = 0
+    dropped: int = 0
+    consecutive_rejections: int = 0
+    # residual of the last gated sample, and its normalised innovation squared
+    innovation: np.ndarray = field(default_factory=lambda: np.full(5, np.nan))
+    nis: float = np.nan
+    last_fused_stamp: float = np.nan     # s
+
+
+def align_tangent(r_guess, tangent):
+    """The rotation nearest ``r_guess`` whose z axis is ``tangent`` (tilts ``r_guess``)."""
+    x, y = tilt(r_guess, tangent)
+    return r_guess @ exp_so3(np.array([x, y, 0.0]))
+
+
+class TipFilter:
+    """Tip pose ``(R, p)`` in needle_base from 5-DOF samples and the joint motion.
+
+    ``curvature`` [1/m] is k of model (1).  ``initial_rotation`` is the guess
+    the first sample's tangent tilts (its roll about the needle axis is kept,
+    with standard deviation ``initial_roll_sigma`` [rad]; the default means
+    unknown).  ``feedback_timeout`` [s]: joint states older than this are stale
+    and the commanded rates are used instead.
+    """
+
+    def __init__(self, curvature, process_noise=ProcessNoise(), tracker_noise=TrackerNoise(),
+                 gate_probability=0.999, feedback_timeout=0.1, initial_rotation=np.eye(3),
+                 initial_roll_sigma=UNKNOWN_ROLL_SIGMA):
+        self.curvature = curvature
+        self.process_noise = process_noise
+        self.tracker_noise = tracker_noise
+        self.gate = chi2.ppf(gate_probability, JACOBIAN.shape[0])
+        self.initial_rotation = np.asarray(initial_rotation, dtype=float)
+        self.initial_roll_sigma = initial_roll_sigma
+        self.motion = JointMotion(feedback_timeout)
+        self._kf = KalmanFilter(dim_x=6, dim_z=5)
+        self._kf.H = JACOBIAN
+        self._kf.R = tracker_noise.covariance()
+        self.reset()
+
+    def reset(self):
+        """Forget the state and the counters; the next usable sample initialises."""
+        self.time = np.nan
+        self.rotation = np.full((3, 3), np.nan)
+        self.position = np.full(3, np.nan)
+        self._kf.P = np.full((6, 6), np.nan)
+        self.diagnostics = FilterDiagnostics()
+
+    @property
+    def initialised(self):
+        return bool(np.isfinite(self.time))
+
+    def covariance(self):
+        """6x6 error covariance, ordering ``[dp (needle_base), dphi (needle_tip)]``."""
+        return self._kf.P.copy()
+
+    @property
+    def time_since_fused(self):
+        """Seconds from the last fused (or initialising) sample to the state time."""
+        return self.time - self.diagnostics.last_fused_stamp
+
+    def initialise(self, sample):
+        """Start at a usable ``sample``: its position and tangent, the guessed roll."""
+        sigma_p, sigma_t = self.tracker_noise.position_sigma, self.tracker_noise.tangent_sigma
+        self.time = sample.stamp
+        self.position = np.array(sample.position, dtype=float)
+        self.rotation = align_tangent(self.initial_rotation, sample.tangent)
+        self._kf.x = np.zeros((6, 1))
+        self._kf.P = np.diag([sigma_p ** 2] * 3 + [sigma_t ** 2] * 2
+                             + [self.initial_roll_sigma ** 2])
+        self.motion.start(sample.stamp)
+        self.diagnostics.last_fused_stamp = sample.stamp
+
+    def predict(self, stamp):
+        """Integrate model (1) from the state time to ``stamp``; False if not later."""
+        if not self.initialised or not stamp > self.time:
+            return False
+        dt = stamp - self.time
+        u1, u2 = self.motion.advance(stamp)
+        r, p = propagate(self.rotation, self.position, u1, u2, self.curvature, dt)
+        f = transition(self.rotation, r, p - self.position)
+        self.rotation, self.position = r, p
+        g = noise_jacobian(r)
+        q = g @ np.diag(self.process_noise.variances(u1 * dt, u2 * dt, dt)) @ g.T
+        self._kf.predict(F=f, Q=q)
+        self._kf.P = 0.5 * (self._kf.P + self._kf.P.T)
+        self.time = stamp
+        return True
+
+    def update(self, sample):
+        """Predict to the sample's stamp, gate it, fuse it; returns the outcome."""
+        d = self.diagnostics
+        if not sample.usable():
+            d.skipped += 1
+            return SampleOutcome.SKIPPED
+        if not self.initialised:
+            self.initialise(sample)
+            return SampleOutcome.INITIALISED
+        if sample.stamp < self.time:
+            d.dropped += 1
+            return SampleOutcome.DROPPED
+        self.predict(sample.stamp)
+        y = residual(self.rotation, self.position, sample)
+        s = JACOBIAN @ self._kf.P @ JACOBIAN.T + self._kf.R
+        d.innovation = y
+        d.nis = float(y @ np.linalg.solve(s, y))
+        if d.nis > self.gate:
+            d.rejected += 1
+            d.consecutive_rejections += 1
+            return SampleOutcome.REJECTED
+        self._kf.update(y[:, None])
+        dx = self._kf.x[:, 0]
+        self.rotation, self.position = inject(self.rotation, self.position, dx)
+        reset = reset_jacobian(dx)
+        self._kf.P = reset @ self._kf.P @ reset.T
+        self._kf.x = np.zeros((6, 1))
+        d.fused += 1
+        d.consecutive_rejections = 0
+        d.last_fused_stamp = sample.stamp
+        return SampleOutcome.FUSED

@@ -1,0 +1,65 @@
+"""Inputs from joint feedback (adding up to the measured motion) or from commands."""
+import numpy as np
+
+from needle_estimator.joint_motion import JointMotion
+
+
+def test_commands_without_feedback():
+    m = JointMotion()
+    m.start(0.0)
+    m.set_command(0.005, 1.0)
+    assert np.allclose(m.advance(0.5), (0.005, 1.0))
+    assert m.advance(0.5) == (0.0, 0.0) and m.advance(0.4) == (0.0, 0.0)
+
+
+def test_feedback_motion_adds_up_despite_extrapolation_errors():
+    """Steps that end between joint states, with changing velocities, sum to the joint motion."""
+    m = JointMotion(feedback_timeout=0.1)
+    m.add_joint_state(0.0, 0.010, 0.3)
+    m.start(0.0)
+    m.set_command(1.0, 1.0)                      # ignored: the feedback is fresh
+    rng = np.random.default_rng(1)
+    joints, handed, last = np.array([0.010, 0.3]), np.zeros(2), 0.0
+    for tick in np.arange(1, 51) * 0.01:
+        velocity = rng.uniform(-1, 1, 2) * [0.005, 6.0]
+        joints += velocity * 0.01
+        m.add_joint_state(tick, *joints)                       # velocity by differencing
+        for step in (tick + 0.003, tick + 0.006):              # past it: extrapolated
+            handed += np.array(m.advance(step)) * (step - last)
+            last = step
+    assert np.allclose(handed + [0.010, 0.3], joints + velocity * 0.006, atol=1e-12)
+    assert np.allclose(m.travelled, handed, atol=1e-12)
+
+
+def test_reported_velocity_extrapolates():
+    m = JointMotion()
+    m.add_joint_state(0.0, 0.0, 0.0, 0.004, -2.0)
+    m.start(0.0)
+    assert np.allclose(m.advance(0.05), (0.004, -2.0))
+
+
+def test_stale_feedback_falls_back_to_commands_and_rejoins_without_a_jump():
+    m = JointMotion(feedback_timeout=0.1)
+    m.add_joint_state(0.0, 0.0, 0.0, 0.0, 0.0)
+    m.start(0.0)
+    m.set_command(0.005, 0.5)
+    assert np.allclose(m.advance(0.05), (0.0, 0.0))          # fresh feedback: standing still
+    assert np.allclose(m.advance(0.5), (0.005, 0.5))         # stale: the command
+    m.add_joint_state(0.6, 0.123, 4.0, 0.002, 0.1)           # back, on its own scale
+    assert np.allclose(m.advance(0.7), (0.002, 0.1))         # its velocity, no jump to 0.123 m
+    assert np.allclose(m.travelled, [0.45 * 0.005 + 0.2 * 0.002, 0.45 * 0.5 + 0.2 * 0.1])
+
+
+def test_out_of_order_joint_states_are_ignored():
+    m = JointMotion()
+    m.add_joint_state(1.0, 0.02, 0.0, 0.001, 0.0)
+    m.add_joint_state(0.9, 0.50, 9.0)
+    m.start(1.0)
+    assert np.allclose(m.advance(1.05), (0.001, 0.0))
+
+
+def test_first_feedback_after_start_joins_without_a_jump():
+    m = JointMotion()
+    m.start(0.0)
+    m.add_joint_state(0.1, 0.05, 1.0, 0.005, 0.0)
+    assert np.allclose(m.advance(0.15), (0.005, 0.0))

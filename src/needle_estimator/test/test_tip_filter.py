@@ -1,0 +1,129 @@
+"""TipFilter bookkeeping: initialisation, time handling, gating, counters, covariance."""
+import numpy as np
+import pytest
+
+from needle_model.so3 import exp_so3, log_so3, rot_z
+from needle_model.unicycle import propagate
+from needle_estimator.measurement import TrackerSample
+from needle_estimator.noise import ProcessNoise, TrackerNoise
+from needle_estimator.tip_filter import (UNKNOWN_ROLL_SIGMA, SampleOutcome, TipFilter,
+                                         align_tangent)
+
+K = 1 / 0.128
+NOISE = TrackerNoise()
+QUIET = ProcessNoise(0.0, 0.0, 0.0, 0.0, 0.0)
+Z = np.array([0.0, 0.0, 1.0])
+
+
+def started(rotation=np.eye(3), position=np.zeros(3), **kwargs):
+    flt = TipFilter(K, **kwargs)
+    assert flt.update(TrackerSample(0.0, position, rotation[:, 2])) is SampleOutcome.INITIALISED
+    return flt
+
+
+def test_initialises_from_the_first_usable_sample():
+    flt = TipFilter(K)
+    assert not flt.initialised and np.all(np.isnan(flt.covariance()))
+    nan_sample = TrackerSample(0.0, np.zeros(3), np.array([np.nan, 0, 1]))
+    assert flt.update(nan_sample) is SampleOutcome.SKIPPED
+    tangent = np.array([1.0, 0.0, 1.0]) / np.sqrt(2)
+    assert flt.update(TrackerSample(0.1, np.ones(3), tangent)) is SampleOutcome.INITIALISED
+    assert flt.time == 0.1 and np.allclose(flt.position, 1.0)
+    assert np.allclose(flt.rotation[:, 2], tangent)
+    sigma = np.sqrt(np.diag(flt.covariance()))
+    expected = [NOISE.position_sigma] * 3 + [NOISE.tangent_sigma] * 2 + [UNKNOWN_ROLL_SIGMA]
+    assert np.allclose(sigma, expected)
+    assert flt.diagnostics.skipped == 1 and flt.time_since_fused == 0.0
+
+
+def test_known_initial_roll_is_kept():
+    flt = started(initial_rotation=rot_z(0.3), initial_roll_sigma=0.01)
+    assert np.allclose(flt.rotation, rot_z(0.3)) and np.isclose(flt.covariance()[5, 5], 1e-4)
+
+
+@pytest.mark.parametrize("tangent", [[0, 0, -1.0], [-1.0, 0, 0], [0, 1.0, 0], [0.3, -0.4, -0.866]])
+def test_align_tangent_only_tilts_the_guess(tangent):
+    guess = rot_z(0.7)
+    tangent = np.array(tangent) / np.linalg.norm(tangent)
+    r = align_tangent(guess, tangent)
+    assert np.allclose(r.T @ r, np.eye(3)) and np.isclose(np.linalg.det(r), 1.0)
+    assert np.allclose(r[:, 2], tangent)
+    assert abs(log_so3(guess.T @ r)[2]) < 1e-12            # no roll about the guess's axis
+
+
+def test_prediction_is_exact_and_splits_freely():
+    """Many small predicts == one closed-form step; with Q = 0 the covariances agree too."""
+    r0 = exp_so3(np.array([0.3, -2.0, 1.0]))
+    a, b = (started(r0, initial_rotation=r0, process_noise=QUIET) for _ in range(2))
+    for flt in (a, b):
+        flt.motion.set_command(0.005, 3.0)                # no joint feedback: the command
+    for t in np.linspace(0.01, 2.0, 200):
+        a.predict(t)
+    b.predict(2.0)
+    r, p = propagate(r0, np.zeros(3), 0.005, 3.0, K, 2.0)
+    for flt in (a, b):
+        assert np.allclose(flt.rotation, r, atol=1e-12)
+        assert np.allclose(flt.position, p, atol=1e-12)
+    assert np.allclose(a.covariance(), b.covariance(), rtol=1e-9, atol=1e-18)
+    assert np.allclose(a.motion.travelled, [0.01, 6.0])
+
+
+def test_gap_grows_the_covariance_and_stale_samples_are_dropped():
+    flt = started()
+    flt.motion.set_command(0.005, 0.0)
+    sigma = []
+    for t in np.arange(1, 51) * 0.01:
+        flt.predict(t)
+        sigma.append(np.trace(flt.covariance()[:3, :3]))
+    assert np.all(np.diff(sigma) > 0) and np.isclose(flt.time_since_fused, 0.5)
+    stale = TrackerSample(0.3, flt.position, flt.rotation[:, 2])
+    assert flt.update(stale) is SampleOutcome.DROPPED
+    assert flt.diagnostics.dropped == 1 and flt.time == 0.5
+    assert not flt.predict(0.4) and flt.time == 0.5
+
+
+def test_outlier_rejected_then_good_sample_fused():
+    flt = started()
+    flt.motion.set_command(0.005, 0.0)
+    flt.predict(0.5)
+    position, covariance = flt.position.copy(), flt.covariance()
+    outlier = TrackerSample(0.5, position + [0.01, 0, 0], flt.rotation[:, 2])
+    assert flt.update(outlier) is SampleOutcome.REJECTED
+    d = flt.diagnostics
+    assert d.rejected == 1 and d.consecutive_rejections == 1 and d.nis > flt.gate
+    assert np.allclose(d.innovation, [0.01, 0, 0, 0, 0])
+    assert np.array_equal(flt.position, position)
+    assert np.array_equal(flt.covariance(), covariance)
+    good = TrackerSample(0.5, position + [2e-4, 0, 0], flt.rotation[:, 2])
+    assert flt.update(good) is SampleOutcome.FUSED
+    assert d.consecutive_rejections == 0 and d.fused == 1 and d.last_fused_stamp == 0.5
+    assert 0 < flt.position[0] - position[0] < 2e-4          # pulled towards the sample
+    assert flt.covariance()[0, 0] < covariance[0, 0]
+
+
+def test_invisible_and_nan_samples_are_skipped_without_touching_the_state():
+    flt = started()
+    time, position = flt.time, flt.position.copy()
+    invisible = TrackerSample(1.0, np.zeros(3), Z, visible=False)
+    assert flt.update(invisible) is SampleOutcome.SKIPPED
+    assert flt.update(TrackerSample(1.0, np.full(3, np.nan), Z)) is SampleOutcome.SKIPPED
+    assert flt.diagnostics.skipped == 2
+    assert flt.time == time and np.array_equal(flt.position, position)
+
+
+def test_reset_forgets():
+    flt = started()
+    flt.reset()
+    assert not flt.initialised and flt.diagnostics.fused == 0 and not flt.predict(1.0)
+
+
+def test_covariance_is_equivariant_under_a_change_of_needle_base():
+    """The position block lives in needle_base, the rotation block in the tip frame."""
+    g = exp_so3(np.array([1.0, 2.0, -0.5]))
+    a, b = started(np.eye(3)), started(g, initial_rotation=g)
+    for flt in (a, b):
+        flt.motion.set_command(0.005, 1.0)
+        flt.predict(1.0)
+    pa, pb = a.covariance(), b.covariance()
+    assert np.allclose(g @ pa[:3, :3] @ g.T, pb[:3, :3], rtol=1e-9, atol=1e-20)
+    assert np.allclose(pa[3:, 3:], pb[3:, 3:], rtol=1e-9, atol=1e-20)
