@@ -1,7 +1,18 @@
-# Tip state estimator (Sec. IX-A). SI units.
+# Tip state estimator (Sec. IX-A): error-state Kalman filter on SE(3). SI units.
 needle_estimator:
   ros__parameters:
-    curvature: 7.8125          # model (1) curvature k [1/m]; written by the curvature calibration
-    position_noise: 0.00025    # tracker position noise per axis [m]
-    tangent_noise: 0.005235987755982988  # tracker tangent noise [rad] (0.3 deg)
-    rate: 100.0                # tip state rate [Hz]
+    curvature: 7.8125            # model (1) k [1/m]; the curvature calibration writes it
+    position_noise: 0.00025      # tracker position noise, std per axis [m]
+    tangent_noise: 0.005235987755982988  # tracker tangent noise, std per tilt axis [rad] (0.3 deg)
+    insertion_slip: 0.001        # process noise [m/sqrt(m)]
+    insertion_angle: 0.02        # process noise [rad/sqrt(m)]
+    rotation_angle: 0.02         # process noise [rad/sqrt(rad)]
+    time_position: 1.0e-05       # process noise [m/sqrt(s)]
+    time_angle: 0.0001           # process noise [rad/sqrt(s)]
+    gate_probability: 0.999      # innovation gate (chi-square, 5 DOF)
+    feedback_timeout: 0.1        # joint states older than this: use the commands [s]
+    initial_roll: 0.0            # roll guess [rad]; the needle starts in needle_base
+    initial_roll_sigma: 0.05     # [rad]; 1.8138 = roll unknown
+    max_prediction_time: 0.1     # no fused sample for longer: state invalid [s]
+    max_consecutive_rejections: 20
+    rate: 100.0                  # tip state rate [Hz]

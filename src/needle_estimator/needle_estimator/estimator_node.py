@@ -1,18 +1,134 @@
-"""ROS node of the tip state estimator (skeleton: declares and validates its parameters)."""
+"""ROS node of the tip state estimator (Sec. IX-A): TipFilter wired to topics.
+
+Subscribes to tracker samples, joint states and commands; publishes the full
+tip state with its covariance at once after each tracker sample (the latency
+path to the controller) and at ``rate`` between samples, predicting to the
+present on a copy of the filter (the filter's own time only advances with
+samples, so late samples are not dropped); diagnostics at 1 Hz; a reset
+service.
+"""
+import copy
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 
+from needle_common import topics
+from needle_common.conversions import pose, sec_to_stamp, stamp_to_sec, xyz
 from needle_common.node_main import main_for
+from needle_common.qos import STREAM
 from needle_common.ros_params import declare
+from needle_model.so3 import rot_z
 
+from . import measurement
+from .noise import ProcessNoise, TrackerNoise
 from .parameters import SPEC
+from .tip_filter import SampleOutcome, TipFilter
 
 
 class EstimatorNode(Node):
-    """Declares the parameters of config/needle_estimator.yaml and validates them."""
+    """needle_estimator: TrackerSample + JointState + NeedleCommand -> TipState."""
 
     def __init__(self):
         super().__init__('needle_estimator')
-        self.params = declare(self, SPEC)
+        p = self.params = declare(self, SPEC)
+        self.filter = TipFilter(
+            p['curvature'],
+            process_noise=ProcessNoise(p['insertion_slip'], p['insertion_angle'], p['rotation_angle'],
+                                       p['time_position'], p['time_angle']),
+            tracker_noise=TrackerNoise(p['position_noise'], p['tangent_noise']),
+            gate_probability=p['gate_probability'], feedback_timeout=p['feedback_timeout'],
+            initial_rotation=rot_z(p['initial_roll']), initial_roll_sigma=p['initial_roll_sigma'])
+        self.travelled_before = [0.0, 0.0]   # depth, theta accumulated before a re-initialisation
+        self.reinitialisations = 0
+        self.pub = self.create_publisher(TipState, topics.TIP_STATE, STREAM)
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STREAM)
+        self.create_subscription(TrackerSample, topics.TRACKER_SAMPLE, self.on_sample, STREAM)
+        self.create_subscription(JointState, topics.JOINT_STATES, self.on_joints, STREAM)
+        self.create_subscription(NeedleCommand, topics.NEEDLE_COMMAND, self.on_command, STREAM)
+        self.create_service(Trigger, '~/reset', self.on_reset)
+        self.create_timer(1.0 / p['rate'], self.publish_prediction)
+        self.create_timer(1.0, self.publish_diagnostics)
+
+    def now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def on_joints(self, msg: JointState):
+        try:
+            i, r = msg.name.index(topics.INSERTION_JOINT), msg.name.index(topics.ROTATION_JOINT)
+        except ValueError:
+            self.get_logger().error(f'joint state without {topics.INSERTION_JOINT}/{topics.ROTATION_JOINT}: '
+                                    f'{list(msg.name)}', throttle_duration_sec=5.0)
+            return
+        vel = (msg.velocity[i], msg.velocity[r]) if len(msg.velocity) == len(msg.name) else (None, None)
+        self.filter.motion.add_joint_state(stamp_to_sec(msg.header.stamp), msg.position[i], msg.position[r],
+                                           *vel)
+
+    def on_command(self, msg: NeedleCommand):
+        self.filter.motion.set_command(msg.u1, msg.u2)
+
+    def on_sample(self, msg: TrackerSample):
+        sample = measurement.TrackerSample(stamp_to_sec(msg.header.stamp), xyz(msg.position),
+                                           xyz(msg.tangent), msg.visible)
+        outcome = self.filter.update(sample)
+        if outcome is SampleOutcome.REJECTED and \
+                self.filter.diagnostics.consecutive_rejections >= self.params['max_consecutive_rejections']:
+            self.reinitialise('%d samples rejected in a row' % self.filter.diagnostics.consecutive_rejections)
+        if outcome in (SampleOutcome.FUSED, SampleOutcome.INITIALISED):
+            self.publish_prediction()
+
+    def reinitialise(self, why):
+        """Restart from the next sample, keeping the orientation as the roll guess and the travel."""
+        f = self.filter
+        self.get_logger().warn(f're-initialising the tip filter: {why}')
+        self.travelled_before = [a + b for a, b in zip(self.travelled_before, f.motion.travelled)]
+        f.initial_rotation = f.rotation
+        f.reset()
+        self.reinitialisations += 1
+
+    def publish_prediction(self):
+        now = self.now()
+        msg = TipState()
+        msg.header.stamp = sec_to_stamp(now)
+        msg.header.frame_id = topics.BASE_FRAME
+        msg.curvature = float(self.filter.curvature)
+        if self.filter.initialised:
+            f = copy.deepcopy(self.filter)
+            f.predict(now)
+            msg.pose = pose(f.rotation, f.position)
+            msg.covariance = [float(c) for c in f.covariance().ravel()]
+            msg.insertion_depth = float(self.travelled_before[0] + f.motion.travelled[0])
+            msg.theta = float(self.travelled_before[1] + f.motion.travelled[1])
+            msg.measurement_age = float(now - f.diagnostics.last_fused_stamp)
+            msg.valid = msg.measurement_age <= self.params['max_prediction_time']
+        self.pub.publish(msg)
+
+    def publish_diagnostics(self):
+        f, d = self.filter, self.filter.diagnostics
+        status = DiagnosticStatus(name='needle_estimator: tip filter', hardware_id='tracker')
+        age = self.now() - d.last_fused_stamp if f.initialised else float('inf')
+        if not f.initialised:
+            status.level, status.message = DiagnosticStatus.WARN, 'waiting for a usable tracker sample'
+        elif age > self.params['max_prediction_time']:
+            status.level, status.message = DiagnosticStatus.WARN, f'no sample fused for {age:.3f} s'
+        else:
+            status.level, status.message = DiagnosticStatus.OK, 'tracking'
+        values = {'fused': d.fused, 'rejected': d.rejected, 'skipped': d.skipped, 'dropped': d.dropped,
+                  'reinitialisations': self.reinitialisations, 'nis': d.nis,
+                  'innovation': ' '.join(f'{v:.3e}' for v in d.innovation), 'time_since_sample': age}
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        arr = DiagnosticArray(status=[status])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self.diag_pub.publish(arr)
+
+    def on_reset(self, request, response):
+        self.travelled_before = [0.0, 0.0]
+        self.filter.initial_rotation = rot_z(self.params['initial_roll'])
+        self.filter.reset()
+        response.success, response.message = True, 'tip filter reset; the next usable sample initialises'
+        return response
 
 
 main = main_for(EstimatorNode)

@@ -1,13 +1,39 @@
-"""Parameters of the estimator node (config/needle_estimator.yaml)."""
+"""Parameters of the estimator node (config/needle_estimator.yaml), SI units."""
 import math
 
 from needle_common.param_spec import Param
 
+from .noise import ProcessNoise, TrackerNoise
+from .tip_filter import UNKNOWN_ROLL_SIGMA
+
+_P, _T = ProcessNoise(), TrackerNoise()
+
 SPEC = [
-    Param('curvature', 1 / 0.128, 'path curvature k of model (1) used for prediction', '1/m', min=0.0),
-    Param('position_noise', 0.25e-3, 'tracker position noise, per axis standard deviation', 'm', min=0.0,
-          min_exclusive=True),
-    Param('tangent_noise', math.radians(0.3), 'tracker tangent noise, standard deviation', 'rad', min=0.0,
-          min_exclusive=True),
+    Param('curvature', 1 / 0.128, 'path curvature k of model (1) used for prediction (from the calibration)',
+          '1/m', min=0.0),
+    Param('position_noise', _T.position_sigma, 'tracker position noise, standard deviation per axis', 'm',
+          min=0.0, min_exclusive=True),
+    Param('tangent_noise', _T.tangent_sigma, 'tracker tangent noise, standard deviation per tilt axis', 'rad',
+          min=0.0, min_exclusive=True),
+    Param('insertion_slip', _P.insertion_slip, 'process noise: position walk along the tip z per insertion',
+          'm/sqrt(m)', min=0.0),
+    Param('insertion_angle', _P.insertion_angle, 'process noise: orientation walk per insertion', 'rad/sqrt(m)',
+          min=0.0),
+    Param('rotation_angle', _P.rotation_angle, 'process noise: roll walk per axial rotation', 'rad/sqrt(rad)',
+          min=0.0),
+    Param('time_position', _P.time_position, 'process noise: position walk per second', 'm/sqrt(s)', min=0.0),
+    Param('time_angle', _P.time_angle, 'process noise: orientation walk per second', 'rad/sqrt(s)', min=0.0),
+    Param('gate_probability', 0.999, 'innovation gate: chi-square probability (5 DOF) of a sample accepted',
+          min=0.5, max=1.0, min_exclusive=True),
+    Param('feedback_timeout', 0.1, 'joint states older than this are stale; the commands are used', 's',
+          min=0.0, min_exclusive=True),
+    Param('initial_roll', 0.0, 'initial roll guess about the needle axis (needle_base roll = 0)', 'rad',
+          min=-math.pi, max=math.pi),
+    Param('initial_roll_sigma', 0.05, f'initial roll standard deviation ({UNKNOWN_ROLL_SIGMA:.3f} = unknown)',
+          'rad', min=0.0, max=UNKNOWN_ROLL_SIGMA, min_exclusive=True),
+    Param('max_prediction_time', 0.1, 'state invalid when no sample fused for longer (tracker silent)', 's',
+          min=0.0, min_exclusive=True),
+    Param('max_consecutive_rejections', 20, 're-initialise from the samples after this many rejections in a row',
+          min=1),
     Param('rate', 100.0, 'tip state publishing rate (predicting between samples)', 'Hz', min=1.0, max=1000.0),
 ]

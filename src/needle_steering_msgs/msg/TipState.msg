@@ -23,6 +23,11 @@ float64 theta
 # Path curvature k the estimator uses [1/m] (eq. 1).
 float64 curvature
 
-# False until the estimator has initialised from tracker samples; a controller must
-# not act on a state with valid == false.
+# Age of the newest fused tracker sample at header.stamp [s]: how long the state has
+# been predicted by model (1) alone. 0 for ground truth.
+float64 measurement_age
+
+# False until the estimator has initialised from tracker samples, and while
+# measurement_age exceeds the estimator's max_prediction_time (the tracker is silent):
+# a controller must not act on a state with valid == false.
 bool valid

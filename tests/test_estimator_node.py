@@ -1,0 +1,98 @@
+"""The estimator node between processes: samples and joint states in, tip states out."""
+import threading
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from needle_steering_msgs.msg import TipState, TrackerSample
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from needle_common import topics
+from needle_common.conversions import frame, point, sec_to_stamp, vector3
+from needle_experiments.node_processes import NodeProcess, wait_for
+from needle_model.unicycle import propagate
+
+K = 1 / 0.128
+U1, U2 = 0.005, 0.5
+
+
+class FakeRig:
+    """Publishes a noisy 40 Hz tracker and 100 Hz joint states of a needle following model (1)."""
+
+    def __init__(self, node):
+        self.node = node
+        self.samples = node.create_publisher(TrackerSample, topics.TRACKER_SAMPLE, 10)
+        self.joints = node.create_publisher(JointState, topics.JOINT_STATES, 10)
+        self.rng = np.random.default_rng(0)
+        self.silent = threading.Event()
+        self.stop = threading.Event()
+        self.t0 = time.time()
+        self.truth = []
+        self.thread = threading.Thread(target=self.run, daemon=True)
+
+    def pose(self, t):
+        return propagate(np.eye(3), np.zeros(3), U1, U2, K, t - self.t0)
+
+    def run(self):
+        n = 0
+        while not self.stop.is_set():
+            now = time.time()
+            js = JointState(name=[topics.INSERTION_JOINT, topics.ROTATION_JOINT],
+                            position=[U1 * (now - self.t0), U2 * (now - self.t0)], velocity=[U1, U2])
+            js.header.stamp = sec_to_stamp(now)
+            self.joints.publish(js)
+            if n % 4 == 0 and not self.silent.is_set():   # 40 Hz of 100 Hz
+                r, p = self.pose(now)
+                msg = TrackerSample(position=point(p + self.rng.normal(scale=2.5e-4, size=3)),
+                                    tangent=vector3(r[:, 2]), visible=True, frame_number=n // 4)
+                msg.header.stamp = sec_to_stamp(now)
+                self.samples.publish(msg)
+            n += 1
+            time.sleep(0.01)
+
+
+def test_estimator_tracks_and_marks_silence(test_node, domain_id, tmp_path):
+    states, diags = [], []
+    test_node.node.create_subscription(TipState, topics.TIP_STATE, states.append, 100)
+    test_node.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, diags.append, 10)
+    est = NodeProcess('needle_estimator', 'estimator_node', domain_id, log_path=tmp_path / 'est.log')
+    rig = FakeRig(test_node.node)
+    try:
+        wait_for(lambda: rig.samples.get_subscription_count() > 0 and rig.joints.get_subscription_count() > 0,
+                 20, what='estimator subscriptions')
+        rig.t0 = time.time()
+        rig.thread.start()
+        time.sleep(4.0)
+        recent = [s for s in states[-50:] if s.valid]   # the last 0.5 s
+        assert len(recent) > 40, (tmp_path / 'est.log').read_text()
+        errs = [np.linalg.norm(frame(s.pose)[1] - rig.pose(s.header.stamp.sec + s.header.stamp.nanosec * 1e-9)[1])
+                for s in recent]
+        rms = np.sqrt(np.mean(np.square(errs)))
+        print(f'estimate RMS error over the last 0.5 s: {rms * 1e3:.3f} mm (samples: 0.433 mm 3-D RMS)')
+        assert rms < 0.2e-3
+        last = recent[-1]
+        assert abs(last.insertion_depth - U1 * 4.0) < 2e-3 and abs(last.theta - U2 * 4.0) < 0.3
+        assert np.trace(np.reshape(last.covariance, (6, 6))) > 0
+
+        rig.silent.set()                       # tracker silent: predictions go on, marked invalid
+        t_silent = time.time()
+        wait_for(lambda: states and not states[-1].valid, 2.0, what='an invalid state after silence')
+        age = states[-1].measurement_age
+        print(f'state invalid {time.time() - t_silent:.3f} s after the tracker fell silent (age {age:.3f} s)')
+        assert 0.1 <= age < 0.2
+        rig.silent.clear()
+        wait_for(lambda: states[-1].valid, 2.0, what='valid states once samples resume')
+
+        wait_for(lambda: any(s.values for d in diags for s in d.status), 3.0, what='diagnostics')
+        values = {kv.key: kv.value for kv in diags[-1].status[0].values}
+        assert int(values['fused']) > 50 and int(values['rejected']) == 0
+
+        client = test_node.node.create_client(Trigger, '/needle_estimator/reset')
+        assert client.wait_for_service(timeout_sec=10)
+        future = client.call_async(Trigger.Request())
+        wait_for(future.done, 5.0, what='reset response')
+        assert future.result().success
+    finally:
+        rig.stop.set()
+        assert est.stop() == 0
