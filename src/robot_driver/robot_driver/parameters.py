@@ -1,7 +1,4 @@
-"""Parameters of the driver node (config/robot_driver.yaml)."""
-from needle_common.param_spec import Param
+"""Parameters of the driver node (config/robot_driver.yaml): the bus and drive description."""
+from .bus_config import SPEC
 
-SPEC = [
-    Param('command_timeout', 0.1, 'no command for this long means zero velocity on both axes', 's', min=0.0,
-          max=1.0, min_exclusive=True),
-]
+__all__ = ['SPEC']

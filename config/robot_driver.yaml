@@ -1,0 +1,34 @@
+# CANopen master of the insertion and rotation drives (CiA 402). SI units: m, rad, s.
+# Simulation defaults: the bus is a python-can-remote server on loopback that the
+# sim_plant process shares. On the rig: interface socketcan, channel can0,
+# bitrate 1000000 (set on the link: ip link set can0 type can bitrate 1000000).
+robot_driver:
+  ros__parameters:
+    command_timeout: 0.1             # no command this long -> zero velocity on both axes [s]
+    bus:
+      interface: remote              # rig: socketcan
+      channel: ws://127.0.0.1:54321/ # rig: can0
+      bitrate: 1000000               # [bit/s] (rig: 1 Mbit/s)
+      sync_period: 0.01              # SYNC, drive feedback on every SYNC [s] (100 Hz)
+      master_node_id: 1              # node id of the master's heartbeat
+      master_heartbeat_period: 0.02  # [s]
+      heartbeat_multiplier: 3.0      # drive lost after this many heartbeat periods of silence
+    insertion:                       # carriage on a lead screw
+      node_id: 2
+      heartbeat_period: 0.05         # drive heartbeat (0x1017) [s]
+      consumer_heartbeat_timeout: 0.2  # drive stops when the master is silent this long (0x1016) [s]
+      pitch: 0.002                   # lead screw [m/rev]
+      counts_per_rev: 4096           # motor encoder
+      gear_ratio: 1.0                # motor revs per screw rev
+      max_velocity: 0.02             # [m/s]
+      max_acceleration: 0.5          # [m/s^2]
+      min_position: 0.0              # soft limits of the carriage travel [m]
+      max_position: 0.15
+    rotation:                        # needle collet
+      node_id: 3
+      heartbeat_period: 0.05
+      consumer_heartbeat_timeout: 0.2
+      counts_per_rev: 4096
+      gear_ratio: 1.0                # motor revs per collet rev
+      max_velocity: 12.566370614359172  # [rad/s] (2 rev/s)
+      max_acceleration: 1000.0       # [rad/s^2]

@@ -1,0 +1,243 @@
+"""Master and simulated drives in one process, on a virtual bus: only CAN frames between them.
+
+Timing figures are measured on the real-time bus; a trial the host disturbed
+(the test loop, the master's cycle or the drives' runner more than STALL s
+late) is repeated, up to ATTEMPTS times.
+"""
+import math
+import time
+
+import can
+import pytest
+from robot_driver import cia402
+from robot_driver.cia402 import State
+from robot_driver.remote_drive import DriveError
+from sim_plant.sim_drive import EMCY_FOLLOWING_ERROR
+
+U1, U2 = 0.005, 2 * math.pi          # 5 mm/s, one turn per second
+STALL = 0.015
+ATTEMPTS = 5
+
+
+def near(values, goals, rel=0.01):
+    return all(abs(v - g) <= rel * abs(g) for v, g in zip(values, goals))
+
+
+def stopped(values, scale=(U1, U2), rel=0.01):
+    return all(abs(v) <= rel * s for v, s in zip(values, scale))
+
+
+def timed(rig, trial):
+    """Run ``trial()`` -> (figures, worst gap of its own loop) until undisturbed; its figures."""
+    for _ in range(ATTEMPTS):
+        rig.master.cycle_lateness(), rig.sim.runner.step_lateness()
+        figures, gap = trial()
+        late = max(gap, rig.master.cycle_lateness(), rig.sim.runner.step_lateness())
+        if late <= STALL:
+            return figures
+        print(f'trial disturbed by a {late * 1000:.0f} ms host stall, repeated')
+    pytest.fail(f'host too loaded: every trial stalled for more than {STALL * 1000:.0f} ms')
+
+
+def poll(condition, start, timeout=1.0):
+    """Poll ``condition()`` every ms; (time since ``start`` when true, worst gap between polls)."""
+    gap, last = 0.0, time.monotonic()
+    while not condition():
+        now = time.monotonic()
+        gap, last = max(gap, now - last), now
+        assert now - start < timeout, 'timed out'
+        time.sleep(0.001)
+    return time.monotonic() - start, gap
+
+
+def received(bus, duration):
+    """(COB-ID, data) of the frames queued on ``bus`` and arriving for ``duration`` s."""
+    frames, end = [], time.monotonic() + duration
+    while (msg := bus.recv(max(0.0, end - time.monotonic()))) is not None or time.monotonic() < end:
+        if msg is not None:
+            frames.append((msg.arbitration_id, bytes(msg.data)))
+    return frames
+
+
+def test_nmt_sdo_pdo_mapping_sync_and_state_machine_there_and_back(rig_factory):
+    rig = rig_factory()
+    spy = can.Bus(interface='virtual', channel=rig.cfg.bus.channel)
+    try:
+        rig.master.enable()
+        ins = rig.master.drives[0]
+        js = rig.master.joint_state()
+        assert js.enabled and {s.state for s in js.drives.values()} == {'OPERATION_ENABLED'}
+        assert {s.nmt for s in js.drives.values()} == {'OPERATIONAL'}          # from the drives' heartbeats
+        assert all(d.state is State.OPERATION_ENABLED for d in rig.drives)     # the drives' own view
+        # SDO set-up read back from the drive by SDO
+        sdo = ins.node.sdo
+        assert sdo[cia402.MODES_OF_OPERATION_DISPLAY].raw == cia402.PROFILE_VELOCITY_MODE
+        assert sdo[0x1017].raw == 50 and sdo[0x1016][1].raw == (1 << 16 | 200)
+        assert sdo[cia402.PROFILE_ACCELERATION].raw == ins.cfg.scaling.to_counts(0.5)
+        assert [sdo[0x1600][i].raw for i in range(3)] == [2, 0x60400010, 0x60FF0020]
+        assert [sdo[0x1A00][i].raw for i in range(3)] == [2, 0x60410010, 0x60640020]
+        assert [sdo[0x1A01][i].raw for i in range(2)] == [1, 0x606C0020]
+        assert (sdo[0x1400][2].raw, sdo[0x1800][2].raw, sdo[0x1801][2].raw) == (255, 1, 1)
+        assert sdo[0x1401][1].raw & 1 << 31 and sdo[0x1802][1].raw & 1 << 31     # unused maps disabled
+        # the set-up on the bus: NMT pre-operational and start, SDO to and from each drive
+        setup = received(spy, 0.0)
+        for node_id in (2, 3):
+            assert (0x000, bytes([0x80, node_id])) in setup and (0x000, bytes([0x01, node_id])) in setup
+            assert {0x600 + node_id, 0x580 + node_id} <= {cob_id for cob_id, _ in setup}
+        # SYNC -> TPDO1 and TPDO2 of both drives, every cycle
+
+        def trial():
+            start, ids = time.monotonic(), [cob_id for cob_id, _ in received(spy, 0.3)]
+            return ids, time.monotonic() - start - 0.3
+        spy_ids = timed(rig, trial)
+        syncs = spy_ids.count(0x80)
+        assert syncs >= 20
+        for cob_id in (0x182, 0x282, 0x183, 0x283):
+            assert abs(spy_ids.count(cob_id) - syncs) <= 2, hex(cob_id)
+        rig.master.disable()
+        assert {s.state for s in rig.master.joint_state().drives.values()} == {'SWITCH_ON_DISABLED'}
+        assert all(d.state is State.SWITCH_ON_DISABLED for d in rig.drives)
+    finally:
+        spy.shutdown()
+
+
+def test_commanded_velocities_are_reached_and_reported_within_the_lag(rig):
+    """Bound: ramp at max acceleration, 5 lag time constants (to 1 %), two SYNC periods of reporting."""
+    cfg = rig.cfg
+    bounds = [u / d.max_acceleration + 5 * rig.lag + 2 * cfg.bus.sync_period + 0.005
+              for u, d in zip((U1, U2), cfg.drives)]
+
+    def trial():
+        rig.hold(0.0, 0.0, 0.05)
+        rig.wait_for(lambda: stopped(rig.master.joint_state().velocity), what='standstill')
+        start, reached, gap, last = time.monotonic(), [None, None], 0.0, time.monotonic()
+        while None in reached:
+            rig.master.command(U1, U2)
+            js, now = rig.master.joint_state(), time.monotonic()
+            gap, last = max(gap, now - last), now
+            for i, goal in enumerate((U1, U2)):
+                if reached[i] is None and near([js.velocity[i]], [goal]):
+                    reached[i] = now - start
+            assert now - start < 1.0, f'not reached: {js}'
+            time.sleep(0.001)
+        return reached, gap
+
+    reached = timed(rig, trial)
+    print(f'\n5 mm/s reached and reported after {reached[0] * 1000:.1f} ms (bound {bounds[0] * 1000:.1f}), '
+          f'2 pi rad/s after {reached[1] * 1000:.1f} ms (bound {bounds[1] * 1000:.1f})')
+    assert reached[0] <= bounds[0] and reached[1] <= bounds[1]
+    js = rig.master.joint_state()
+    assert near(js.velocity, (U1, U2)) and near([d.velocity for d in rig.drives], (U1, U2))
+    assert time.time() - js.stamp < 0.1
+
+
+def test_command_watchdog_stops_both_axes_within_150_ms(rig):
+    """The commanding process dies: no more commands. Time from the last command to zero reported."""
+    def trial():
+        rig.reach(U1, U2)
+        last = time.monotonic()
+        rig.master.command(U1, U2)
+        t_stop, gap1 = poll(lambda: stopped(rig.master.joint_state().velocity), last)
+        t_zero, gap2 = poll(lambda: rig.master.joint_state().velocity == (0.0, 0.0), last)
+        return (t_stop, t_zero), max(gap1, gap2)
+
+    t_stop, t_zero = timed(rig, trial)
+    print(f'\nwatchdog: both axes below 1 % {t_stop * 1000:.1f} ms after the last command, '
+          f'reported exactly 0 after {t_zero * 1000:.1f} ms (timeout {rig.cfg.command_timeout * 1000:.0f} ms)')
+    assert rig.cfg.command_timeout <= t_stop <= 0.150
+    assert t_zero <= 0.150
+    assert rig.master.joint_state().enabled        # the watchdog zeroes, it does not disable
+
+
+def test_check_watchdog_is_deterministic_and_zeroes_the_drive_target(rig):
+    ins_drive = rig.drives[0]
+    now = time.monotonic()
+    rig.master.command(U1, U2, now=now)
+    target = (cia402.TARGET_VELOCITY, 0)
+    rig.wait_for(lambda: ins_drive._od[target] > 0, what='target on the drive')
+    assert not rig.master.check_watchdog(now + 0.099)
+    assert rig.master.check_watchdog(now + 0.1)
+    rig.wait_for(lambda: ins_drive._od[target] == 0, what='zero target on the drive')
+
+
+def test_speed_limit_is_clamped(rig):
+    limited = (0.02, -4 * math.pi)
+    result = rig.command_until(0.05, -30.0, lambda r: r.target == limited)
+    assert result.velocity_clamped == (True, True)
+    rig.wait_for(lambda: near(rig.master.joint_state().velocity, limited), command=(0.05, -30.0),
+                 what='limited speed')
+
+
+def test_soft_limit_stops_the_carriage_at_the_limit(rig_factory):
+    rig = rig_factory(insertion={'max_position': 0.003})
+    rig.master.enable()
+    carriage = rig.drives[0]
+    rig.wait_for(lambda: carriage.position > 0.0029 and abs(carriage.velocity) < 1e-7, timeout=3.0,
+                 command=(U1, 0.0), what='carriage stopped at the limit')
+    print(f'\ncarriage stopped {(carriage.position - 0.003) * 1e6:+.1f} um from the 3 mm limit')
+    assert 0.003 - 50e-6 <= carriage.position <= 0.003 + 20e-6
+    result = rig.master.command(U1, 0.0)
+    assert result.soft_limited[0] and result.target[0] == 0.0       # further into the limit: zero
+    rig.command_until(-U1, 0.0, lambda r: r.target[0] == pytest.approx(-U1))   # away from it: moves
+    rig.wait_for(lambda: carriage.velocity < -0.99 * U1, command=(-U1, 0.0), what='moving back')
+
+
+def test_emcy_fault_stops_both_axes_is_reported_and_recovered(rig):
+    rig.reach(U1, U2)
+    insertion, rotation = rig.drives
+    insertion.inject_fault(0x2310)
+    rig.wait_for(lambda: rig.master.joint_state().fault, what='fault report')
+    rig.wait_for(lambda: rotation.state is State.QUICK_STOP_ACTIVE, what='rotation halted')
+    rig.wait_for(lambda: stopped([insertion.velocity, rotation.velocity]), what='both axes stopped')
+    result = rig.hold(U1, U2, 0.05)
+    assert not result.enabled and result.target == (0.0, 0.0)
+    js = rig.master.joint_state()
+    assert 'EMCY' in js.drives['insertion'].fault and js.drives['insertion'].emcy == (0x2310,)
+    assert js.drives['insertion'].state == 'FAULT' and js.drives['rotation'].state == 'QUICK_STOP_ACTIVE'
+    with pytest.raises(DriveError, match='recover'):
+        rig.master.enable()
+    rig.master.recover()
+    js = rig.master.joint_state()
+    assert js.enabled and not js.fault and js.drives['insertion'].emcy == ()
+    rig.reach(U1, U2)
+
+
+def test_blocked_shaft_gives_a_following_error_fault(rig):
+    rig.reach(U1, U2)
+    rig.drives[0].set_blocked(True)
+    # window 4096 counts = 2 mm at 5 mm/s: about 0.4 s, then the 50 ms time out
+    rig.wait_for(lambda: rig.master.joint_state().drives['insertion'].emcy == (EMCY_FOLLOWING_ERROR,),
+                 timeout=3.0, what='following error', command=(U1, U2))
+    rig.wait_for(lambda: rig.drives[1].state is State.QUICK_STOP_ACTIVE, what='rotation halted')
+    rig.drives[0].set_blocked(False)
+    rig.master.recover()
+    rig.reach(U1, U2)
+
+
+def test_silent_drive_is_lost_halts_the_other_axis_and_stops_by_itself(rig):
+    """Lost after heartbeat_multiplier drive heartbeat periods; the drive stops on the master's loss."""
+    rig.reach(U1, U2)
+    insertion, rotation = rig.drives
+    silenced = time.monotonic()
+    rotation.set_silent(True)
+    rig.wait_for(lambda: 'heartbeat lost' in rig.master.joint_state().drives['rotation'].fault, what='loss')
+    limit = rig.cfg.bus.heartbeat_multiplier * rig.cfg.rotation.heartbeat_period
+    assert limit - 2 * rig.cfg.rotation.heartbeat_period <= time.monotonic() - silenced <= limit + 0.2
+    rig.wait_for(lambda: insertion.state is State.QUICK_STOP_ACTIVE, what='insertion halted')
+    rig.wait_for(lambda: rotation.state is State.FAULT, what='rotation stopped on the lost master heartbeat')
+    rig.wait_for(lambda: stopped([insertion.velocity, rotation.velocity]), what='both axes stopped')
+    with pytest.raises(DriveError, match='no heartbeat'):
+        rig.master.recover()
+    rotation.set_silent(False)
+    rig.wait_for(lambda: rig.master.joint_state().drives['rotation'].heartbeat_ok, what='heartbeat back')
+    rig.master.recover()
+    rig.reach(U1, U2)
+
+
+def test_close_stops_then_disables_and_releases_the_drives(rig):
+    rig.reach(U1, U2)
+    rig.master.close()
+    assert all(d.state is State.SWITCH_ON_DISABLED for d in rig.drives)
+    assert stopped([d.velocity for d in rig.drives])
+    time.sleep(2 * rig.cfg.insertion.consumer_heartbeat_timeout)
+    assert all(d.state is State.SWITCH_ON_DISABLED for d in rig.drives)   # no fault on the master's absence
