@@ -15,5 +15,10 @@ setup(
     description='Experiment tooling: recording, echo, bag info, experiment runner and reports.',
     license='Apache-2.0',
     entry_points={'console_scripts': [
+        'experiment_report = needle_experiments.run_experiment:report_main',
+        'run_experiment = needle_experiments.run_experiment:main',
+        'record = needle_experiments.record_node:main',
+        'echo = needle_experiments.echo_node:main',
+        'bag_info = needle_experiments.bag_info:main',
     ]},
 )
