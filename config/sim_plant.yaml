@@ -1,8 +1,48 @@
-# Simulated rig: drives, true needle, Aurora-like tracker. SI units.
+# Simulated rig: CAN drives, true needle, Aurora-like tracker, target coil. SI units.
 sim_plant:
   ros__parameters:
-    true_curvature: 7.8125     # [1/m] (phantom: radius 12.8 cm)
-    tracker_rate: 40.0         # [Hz]
-    position_noise: 0.00025    # per axis [m]
-    tangent_noise: 0.005235987755982988  # [rad] (0.3 deg)
-    seed: 1
+    true_curvature: 7.8125        # [1/m] phantom: radius 12.8 cm; the graph does not read this
+    can:
+      port: 54321                 # CAN server on ws://127.0.0.1:PORT/ (robot_driver bus.channel)
+      channel: sim_can            # virtual channel of the simulated drives
+      bitrate: 1000000
+    insertion:                    # true mechanics (the driver's config describes the same robot)
+      node_id: 2
+      pitch: 0.002                # [m/rev]
+      counts_per_rev: 4096
+      gear_ratio: 1.0
+      lag: 0.002                  # shaft velocity time constant [s]
+    rotation:
+      node_id: 3
+      counts_per_rev: 4096
+      gear_ratio: 1.0
+      lag: 0.002
+    step_period: 0.002            # simulation loop [s]; sub-steps of at most 1 ms
+    tracker:
+      rate: 40.0                  # [Hz]
+      position_noise: 0.00025     # std per axis [m]
+      tangent_noise: 0.005235987755982988  # std per tilt axis [rad] (0.3 deg)
+      latency: 0.004              # measurement -> publication [s]
+      dropout_probability: 0.005  # per sample
+      dropout_duration: 0.05      # [s]
+      outlier_probability: 0.002  # per sample
+      outlier_magnitude: 0.005    # [m]
+      seed: 1
+      silent_from: -1.0           # tracker silent from this time after the start [s]; < 0 never
+      silent_for: 0.0             # [s]
+    disturbance:                  # all off by default
+      torsion_tau: 0.0            # [s]
+      curvature_slope: 0.0        # [1/m]
+      buckle_start: -1.0          # [m]; < 0 never
+      buckle_length: 0.0          # [m]
+    target:                       # target coil (Sec. IX-D)
+      enabled: false
+      position: [0.0, 0.0, 0.085] # [m]
+      displacement: [0.0, 0.0, 0.0]  # [m]
+      start: 2.0                  # [s] after the insertion starts
+      duration: 10.0              # [s]
+    fault:
+      axis: insertion             # insertion | rotation
+      kind: none                  # none | emcy | following_error | silent
+      at_time: -1.0               # [s] after the insertion starts; < 0 only by service
+    ground_truth_rate: 100.0      # [Hz]

@@ -50,7 +50,7 @@ BAD = {
     'needle_controller': ('lambda1', -0.005),
     'needle_estimator': ('position_noise', -1e-3),
     'robot_driver': ('command_timeout', -0.1),
-    'sim_plant': ('tracker_rate', -40.0),
+    'sim_plant': ('tracker.rate', -40.0),
 }
 
 

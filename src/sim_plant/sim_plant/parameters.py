@@ -1,12 +1,64 @@
-"""Parameters of the simulated plant node (config/sim_plant.yaml)."""
+"""Parameters of the simulated plant node (config/sim_plant.yaml), SI units."""
 import math
+
+import numpy as np
 
 from needle_common.param_spec import Param
 
+
+def _vector3(value):
+    ok = isinstance(value, (list, tuple)) and len(value) == 3 and all(np.isfinite(value))
+    return None if ok else 'must be three finite numbers'
+
+
 SPEC = [
-    Param('true_curvature', 1 / 0.128, 'true path curvature k of the simulated needle', '1/m', min=0.0),
-    Param('tracker_rate', 40.0, 'simulated tracker sample rate', 'Hz', min=1.0, max=1000.0),
-    Param('position_noise', 0.25e-3, 'tracker position noise, per axis standard deviation', 'm', min=0.0),
-    Param('tangent_noise', math.radians(0.3), 'tracker tangent noise, standard deviation', 'rad', min=0.0),
-    Param('seed', 1, 'random seed of the tracker noise', min=0),
+    Param('true_curvature', 1 / 0.128, 'true path curvature k of the simulated needle (unknown to the graph)',
+          '1/m', min=0.0),
+    # the CAN bus the driver reaches: a python-can-remote server on loopback serving a virtual channel
+    Param('can.port', 54321, 'TCP port of the CAN server (bound to 127.0.0.1)', min=1024, max=65535),
+    Param('can.channel', 'sim_can', 'virtual channel the simulated drives sit on'),
+    Param('can.bitrate', 1000000, 'bit rate', 'bit/s', min=10000, max=1000000),
+    # true mechanics of the simulated robot
+    Param('insertion.node_id', 2, 'node id of the insertion drive', min=1, max=127),
+    Param('insertion.pitch', 0.002, 'lead screw pitch', 'm/rev', min=0.0, min_exclusive=True),
+    Param('insertion.counts_per_rev', 4096, 'motor encoder counts per revolution', min=1),
+    Param('insertion.gear_ratio', 1.0, 'motor revolutions per screw revolution', min=0.0, min_exclusive=True),
+    Param('insertion.lag', 0.002, 'shaft velocity time constant', 's', min=0.0),
+    Param('rotation.node_id', 3, 'node id of the rotation drive', min=1, max=127),
+    Param('rotation.counts_per_rev', 4096, 'motor encoder counts per revolution', min=1),
+    Param('rotation.gear_ratio', 1.0, 'motor revolutions per collet revolution', min=0.0, min_exclusive=True),
+    Param('rotation.lag', 0.002, 'shaft velocity time constant', 's', min=0.0),
+    Param('step_period', 0.002, 'period of the simulation loop (sub-steps of at most 1 ms)', 's',
+          min=0.0005, max=0.005),
+    # the Aurora-like tracker
+    Param('tracker.rate', 40.0, 'sample rate', 'Hz', min=1.0, max=1000.0),
+    Param('tracker.position_noise', 0.25e-3, 'position noise, standard deviation per axis', 'm', min=0.0),
+    Param('tracker.tangent_noise', math.radians(0.3), 'tangent noise, standard deviation per tilt axis', 'rad',
+          min=0.0),
+    Param('tracker.latency', 0.004, 'delay from measurement to publication', 's', min=0.0, max=0.5),
+    Param('tracker.dropout_probability', 0.005, 'chance per sample that the coil drops out', min=0.0, max=1.0),
+    Param('tracker.dropout_duration', 0.05, 'length of a dropout', 's', min=0.0),
+    Param('tracker.outlier_probability', 0.002, 'chance per sample of an outlier', min=0.0, max=1.0),
+    Param('tracker.outlier_magnitude', 0.005, 'offset of an outlier', 'm', min=0.0),
+    Param('tracker.seed', 1, 'random seed of the tracker noise', min=0),
+    Param('tracker.silent_from', -1.0, 'tracker silent from this time after the insertion starts (< 0: never)',
+          's'),
+    Param('tracker.silent_for', 0.0, 'length of that silence', 's', min=0.0),
+    # disturbances (all off by default)
+    Param('disturbance.torsion_tau', 0.0, 'torsional lag of the tip behind the base rotation', 's', min=0.0),
+    Param('disturbance.curvature_slope', 0.0, 'relative curvature change per metre of depth', '1/m'),
+    Param('disturbance.buckle_start', -1.0, 'carriage travel at which the shaft buckles (< 0: never)', 'm'),
+    Param('disturbance.buckle_length', 0.0, 'carriage travel lost to buckling', 'm', min=0.0),
+    Param('target.enabled', False, 'simulate a target coil and publish it on /controller/target'),
+    Param('target.position', [0.0, 0.0, 0.085], 'initial target position in needle_base', 'm', check=_vector3),
+    Param('target.displacement', [0.0, 0.0, 0.0], 'target displacement by tissue deformation', 'm',
+          check=_vector3),
+    Param('target.start', 2.0, 'deformation starts this long after the insertion starts', 's', min=0.0),
+    Param('target.duration', 10.0, 'deformation lasts this long', 's', min=0.0),
+    # fault injection (also through the ~/inject_fault service)
+    Param('fault.axis', 'insertion', 'drive the fault hits', choices=('insertion', 'rotation')),
+    Param('fault.kind', 'none', 'fault to inject', choices=('none', 'emcy', 'following_error', 'silent')),
+    Param('fault.at_time', -1.0, 'inject the fault this long after the insertion starts (< 0: only by service)',
+          's'),
+    Param('ground_truth_rate', 100.0, 'rate of /sim_plant/ground_truth', 'Hz', min=1.0, max=1000.0),
 ]

@@ -1,18 +1,156 @@
-"""ROS node of the simulated rig (skeleton: declares and validates its parameters)."""
+"""ROS node of the simulated rig: CAN drives, true needle, tracker, target coil.
+
+Hosts a python-can-remote server on 127.0.0.1 serving a virtual CAN channel
+on which two simulated CiA 402 drives sit; the driver process connects to it
+exactly as it would open socketcan on the rig. A runner thread advances the
+drives in real time; their shaft motion drives the true tip (model (1), true
+curvature unknown to the graph); tracker samples are measured on the true
+pose and published after the tracker's latency. Ground truth goes to
+/sim_plant/ground_truth (evaluation only: no node of the graph subscribes).
+"""
+import threading
+import time
+
+import numpy as np
+from can_remote.server import RemoteServer
+from geometry_msgs.msg import PointStamped
+from needle_steering_msgs.msg import TipState, TrackerSample
 from rclpy.node import Node
+from std_srvs.srv import Trigger
 
+from needle_common import topics
+from needle_common.conversions import point, pose, sec_to_stamp, vector3
 from needle_common.node_main import main_for
+from needle_common.qos import STREAM
 from needle_common.ros_params import declare
+from robot_driver.can_bus import open_bus
+from robot_driver.scaling import AxisScaling
 
+from .aurora_tracker import TrackerModel
+from .drive_runner import DriveRunner
+from .needle_truth import NeedleDisturbances
 from .parameters import SPEC
+from .sim_drive import EMCY_GENERIC, SimDrive
+from .sim_rig import SimRig, TargetCoil
+from .tissue_motion import TargetMotion
+
+TARGET_TRUTH = '/sim_plant/target_truth'
 
 
 class SimPlantNode(Node):
-    """Declares the parameters of config/sim_plant.yaml and validates them."""
+    """sim_plant: the rig the driver and the estimator talk to, in simulation."""
 
     def __init__(self):
         super().__init__('sim_plant')
-        self.params = declare(self, SPEC)
+        p = self.params = declare(self, SPEC)
+        target = None
+        if p['target.enabled']:
+            target = TargetCoil(np.array(p['target.position']),
+                                TargetMotion(tuple(p['target.displacement']), p['target.start'],
+                                             p['target.duration']))
+        self.rig = SimRig(
+            p['true_curvature'],
+            TrackerModel(rate=p['tracker.rate'], position_noise=p['tracker.position_noise'],
+                         tangent_noise=p['tracker.tangent_noise'], latency=p['tracker.latency'],
+                         dropout_probability=p['tracker.dropout_probability'],
+                         dropout_duration=p['tracker.dropout_duration'],
+                         outlier_probability=p['tracker.outlier_probability'],
+                         outlier_magnitude=p['tracker.outlier_magnitude'], seed=p['tracker.seed']),
+            NeedleDisturbances(p['disturbance.torsion_tau'], p['disturbance.curvature_slope'],
+                               p['disturbance.buckle_start'], p['disturbance.buckle_length']),
+            target, silence=(p['tracker.silent_from'], p['tracker.silent_for']))
+        self.sample_pub = self.create_publisher(TrackerSample, topics.TRACKER_SAMPLE, STREAM)
+        self.truth_pub = self.create_publisher(TipState, topics.GROUND_TRUTH, STREAM)
+        self.target_pub = self.create_publisher(PointStamped, topics.CONTROLLER_TARGET, STREAM)
+        self.target_truth_pub = self.create_publisher(PointStamped, TARGET_TRUTH, STREAM)
+        self.lock = threading.Lock()
+        self.fault_done = False
+
+        self.server = RemoteServer(host='127.0.0.1', port=p['can.port'], channel=p['can.channel'],
+                                   bustype='virtual')
+        self.server_thread = threading.Thread(target=self.server.serve_forever, name='can_server', daemon=True)
+        self.server_thread.start()
+        channel, bitrate = p['can.channel'], p['can.bitrate']
+        self.drives = {
+            'insertion': SimDrive(open_bus('virtual', channel, bitrate), p['insertion.node_id'],
+                                  AxisScaling.lead_screw(p['insertion.pitch'], p['insertion.counts_per_rev'],
+                                                         p['insertion.gear_ratio']), lag=p['insertion.lag']),
+            'rotation': SimDrive(open_bus('virtual', channel, bitrate), p['rotation.node_id'],
+                                 AxisScaling.rotary(p['rotation.counts_per_rev'], p['rotation.gear_ratio']),
+                                 lag=p['rotation.lag']),
+        }
+        self.runner = DriveRunner(list(self.drives.values()), period=p['step_period'], on_step=self.on_step)
+        self.create_service(Trigger, '~/inject_fault', self.on_inject_fault)
+        self.create_timer(1.0 / p['ground_truth_rate'], self.publish_truth)
+        self.runner.start()
+        self.get_logger().info(f"CAN server on ws://127.0.0.1:{p['can.port']}/ (virtual channel {channel}); "
+                               f"true curvature {p['true_curvature']:.4f} 1/m")
+
+    def on_step(self, dt, velocities):
+        """Runner thread: integrate the tip over the drives' sub-steps, publish due samples."""
+        now = time.time()
+        v_ins, v_rot = velocities
+        with self.lock:
+            self.rig.step(now - dt, dt / len(v_ins), v_ins, v_rot)
+            released = self.rig.released(now)
+            start = self.rig.insertion_start
+        for s in released:
+            self.publish_sample(s)
+        at = self.params['fault.at_time']
+        if at >= 0 and not self.fault_done and start is not None and now - start >= at:
+            self.inject_fault()
+
+    def publish_sample(self, s):
+        msg = TrackerSample(position=point(s.position), tangent=vector3(s.tangent), visible=s.visible,
+                            rms_error=s.rms_error, frame_number=s.frame_number)
+        msg.header.stamp = sec_to_stamp(s.stamp)
+        msg.header.frame_id = topics.BASE_FRAME
+        self.sample_pub.publish(msg)
+        if self.rig.target is not None and s.visible:
+            target = PointStamped(point=point(self.rig.target_sample(s)))
+            target.header = msg.header
+            self.target_pub.publish(target)
+
+    def publish_truth(self):
+        now = time.time()
+        with self.lock:
+            n = self.rig.needle
+            msg = TipState(pose=pose(n.rotation, n.position), insertion_depth=n.depth, theta=n.base_angle,
+                           curvature=n.curvature(), valid=True)
+            target = self.rig.target_position(now)
+        msg.header.stamp = sec_to_stamp(now)
+        msg.header.frame_id = topics.BASE_FRAME
+        self.truth_pub.publish(msg)
+        if target is not None:
+            t = PointStamped(point=point(target))
+            t.header = msg.header
+            self.target_truth_pub.publish(t)
+
+    def inject_fault(self):
+        """Apply the configured fault (fault.axis, fault.kind) to its drive."""
+        p = self.params
+        drive, kind = self.drives[p['fault.axis']], p['fault.kind']
+        self.fault_done = True
+        if kind == 'emcy':
+            drive.inject_fault(EMCY_GENERIC)
+        elif kind == 'following_error':
+            drive.set_blocked(True)
+        elif kind == 'silent':
+            drive.set_silent(True)
+        self.get_logger().warn(f"fault injected: {kind} on the {p['fault.axis']} drive")
+        return kind != 'none'
+
+    def on_inject_fault(self, request, response):
+        response.success = self.inject_fault()
+        response.message = f"{self.params['fault.kind']} on {self.params['fault.axis']}"
+        return response
+
+    def on_shutdown(self):
+        self.runner.stop()
+        for d in self.drives.values():
+            d.close()
+        self.server.shutdown()
+        self.server.server_close()
 
 
 main = main_for(SimPlantNode)
