@@ -1,0 +1,93 @@
+"""The graph of one trial: parameter files, the four node processes, the recorder.
+
+Parameters start from config/PKG.yaml and take the experiment's overrides
+(dotted or nested keys) and the trial's own values (seed, CAN port, target
+coil); each trial writes its files, so a trial can be re-run from its folder.
+The nodes start in the order of ros2_ws/bringup_sim.sh: sim_plant first, as it
+hosts the CAN server the driver connects to.
+"""
+import copy
+import socket
+import time
+from pathlib import Path
+
+import yaml
+
+from .node_processes import REPO, NodeProcess, wait_for
+
+NODES = [('sim_plant', 'sim_plant_node'), ('robot_driver', 'driver_node'),
+         ('needle_estimator', 'estimator_node'), ('needle_controller', 'controller_node')]
+RECORDER = ('needle_experiments', 'record')
+
+
+def free_port() -> int:
+    """A TCP port free on 127.0.0.1 right now."""
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+def _nest(flat: dict) -> dict:
+    """{'a.b': 1} -> {'a': {'b': 1}} (nested input passes through)."""
+    out = {}
+    for key, value in flat.items():
+        node = out
+        *parents, leaf = key.split('.')
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = _nest(value) if isinstance(value, dict) else value
+    return out
+
+
+def _merge(base: dict, extra: dict) -> dict:
+    out = copy.deepcopy(base)
+    for key, value in extra.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def write_params(folder: Path, overrides: dict) -> Path:
+    """config/PKG.yaml + ``overrides[PKG]`` -> folder/PKG.yaml for every node; returns folder."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for pkg, _ in NODES:
+        raw = yaml.safe_load((REPO / 'config' / f'{pkg}.yaml').read_text())
+        params = _merge(raw[pkg]['ros__parameters'], _nest(overrides.get(pkg, {})))
+        (folder / f'{pkg}.yaml').write_text(yaml.safe_dump({pkg: {'ros__parameters': params}}, sort_keys=False))
+    return folder
+
+
+class Graph:
+    """The four nodes of the graph as separate processes, plus an optional recorder."""
+
+    def __init__(self, params: Path, domain_id: int, logs: Path, bag: Path = None, can_port: int = None):
+        logs.mkdir(parents=True, exist_ok=True)
+        self.procs = {}
+        self.recorder = None
+        if bag is not None:
+            self.recorder = NodeProcess(*RECORDER, domain_id, args=['-o', str(bag)],
+                                        log_path=logs / 'record.log')
+        for pkg, exe in NODES:
+            self.procs[pkg] = NodeProcess(pkg, exe, domain_id, params=params / f'{pkg}.yaml',
+                                          log_path=logs / f'{pkg}.log')
+            if pkg == 'sim_plant' and can_port:
+                wait_for(lambda: _listening(can_port), 20, what=f'the sim CAN server on 127.0.0.1:{can_port}')
+
+    def dead(self):
+        """Names of nodes that exited."""
+        return [name for name, p in self.procs.items() if not p.alive()]
+
+    def stop(self) -> dict:
+        """Stop the nodes (controller first, plant last), then the recorder; exit codes."""
+        codes = {name: self.procs[name].stop() for name, _ in reversed(NODES)}
+        if self.recorder is not None:
+            time.sleep(0.3)      # let the recorder take the last messages
+            codes['record'] = self.recorder.stop()
+        return codes
+
+
+def _listening(port: int) -> bool:
+    with socket.socket() as s:
+        return s.connect_ex(('127.0.0.1', port)) == 0

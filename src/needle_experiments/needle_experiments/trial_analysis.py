@@ -1,0 +1,110 @@
+"""What a trial achieved, computed from its bag alone (so any bag gives the same report).
+
+Point goals (Tables I-III): the true final error is the distance from the
+true tip (/sim_plant/ground_truth) to the true target (/sim_plant/target_truth
+when it moves) once the needle has stopped; the sensed error is what the
+estimator believed (/estimator/tip_state) against the target the controller
+used. The insertion time runs from the first to the last command with
+u1 > 0. Trajectory goals (eq. 24): RMS of the true and sensed tracking errors
+after the first ``settle`` seconds, p_d(t) counted from the first STEERING
+status.
+"""
+from dataclasses import asdict, dataclass
+from typing import Optional
+
+import numpy as np
+from rclpy.serialization import deserialize_message
+from rosbags.rosbag2 import Reader
+
+from needle_common import topics
+from needle_common.conversions import stamp_to_sec, xyz
+
+from .interface_types import import_message_class
+
+TARGET_TRUTH = '/sim_plant/target_truth'
+TOPICS = (topics.GROUND_TRUTH, topics.TIP_STATE, topics.NEEDLE_COMMAND, topics.CONTROLLER_STATUS,
+          topics.CONTROLLER_TARGET, TARGET_TRUTH, topics.TRACKER_SAMPLE)
+STEERING = 1   # ControllerStatus.STATE_STEERING
+
+
+def read_bag(path, wanted=TOPICS) -> dict:
+    """{topic: [msg, ...]} in recording order, deserialised into the ROS message classes."""
+    out = {t: [] for t in wanted}
+    with Reader(path) as reader:
+        conns = [c for c in reader.connections if c.topic in out]
+        classes = {c.id: import_message_class(c.msgtype) for c in conns}
+        for conn, _, raw in reader.messages(connections=conns):
+            out[conn.topic].append(deserialize_message(bytes(raw), classes[conn.id]))
+    return out
+
+
+def series(msgs, value):
+    """(times [s], values) of stamped messages."""
+    t = np.array([stamp_to_sec(m.header.stamp) for m in msgs])
+    return t, np.array([value(m) for m in msgs])
+
+
+@dataclass
+class TrialMetrics:
+    true_error: float              # m
+    sensed_error: float            # m
+    insertion_time: float          # s
+    insertion_depth: float         # m, true
+    target_displacement: float = 0.0      # m, how far the target moved
+    rms_true_tracking: Optional[float] = None    # m (trajectory)
+    rms_sensed_tracking: Optional[float] = None  # m (trajectory)
+
+    def as_dict(self):
+        return asdict(self)
+
+
+def _insertion_time(bag):
+    cmds = [m for m in bag[topics.NEEDLE_COMMAND] if m.u1 > 0]
+    if not cmds:
+        return 0.0
+    return stamp_to_sec(cmds[-1].header.stamp) - stamp_to_sec(cmds[0].header.stamp)
+
+
+def point_metrics(bag, target) -> TrialMetrics:
+    """Final errors of a point goal with ``target`` [m] (the initial target if it moves)."""
+    truth, est = bag[topics.GROUND_TRUTH], [m for m in bag[topics.TIP_STATE] if m.valid]
+    if not truth or not est:
+        raise ValueError('the bag has no ground truth or no valid tip state')
+    true_target = xyz(bag[TARGET_TRUTH][-1].point) if bag[TARGET_TRUTH] else np.asarray(target)
+    used_target = xyz(bag[topics.CONTROLLER_TARGET][-1].point) if bag[topics.CONTROLLER_TARGET] \
+        else np.asarray(target)
+    moved = np.linalg.norm(true_target - xyz(bag[TARGET_TRUTH][0].point)) if bag[TARGET_TRUTH] else 0.0
+    return TrialMetrics(
+        true_error=float(np.linalg.norm(xyz(truth[-1].pose.position) - true_target)),
+        sensed_error=float(np.linalg.norm(xyz(est[-1].pose.position) - used_target)),
+        insertion_time=_insertion_time(bag), insertion_depth=float(truth[-1].insertion_depth),
+        target_displacement=float(moved))
+
+
+def trajectory_start(bag) -> float:
+    """Time [s] of the first STEERING status: t = 0 of p_d(t)."""
+    for m in bag[topics.CONTROLLER_STATUS]:
+        if m.state == STEERING:
+            return stamp_to_sec(m.header.stamp)
+    raise ValueError('the controller never reported STEERING')
+
+
+def tracking_errors(bag, trajectory, source=topics.GROUND_TRUTH):
+    """(t since start [s], |p - p_d(t)| [m]) over the trajectory's duration."""
+    t0 = trajectory_start(bag)
+    msgs = [m for m in bag[source] if getattr(m, 'valid', True)]
+    t, p = series(msgs, lambda m: xyz(m.pose.position))
+    keep = (t >= t0) & (t <= t0 + trajectory.duration)
+    tt = t[keep] - t0
+    return tt, np.linalg.norm(p[keep] - trajectory.position(tt), axis=1)
+
+
+def trajectory_metrics(bag, trajectory, settle=2.0) -> TrialMetrics:
+    """RMS tracking errors after ``settle`` s, and the final errors."""
+    rms = []
+    for source in (topics.GROUND_TRUTH, topics.TIP_STATE):
+        t, err = tracking_errors(bag, trajectory, source)
+        rms.append(float(np.sqrt(np.mean(err[t >= settle] ** 2))))
+    final = point_metrics(bag, trajectory.position(trajectory.duration))
+    final.rms_true_tracking, final.rms_sensed_tracking = rms
+    return final
