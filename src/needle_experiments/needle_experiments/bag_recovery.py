@@ -15,25 +15,21 @@ finished bag (``metadata.yaml``, index, footer) that every reader opens --
 the equivalent of ``ros2 bag reindex`` for a bag whose MCAP file lacks its
 footer. Pure: no rclpy.
 """
-import mmap
-import os
 import re
 import sqlite3
 import struct
-import zlib
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mcap.exceptions import EndOfFile, InvalidMagic, RecordLengthLimitExceeded
+from mcap.records import Channel, DataEnd, Footer, Message, Schema
+from mcap.stream_reader import MAGIC_SIZE, CRCValidationError, StreamReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from .interface_types import installed_type_hash
-
-MCAP_MAGIC = b'\x89MCAP0\r\n'
-OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_DATA_END = (
-    0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0x0F)
 
 
 class BagError(Exception):
@@ -84,65 +80,18 @@ def storage_file(bag: Path):
     raise BagError(f'{bag}: no .mcap or .db3 storage file')
 
 
-# --- MCAP, read record by record ---------------------------------------------------------
+# --- MCAP, read record by record (mcap's StreamReader) ----------------------------------
 
-class _Cursor:
-    def __init__(self, data: bytes, pos: int = 0):
-        self.data, self.pos = data, pos
-
-    def take(self, n: int) -> bytes:
-        if self.pos + n > len(self.data):
-            raise EOFError
-        out = self.data[self.pos:self.pos + n]
-        self.pos += n
-        return out
-
-    def u16(self):
-        return struct.unpack('<H', self.take(2))[0]
-
-    def u32(self):
-        return struct.unpack('<I', self.take(4))[0]
-
-    def u64(self):
-        return struct.unpack('<Q', self.take(8))[0]
-
-    def string(self):
-        return self.take(self.u32()).decode()
-
-    def string_map(self):
-        end = self.u32() + self.pos
-        out = {}
-        while self.pos < end:
-            key = self.string()
-            out[key] = self.string()
-        return out
-
-
-def _records(data: bytes, pos: int):
-    """Yield (opcode, body, end) of each complete record from POS; stop at a truncated one."""
-    cur = _Cursor(data, pos)
-    while cur.pos < len(data):
-        try:
-            op = cur.take(1)[0]
-            body = cur.take(cur.u64())
-        except EOFError:
-            return
-        yield op, body, cur.pos
-
-
-def _decompress(compression: str, data: bytes, size: int) -> bytes:
-    if compression == '':
-        return data
-    if compression == 'zstd':
-        try:
-            from backports import zstd
-        except ImportError:                   # Python >= 3.14
-            from compression import zstd
-        return zstd.decompress(data)
-    if compression == 'lz4':
-        import lz4.frame
-        return lz4.frame.decompress(data)
-    raise BagError(f'unsupported MCAP chunk compression {compression!r}')
+def _complete_records(fh, limit: int):
+    """Records of the MCAP file FH in order (chunks opened), up to its first incomplete one."""
+    try:
+        yield from StreamReader(fh, validate_crcs=True, record_size_limit=limit).records
+    except InvalidMagic:
+        raise BagError(f'{fh.name}: not an MCAP file') from None
+    except (EndOfFile, struct.error, UnicodeDecodeError, RecordLengthLimitExceeded):
+        return      # the file ends inside a record: in a field, a string, or before its length
+    except CRCValidationError:
+        return      # a corrupt chunk ends what can be trusted
 
 
 def _type_hash(msgtype: str, text: str, encoding: str) -> str:
@@ -165,53 +114,26 @@ def iter_mcap(path: Path, scan: ScanResult):
 
     Fills SCAN's topics as channels appear; sets scan.finished and scan.readable_bytes.
     """
+    scan.file_bytes = Path(path).stat().st_size
+    if scan.file_bytes < MAGIC_SIZE:
+        raise BagError(f'{path}: not an MCAP file')
+    schemas, scan.readable_bytes = {}, MAGIC_SIZE
     with open(path, 'rb') as fh:
-        size = os.fstat(fh.fileno()).st_size
-        if size < len(MCAP_MAGIC) or fh.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
-            raise BagError(f'{path}: not an MCAP file')
-        data = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
-    scan.file_bytes = size
-    schemas = {}
-    scan.readable_bytes = len(MCAP_MAGIC)
-
-    def handle(op, body):
-        cur = _Cursor(body)
-        if op == OP_SCHEMA:
-            sid = cur.u16()
-            name, encoding = cur.string(), cur.string()
-            schemas[sid] = (name, encoding, cur.take(cur.u32()).decode())
-        elif op == OP_CHANNEL:
-            cid, sid = cur.u16(), cur.u16()
-            topic, encoding = cur.string(), cur.string()
-            meta = cur.string_map()
-            if cid not in scan.topics:
-                name, schema_encoding, text = schemas.get(sid, ('', 'ros2msg', ''))
-                scan.topics[cid] = ScannedTopic(
-                    topic, name, encoding, text, schema_encoding,
-                    _type_hash(name, text, schema_encoding), meta.get('offered_qos_profiles', ''))
-                yield ('channel', cid)
-        elif op == OP_MESSAGE:
-            cid, _seq, log_time, _pub = cur.u16(), cur.u32(), cur.u64(), cur.u64()
-            yield ('message', cid, log_time, body[cur.pos:])
-
-    for op, body, end in _records(data, len(MCAP_MAGIC)):
-        if op == OP_CHUNK:
-            cur = _Cursor(body)
-            cur.u64(), cur.u64()
-            size, crc = cur.u64(), cur.u32()
-            compression = cur.string()
-            inner = _decompress(compression, cur.take(cur.u64()), size)
-            if crc and zlib.crc32(inner) != crc:
-                break                        # a corrupt chunk ends what can be trusted
-            for iop, ibody, _ in _records(inner, 0):
-                yield from handle(iop, ibody)
-        elif op in (OP_DATA_END, OP_FOOTER):
-            scan.finished = True
-            scan.readable_bytes = end
-            return
-        else:
-            yield from handle(op, body)
-        scan.readable_bytes = end
+        for record in _complete_records(fh, scan.file_bytes):
+            if isinstance(record, Schema):
+                schemas[record.id] = (record.name, record.encoding, record.data.decode())
+            elif isinstance(record, Channel) and record.id not in scan.topics:
+                name, encoding, text = schemas.get(record.schema_id, ('', 'ros2msg', ''))
+                scan.topics[record.id] = ScannedTopic(
+                    record.topic, name, record.message_encoding, text, encoding,
+                    _type_hash(name, text, encoding), record.metadata.get('offered_qos_profiles', ''))
+                yield ('channel', record.id)
+            elif isinstance(record, Message):
+                yield ('message', record.channel_id, record.log_time, record.data)
+            scan.readable_bytes = fh.tell()       # the end of this record (or of its chunk)
+            if isinstance(record, (DataEnd, Footer)):
+                scan.finished = True
+                return
 
 
 # --- sqlite3 ---------------------------------------------------------------------------
