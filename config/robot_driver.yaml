@@ -4,6 +4,8 @@
 # bitrate 1000000 (set on the link: ip link set can0 type can bitrate 1000000).
 robot_driver:
   ros__parameters:
+    # autostart: true                # (node parameter, default true) configure + activate at start-up,
+    #                                # retrying every 1 s; false: wait for ~/change_state (lifecycle)
     command_timeout: 0.1             # no command this long -> zero velocity on both axes [s]
     bus:
       interface: remote              # rig: socketcan

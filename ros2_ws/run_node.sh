@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Start one node of a package, ros2-run style, with the loopback DDS settings.
-# Usage: ros2_ws/run_node.sh PKG EXE [PARAMS_FILE] [-- extra node arguments]
+# Usage: ros2_ws/run_node.sh PKG EXE [PARAMS_FILE] [-- extra arguments of the executable]
 #   PARAMS_FILE defaults to config/PKG.yaml when it exists.
 # Uses `ros2 run` on a real Jazzy install, else the colcon-installed executable
 # ros2_ws/install/PKG/lib/PKG/EXE. The node replaces this shell (exec), so
@@ -14,15 +14,15 @@ if [ $# -gt 0 ] && [ "$1" != "--" ]; then params=$1; shift; fi
 [ "${1:-}" = "--" ] && shift
 # shellcheck disable=SC1091
 source "$here/env.sh"
-ros_args=(--ros-args)
+ros_args=()
 if [ -f "$params" ]; then
-    ros_args+=(--params-file "$params")
+    ros_args=(--ros-args --params-file "$params")
 elif [ "$params" != "$(dirname "$here")/config/$pkg.yaml" ]; then
     echo "run_node.sh: no parameters file $params" >&2; exit 2
 fi
 if command -v ros2 >/dev/null 2>&1; then
-    exec ros2 run "$pkg" "$exe" "${ros_args[@]}" "$@"
+    exec ros2 run "$pkg" "$exe" "$@" "${ros_args[@]}"
 fi
 bin="$here/install/$pkg/lib/$pkg/$exe"
 [ -x "$bin" ] || { echo "run_node.sh: no executable $bin (run ros2_ws/setup.sh)" >&2; exit 2; }
-exec "$bin" "${ros_args[@]}" "$@"
+exec "$bin" "$@" "${ros_args[@]}"

@@ -131,4 +131,4 @@ class EstimatorNode(Node):
         return response
 
 
-main = main_for(EstimatorNode)
+main = main_for(EstimatorNode, single_threaded=True)

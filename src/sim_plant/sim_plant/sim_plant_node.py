@@ -153,4 +153,4 @@ class SimPlantNode(Node):
         self.server.server_close()
 
 
-main = main_for(SimPlantNode)
+main = main_for(SimPlantNode, single_threaded=True)

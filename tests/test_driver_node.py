@@ -1,0 +1,642 @@
+"""The driver node as its own process, on a real python-can bus, against simulated CiA 402 drives.
+
+A python-can-remote server (a subprocess, virtual channel, 127.0.0.1, a free
+port) carries the CAN frames; the two simulated drives (SimDrive + DriveRunner)
+live in the test process on their own remote connections, the driver node in
+a process of its own with a parameters file naming the port. The test process
+publishes the commands (or a child process does, where it is killed) and
+watches the joint states, diagnostics and the drives themselves.
+
+Timing figures are printed. Where they can, they are taken on clocks a stall
+of this process does not shift: the frames' bus timestamps (set by the CAN
+server) and the simulated drives' own time. Otherwise a trial the host
+disturbed (the test's loop, the drives' runner, the command's RPDO or the
+joint-state stream more than STALL late; the driver's SYNC) is repeated, as in
+src/robot_driver/test. A fault a host stall caused (a heartbeat judged lost)
+before a trial is recovered with ~/recover.
+"""
+import math
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import uuid
+
+import can
+import pytest
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+from needle_steering_msgs.msg import NeedleCommand
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from needle_common import topics
+from needle_common.conversions import sec_to_stamp, stamp_to_sec
+from needle_common.qos import STREAM
+from needle_experiments.node_processes import REPO, NodeProcess, ros_env, wait_for
+from robot_driver import bus_config
+from robot_driver.can_bus import open_bus
+from robot_driver.cia402 import State
+from sim_plant.drive_runner import DriveRunner
+from sim_plant.sim_drive import EMCY_HEARTBEAT, SimDrive
+
+U1, U2 = 0.005, 2 * math.pi          # 5 mm/s, one turn per second
+LAG = 0.002                          # simulated shaft velocity lag [s]
+STALL = 0.015                        # a host stall longer than this spoils a timing trial [s]
+JS_STALL = 0.03                      # joint states 100 Hz: a gap longer than this means the driver stalled [s]
+ATTEMPTS = 4
+DDS_SLACK = 0.015                    # DDS and executor delivery, command in + joint state out [s]
+#: Where a test is not about heartbeats: drives judged lost after 10 periods (not 3), and the
+#: drives stop on 0.5 s (not 0.2 s) of master silence, so that a loaded 2-core host does not fault them.
+TOLERANT = {'bus': {'heartbeat_multiplier': 10.0},
+            'insertion': {'consumer_heartbeat_timeout': 0.5}, 'rotation': {'consumer_heartbeat_timeout': 0.5}}
+DRIVER = 'robot_driver'
+
+COMMANDER = r'''
+import sys, time, rclpy
+from needle_common import topics
+from needle_common.conversions import sec_to_stamp
+from needle_common.qos import STREAM
+from needle_steering_msgs.msg import NeedleCommand
+u1, u2 = float(sys.argv[1]), float(sys.argv[2])
+rclpy.init()
+node = rclpy.create_node('command_source')
+pub = node.create_publisher(NeedleCommand, topics.NEEDLE_COMMAND, STREAM)
+while pub.get_subscription_count() == 0:
+    time.sleep(0.01)
+print('ready', flush=True)
+due = time.monotonic()
+while True:
+    msg = NeedleCommand(u1=u1, u2=u2)
+    msg.header.stamp = sec_to_stamp(time.time())
+    pub.publish(msg)
+    print(repr(time.time()), flush=True)           # after the publish: the last line is a sent command
+    due += 0.01
+    time.sleep(max(0.0, due - time.monotonic()))
+'''
+
+
+def _merge(base: dict, extra: dict) -> dict:
+    out = dict(base)
+    for key, value in extra.items():
+        out[key] = _merge(out.get(key, {}), value) if isinstance(value, dict) else value
+    return out
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+def near(values, goals, rel=0.01):
+    return all(abs(v - g) <= rel * abs(g) for v, g in zip(values, goals))
+
+
+def stopped(values, scale=(U1, U2), rel=0.01):
+    return all(abs(v) <= rel * s for v, s in zip(values, scale))
+
+
+@pytest.fixture
+def can_url():
+    """ws:// URL of a python-can-remote server (virtual channel, 127.0.0.1, free port), killed afterwards."""
+    port = _free_port()
+    server = subprocess.Popen(
+        [sys.executable, '-m', 'can_remote', '-i', 'virtual', '-c', 'driver-node-' + uuid.uuid4().hex,
+         '-H', '127.0.0.1', '-p', str(port)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    url = f'ws://127.0.0.1:{port}/'
+    try:
+        end = time.monotonic() + 10
+        while True:
+            assert server.poll() is None, 'python-can-remote server exited'
+            try:
+                can.Bus(interface='remote', channel=url).shutdown()
+                break
+            except OSError:
+                assert time.monotonic() < end, 'python-can-remote server did not come up'
+                time.sleep(0.05)
+        yield url
+    finally:
+        server.kill()
+        server.wait()
+
+
+class Rig:
+    """Simulated drives on the server, the driver node process, and the test's ROS side."""
+
+    def __init__(self, test_node, domain_id, tmp_path, url, **overrides):
+        raw = yaml.safe_load((REPO / 'config' / 'robot_driver.yaml').read_text())[DRIVER]['ros__parameters']
+        self.params = _merge(raw, _merge({'bus': {'channel': url}}, overrides))
+        self.cfg = bus_config.load({k: v for k, v in self.params.items() if k != 'autostart'})
+        self.domain_id, self.tmp_path = domain_id, tmp_path
+        b = self.cfg.bus
+        self.drives = [SimDrive(open_bus('remote', url, b.bitrate), d.node_id, d.scaling, LAG) for d in self.cfg.drives]
+        self.runner = DriveRunner(self.drives).start()
+        self.node = test_node.node
+        self.joint_states = []           # (receipt time, JointState)
+        self.diagnostics = []            # (receipt time, DiagnosticArray)
+        self.node.create_subscription(JointState, topics.JOINT_STATES,
+                                      lambda m: self.joint_states.append((time.monotonic(), m)), STREAM)
+        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS,
+                                      lambda m: self.diagnostics.append((time.monotonic(), m)), STREAM)
+        self.cmd_pub = self.node.create_publisher(NeedleCommand, topics.NEEDLE_COMMAND, STREAM)
+        self._clients = {}
+        self._command = None             # (u1, u2) the commanding thread sends, None: silent
+        self.sent = []                   # (monotonic, wall clock) times of the thread's commands
+        self._closing = False
+        self._commander = threading.Thread(target=self._command_loop, daemon=True)
+        self._commander.start()
+        self.proc = None
+        self.log = tmp_path / 'driver.log'
+
+    # --- the driver process ---------------------------------------------------
+    def start(self, wait_active=True):
+        path = self.tmp_path / 'robot_driver.yaml'
+        path.write_text(yaml.safe_dump({DRIVER: {'ros__parameters': self.params}}))
+        self.proc = NodeProcess(DRIVER, 'driver_node', self.domain_id, params=path, log_path=self.log)
+        wait_for(lambda: self.cmd_pub.get_subscription_count() > 0 or not self.proc.alive(), 20,
+                 what='driver command subscription')
+        assert self.proc.alive(), self.log_text()
+        if wait_active:
+            end = time.monotonic() + 15
+            while not all(d.state is State.OPERATION_ENABLED for d in self.drives):
+                if any(d.state is State.FAULT for d in self.drives):     # a host stall at start-up
+                    print(f'drive fault at start-up (host stall?): {self.drive_view()}; ~/recover: '
+                          f'{self.recover().message}')
+                assert time.monotonic() < end, f'drives not enabled: {self.drive_view()}\n{self.log_text()}'
+                time.sleep(0.01)
+            self.wait(lambda: len(self.joint_states) > 10, 5, 'joint states')
+        return self
+
+    def log_text(self):
+        return self.log.read_text(errors='replace') if self.log.exists() else ''
+
+    def close(self):
+        self._closing = True
+        self._commander.join(1.0)
+        code = self.proc.stop() if self.proc is not None else None
+        self.runner.stop()
+        for d in self.drives:
+            d.close()
+        return code
+
+    # --- commands, services, waiting --------------------------------------------
+    def command(self, u1, u2):
+        """Publish (u1, u2) at 100 Hz from now on (None: stop publishing)."""
+        self._command = None if u1 is None else (u1, u2)
+
+    def _command_loop(self):
+        due = time.monotonic()
+        while not self._closing:
+            cmd = self._command
+            if cmd is not None:
+                msg = NeedleCommand(u1=float(cmd[0]), u2=float(cmd[1]))
+                msg.header.stamp = sec_to_stamp(time.time())
+                self.cmd_pub.publish(msg)
+                self.sent.append((time.monotonic(), stamp_to_sec(msg.header.stamp)))
+            due += 0.01
+            time.sleep(max(0.0, due - time.monotonic()))
+
+    def call(self, srv_type, name, request=None, timeout=10.0):
+        client = self._clients.get(name)
+        if client is None:
+            client = self._clients[name] = self.node.create_client(srv_type, name)
+        assert client.wait_for_service(timeout_sec=20), f'no service {name}'
+        future = client.call_async(request if request is not None else srv_type.Request())
+        wait_for(future.done, timeout, what=f'{name} response')
+        return future.result()
+
+    def trigger(self, service):
+        return self.call(Trigger, f'/{DRIVER}/{service}')
+
+    def recover(self, attempts=3):
+        """``~/recover``; repeated when the SDO set-up timed out (a stall of this process, the drives' host)."""
+        for _ in range(attempts):
+            res = self.trigger('recover')
+            if res.success or 'SDO' not in res.message:
+                return res
+            print(f'~/recover: {res.message} (host stall?): repeated')
+        return res
+
+    def lifecycle_state(self):
+        return self.call(GetState, f'/{DRIVER}/get_state').current_state.label
+
+    def change_state(self, transition_id):
+        return self.call(ChangeState, f'/{DRIVER}/change_state',
+                         ChangeState.Request(transition=Transition(id=transition_id))).success
+
+    def wait(self, predicate, timeout, what):
+        try:
+            wait_for(predicate, timeout, period=0.002, what=what)
+        except TimeoutError:
+            pytest.fail(f'timed out waiting for {what}; drives {self.drive_view()}\n{self.log_text()[-3000:]}')
+
+    def drive_view(self):
+        return [(d.state.name, round(d.velocity, 6)) for d in self.drives]
+
+    def velocities(self):
+        return [d.velocity for d in self.drives]
+
+    def reported(self):
+        """Velocities of the latest joint state."""
+        return tuple(self.joint_states[-1][1].velocity) if self.joint_states else (math.nan, math.nan)
+
+    def move(self, u1=U1, u2=U2, timeout=5.0):
+        """Command (u1, u2) until the drives run at it; a fault the host caused on the way is recovered."""
+        self.command(u1, u2)
+        self.wait_moving(u1, u2, timeout)
+
+    def wait_moving(self, u1=U1, u2=U2, timeout=5.0):
+        """Wait until the drives run at (u1, u2), recovering a fault a host stall caused (lost heartbeat)."""
+        end = time.monotonic() + timeout
+        while not near(self.velocities(), (u1, u2)):
+            if any(d.state in (State.FAULT, State.QUICK_STOP_ACTIVE) for d in self.drives):
+                print(f'drives faulted or halted before the trial (host stall?): {self.drive_view()}; recovering')
+                res = self.recover()
+                assert res.success, res.message
+            assert time.monotonic() < end, f'not moving at ({u1}, {u2}): {self.drive_view()}'
+            time.sleep(0.005)
+
+    def halt_here(self):
+        """Stop commanding and wait for standstill (the watchdog)."""
+        self.command(None, None)
+        self.wait(lambda: stopped(self.velocities()), 2.0, 'standstill')
+
+    def status(self, name, since=-math.inf):
+        """The newest diagnostics status called ``robot_driver: name`` received after ``since``."""
+        for t, arr in reversed(list(self.diagnostics)):
+            if t < since:
+                break
+            for s in arr.status:
+                if s.name == f'robot_driver: {name}':
+                    return s
+        return None
+
+    def wait_status(self, name, predicate, timeout=3.0, since=-math.inf):
+        def ok():
+            s = self.status(name, since)
+            return s is not None and predicate(s)
+        self.wait(ok, timeout, f'diagnostics {name!r}')
+        return self.status(name, since)
+
+    def js_gap(self, t0, t1):
+        """Longest gap between joint states received in [t0, t1] (inf if fewer than two)."""
+        times = [t for t, _ in list(self.joint_states) if t0 <= t <= t1]
+        return max((b - a for a, b in zip(times, times[1:])), default=math.inf)
+
+    def send_gap(self, t0, t1):
+        times = [t for t, _ in list(self.sent) if t0 <= t <= t1]
+        return max((b - a for a, b in zip(times, times[1:])), default=0.0)
+
+
+def values(status):
+    return {kv.key: kv.value for kv in status.values}
+
+
+@pytest.fixture
+def rig(test_node, domain_id, tmp_path, can_url):
+    """``rig(**param_overrides)``: drives on the bus and the driver node, not started yet."""
+    made = []
+
+    def make(**overrides):
+        made.append(Rig(test_node, domain_id, tmp_path, can_url, **overrides))
+        return made[-1]
+    yield make
+    for r in made:
+        code = r.close()
+        print(r.log_text()[-2500:])
+        assert code in (0, None, -signal.SIGKILL), f'driver exited with {code}'
+
+
+def timed(rig, trial):
+    """Run ``trial()`` -> (figures, worst gap of its own loop, (t0, t1)) until undisturbed; its figures.
+
+    A gap in the joint states received in [t0, t1] (the driver or DDS stalled) also spoils the trial.
+    """
+    for _ in range(ATTEMPTS):
+        rig.runner.step_lateness()
+        figures, gap, (t0, t1) = trial()
+        late = max(gap, rig.runner.step_lateness(), rig.send_gap(t0, t1) - 0.01)
+        js_gap = rig.js_gap(t0, t1)
+        if late <= STALL and js_gap <= JS_STALL:
+            return figures
+        print(f'trial disturbed (host stall: {late * 1000:.0f} ms here, joint states '
+              f'{js_gap * 1000:.0f} ms apart), repeated')
+    pytest.fail('host too loaded: every trial stalled')
+
+
+def poll(condition, start, timeout=2.0):
+    """Poll ``condition()`` every ms; (monotonic time when true, worst gap between polls)."""
+    gap, last = 0.0, time.monotonic()
+    while not condition():
+        now = time.monotonic()
+        gap, last = max(gap, now - last), now
+        assert now - start < timeout, 'timed out'
+        time.sleep(0.001)
+    return time.monotonic(), gap
+
+
+# --- tests ---------------------------------------------------------------------
+def test_starts_active_publishes_joint_states_and_reaches_the_commanded_speed(rig):
+    r = rig(**TOLERANT).start()
+    assert r.lifecycle_state() == 'active'
+    assert all(d.state is State.OPERATION_ENABLED for d in r.drives)
+    # per SYNC one rotation position TPDO (0x183) and one joint state stamped with the newest position
+    # feedback: both counted by bus time, which a stall of this process does not shift
+    tpdos, rpdos = [], []
+    r.drives[0].network.subscribe(0x183, lambda can_id, data, stamp: tpdos.append(stamp))
+    r.drives[0].network.subscribe(0x202, lambda can_id, data, stamp: rpdos.append(
+        (stamp, int.from_bytes(bytes(data[2:6]), 'little', signed=True))))
+
+    def window():
+        t0 = time.time() + 0.05
+        t1 = t0 + 1.0
+        r.wait(lambda: r.joint_states and stamp_to_sec(r.joint_states[-1][1].header.stamp) > t1 + 0.05, 5.0,
+               'a second of joint states')
+        received = [(t, m) for t, m in list(r.joint_states) if t0 <= stamp_to_sec(m.header.stamp) < t1]
+        n_tpdo = len([s for s in tpdos if t0 <= s < t1])
+        assert abs(len(received) - n_tpdo) <= 2, (len(received), n_tpdo)      # one joint state per SYNC
+        return received
+    for _ in range(ATTEMPTS):           # the SYNC rate is the master's: a host that starves it spoils a window
+        received = window()
+        if len(received) >= 90:
+            break
+        print(f'SYNC at {len(received)} Hz: the host starved the master, repeated')
+    rate = len(received)
+    t_rx, js = r.joint_states[-1]
+    age = time.time() - stamp_to_sec(js.header.stamp) - (time.monotonic() - t_rx)
+    print(f'\njoint states at {rate:.1f} Hz by bus time, one per SYNC (nominal {1 / r.cfg.bus.sync_period:.0f} Hz); '
+          f'the latest stamped {age * 1000:.1f} ms before receipt')
+    assert 90 <= rate <= 105
+    stamps = [stamp_to_sec(m.header.stamp) for _, m in received]
+    assert all(b > a for a, b in zip(stamps, stamps[1:]))           # one per SYNC, in order
+
+    bounds = [u / d.max_acceleration + 5 * LAG + 2 * r.cfg.bus.sync_period + DDS_SLACK
+              for u, d in zip((U1, U2), r.cfg.drives)]
+
+    def trial():
+        r.halt_here()
+        r.runner.step_lateness()                    # judged from here on
+        n, n_sent = len(r.joint_states), len(r.sent)
+        begin = time.monotonic()
+        r.command(U1, U2)
+        reached = [None, None]
+
+        def there():
+            for t, m in r.joint_states[n:]:
+                for i, goal in enumerate((U1, U2)):
+                    if reached[i] is None and near([m.velocity[i]], [goal]):
+                        reached[i] = t
+            return None not in reached
+        end, gap = poll(there, begin)
+        start, wall_start = r.sent[n_sent]          # the first command of (U1, U2)
+        first_rpdo = next((f for f, c in list(rpdos) if f >= wall_start - 0.0005 and c), math.inf)
+        if first_rpdo - wall_start > STALL:         # the command path stalled (figure measured below)
+            gap = math.inf
+        return [t - start for t in reached], gap, (begin, end)
+
+    reached = timed(r, trial)
+    print(f'5 mm/s reached and reported after {reached[0] * 1000:.1f} ms (bound {bounds[0] * 1000:.1f}), '
+          f'2 pi rad/s after {reached[1] * 1000:.1f} ms (bound {bounds[1] * 1000:.1f})')
+    assert reached[0] <= bounds[0] and reached[1] <= bounds[1]
+    time.sleep(0.1)
+    assert near(r.reported(), (U1, U2)) and near(r.velocities(), (U1, U2))
+    # latency: command published -> its RPDO on the bus (the frame's bus time, as the drive got it)
+    r.command(None, None)
+    sent = []
+    for i in range(150):
+        u1 = U1 + (i % 2) * 1e-4                    # every command changes the target: a new RPDO
+        msg = NeedleCommand(u1=u1, u2=U2)
+        t = time.time()
+        msg.header.stamp = sec_to_stamp(t)
+        r.cmd_pub.publish(msg)
+        sent.append((t, r.cfg.insertion.scaling.to_counts(u1)))
+        time.sleep(0.01)
+    time.sleep(0.1)
+    latency = []
+    for t, counts in sent:
+        frame = next((f for f, c in rpdos if f >= t - 0.0005 and c == counts), None)
+        if frame is not None:
+            latency.append(max(0.0, frame - t))
+    latency.sort()
+    p50, p99 = latency[len(latency) // 2], latency[int(0.99 * (len(latency) - 1))]
+    print(f'command -> RPDO on the bus over {len(latency)} commands: p50 {p50 * 1000:.2f} ms, '
+          f'p99 {p99 * 1000:.2f} ms, max {latency[-1] * 1000:.2f} ms')
+    assert len(latency) >= 0.95 * len(sent) and p50 < 0.005
+    ok = r.wait_status('command path', lambda s: s.level == DiagnosticStatus.OK, since=time.monotonic())
+    assert values(ok)['lifecycle'] == 'active' and values(ok)['motion_enabled'] == 'True'
+    ins = r.status('insertion drive')
+    assert ins.level == DiagnosticStatus.OK and values(ins)['state'] == 'OPERATION_ENABLED'
+    assert values(ins)['nmt'] == 'OPERATIONAL' and values(ins)['heartbeat_ok'] == 'True'
+
+
+def test_killed_commander_both_axes_stop_within_150_ms_of_its_last_command(rig):
+    """Measured per drive as (bus time of the zero-target RPDO - wall time of the last command) + drive time
+    from that RPDO to below 1 % of speed: neither part is shifted by a stall of this process. A trial in
+    which the driver's SYNC stalled is repeated."""
+    r = rig(**TOLERANT).start()
+    timeout = r.cfg.command_timeout
+    zeros, syncs = {0: [], 1: []}, []       # per drive: (bus time, drive time) of RPDOs with target 0
+    for i, d in enumerate(r.drives):
+        d.network.subscribe(0x200 + r.cfg.drives[i].node_id, lambda can_id, data, stamp, i=i, d=d: zeros[i].append(
+            (stamp, d.time)) if not int.from_bytes(bytes(data[2:6]), 'little', signed=True) else None)
+    r.drives[0].network.subscribe(0x80, lambda can_id, data, stamp: syncs.append(stamp))
+
+    def trial():
+        child = subprocess.Popen([sys.executable, '-c', COMMANDER, str(U1), str(U2)], env=ros_env(r.domain_id),
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        last = []
+        reader = threading.Thread(target=lambda: last.extend(float(x) for x in child.stdout if x[0].isdigit()),
+                                  daemon=True)
+        try:
+            assert child.stdout.readline().strip() == 'ready', child.stderr.read()
+            reader.start()
+            r.wait_moving(timeout=10)
+            time.sleep(0.3)
+            child.send_signal(signal.SIGKILL)
+            killed = time.time()
+            child.wait()
+            reader.join(2.0)
+            t_last = last[-1]                   # wall clock of the last command sent
+            stop_sim = [None, None]
+
+            def both():
+                for i, (d, u) in enumerate(zip(r.drives, (U1, U2))):
+                    if stop_sim[i] is None and abs(d.velocity) <= 0.01 * u:
+                        stop_sim[i] = d.time
+                return None not in stop_sim
+            poll(both, time.monotonic())
+            if any(d.state is not State.OPERATION_ENABLED for d in r.drives):
+                return None                     # stopped by a fault a host stall caused, not the watchdog
+            stops = []
+            for i in (0, 1):
+                bus_zero, sim_zero = next(z for z in zeros[i] if z[0] > t_last)
+                stops.append((bus_zero - t_last + stop_sim[i] - sim_zero, bus_zero - t_last))
+            window = sorted(t for t in syncs if t_last - 0.05 <= t <= max(z[0] for z in (zeros[0][-1], zeros[1][-1])))
+            sync_gap = max((b - a for a, b in zip(window, window[1:])), default=math.inf)
+            if sync_gap > r.cfg.bus.sync_period + STALL:
+                print(f'trial disturbed: the driver stalled ({sync_gap * 1000:.0f} ms between SYNCs), repeated')
+                return None
+            return max(stops), killed - t_last
+        finally:
+            child.kill()
+            child.wait()
+
+    for _ in range(2 * ATTEMPTS):          # a trial takes 2 s or so
+        if (figures := trial()) is not None:
+            break
+    else:
+        pytest.fail('host too loaded: every trial stalled')
+    (stop, zero_target), kill_lag = figures
+    print(f'\ncommanding process killed: both drives below 1 % of speed {stop * 1000:.1f} ms after its last '
+          f'command (zero target on the bus after {zero_target * 1000:.1f} ms; watchdog {timeout * 1000:.0f} ms; '
+          f'killed {kill_lag * 1000:.1f} ms after that command)')
+    assert timeout <= stop <= 0.150
+    assert r.drives[0].state is State.OPERATION_ENABLED       # the watchdog zeroes, it does not disable
+    warn = r.wait_status('command path', lambda s: s.level == DiagnosticStatus.WARN and 'watchdog' in s.message)
+    assert int(values(warn)['watchdog_stops_total']) >= 1
+
+
+def test_killed_driver_drives_stop_on_the_lost_heartbeat(rig):
+    r = rig(bus={'heartbeat_multiplier': 10.0}).start()      # the drives' 0.2 s consumer timeout
+    heartbeats = []                                          # drive time of each master heartbeat received
+    r.drives[0].network.subscribe(0x700 + r.cfg.bus.master_node_id, lambda *_: heartbeats.append(r.drives[0].time))
+    r.move()
+    time.sleep(0.2)
+    assert near(r.velocities(), (U1, U2)), r.drive_view()
+    r.proc.kill()
+    killed, killed_sim = time.monotonic(), r.drives[0].time
+    at_stop = []
+    t_stop, _ = poll(lambda: stopped(r.velocities()) and not at_stop.append(r.drives[0].time), killed)
+    stop, stop_sim = t_stop - killed, at_stop[0] - killed_sim
+    after_heartbeat = at_stop[0] - heartbeats[-1]
+    timeout = r.cfg.insertion.consumer_heartbeat_timeout
+    print(f'\ndriver killed: both drives below 1 % of speed after {stop_sim * 1000:.1f} ms of drive time '
+          f'({stop * 1000:.1f} ms wall clock), {after_heartbeat * 1000:.1f} ms after the last master heartbeat '
+          f'(consumer heartbeat timeout {timeout * 1000:.0f} ms, master heartbeat every '
+          f'{r.cfg.bus.master_heartbeat_period * 1000:.0f} ms)')
+    # the drives' clock: a stall of this process slows it down rather than the physics
+    assert timeout <= after_heartbeat <= timeout + 0.05
+    assert stop_sim <= timeout + 0.05
+    r.wait(lambda: all(d.state is State.FAULT for d in r.drives), 1.0, 'drives in FAULT')
+    assert [d.node.sdo[0x603F].raw for d in r.drives] == [EMCY_HEARTBEAT] * 2
+
+
+def test_emcy_fault_stops_both_axes_is_reported_and_recovered(rig):
+    r = rig(**TOLERANT).start()
+    r.move()
+    insertion, rotation = r.drives
+    t_fault = time.monotonic()
+    insertion.inject_fault(0x2310)
+    r.wait(lambda: rotation.state is State.QUICK_STOP_ACTIVE, 1.0, 'rotation halted')
+    r.wait(lambda: stopped(r.velocities()), 1.0, 'both axes stopped')
+    print(f'\nEMCY: both axes below 1 % of speed {(time.monotonic() - t_fault) * 1000:.1f} ms after the fault')
+    time.sleep(0.2)
+    assert stopped(r.velocities()) and insertion.state is State.FAULT      # commands go on: nothing moves
+    err = r.wait_status('insertion drive', lambda s: s.level == DiagnosticStatus.ERROR, since=t_fault)
+    assert 'EMCY' in err.message and values(err)['emcy'] == '0x2310' and values(err)['state'] == 'FAULT'
+    assert r.status('rotation drive', since=t_fault).level == DiagnosticStatus.WARN      # halted, no fault
+    assert r.status('command path', since=t_fault).level == DiagnosticStatus.WARN
+    refused = r.trigger('enable')
+    assert not refused.success and 'recover' in refused.message, refused.message
+    res = r.recover()
+    assert res.success, res.message
+    print(f'~/recover: {res.message}')
+    assert all(d.state is State.OPERATION_ENABLED for d in r.drives)
+    r.move()                                                        # motion possible again
+    ok = r.wait_status('insertion drive', lambda s: s.level == DiagnosticStatus.OK, since=time.monotonic())
+    assert values(ok)['emcy'] == '' and values(ok)['fault'] == ''
+
+
+def test_speed_limit_clamped_non_finite_refused_halt_and_enable(rig):
+    r = rig(**TOLERANT).start()
+    limits = (r.cfg.insertion.max_velocity, -r.cfg.rotation.max_velocity)
+    t0 = time.monotonic()
+    r.command(0.05, -30.0)                                          # 2.5x and 2.4x the limits
+    r.wait(lambda: near(r.reported(), limits) and near(r.velocities(), limits), 3.0, 'speed at the limits')
+    time.sleep(0.2)
+    assert near(r.reported(), limits)
+    warn = r.wait_status('command path', lambda s: s.level == DiagnosticStatus.WARN and 'clamped' in s.message,
+                         since=t0)
+    assert int(values(warn)['clamped_total']) > 0
+    print(f'\nclamped to {limits}; diagnostics: {warn.message}')
+    assert 'exceeds the speed limits' in r.log_text()
+
+    r.move()
+    t_nan = time.monotonic()
+    r.command(math.nan, U2)                                         # refused: zero
+    r.wait(lambda: stopped(r.velocities()), 1.0, 'stop on a non-finite command')
+    print(f'non-finite command: both axes below 1 % after {(time.monotonic() - t_nan) * 1000:.1f} ms')
+    warn = r.wait_status('command path', lambda s: 'refused non finite' in s.message, since=t_nan)
+    assert int(values(warn)['refused_non_finite_total']) > 0
+
+    r.move()
+    res = r.trigger('halt')
+    assert res.success, res.message
+    r.wait(lambda: stopped(r.velocities()), 1.0, 'halt')
+    assert all(d.state is State.QUICK_STOP_ACTIVE for d in r.drives)
+    time.sleep(0.2)
+    assert stopped(r.velocities())                                  # commands go on: halted stays halted
+    res = r.trigger('enable')
+    assert res.success, res.message
+    r.move()
+
+
+def test_lifecycle_services_no_motion_outside_active(rig):
+    r = rig(autostart=False, **TOLERANT).start(wait_active=False)
+    assert r.lifecycle_state() == 'unconfigured'
+    r.command(U1, U2)
+    assert r.change_state(Transition.TRANSITION_CONFIGURE)
+    assert r.lifecycle_state() == 'inactive'
+    time.sleep(0.5)
+    assert stopped(r.velocities()) and all(d.state is State.SWITCH_ON_DISABLED for d in r.drives)
+    assert r.change_state(Transition.TRANSITION_ACTIVATE)
+    assert r.lifecycle_state() == 'active'
+    r.move()
+    assert r.change_state(Transition.TRANSITION_DEACTIVATE)
+    r.wait(lambda: stopped(r.velocities()), 1.0, 'stop on deactivate')
+    time.sleep(0.3)
+    assert stopped(r.velocities()), r.drive_view()                  # commands go on: ignored
+    assert r.wait_status('command path', lambda s: 'inactive' in s.message).level == DiagnosticStatus.WARN
+    assert not r.trigger('enable').success
+    assert r.change_state(Transition.TRANSITION_CLEANUP)
+    assert r.lifecycle_state() == 'unconfigured'
+    assert all(d.state is State.SWITCH_ON_DISABLED for d in r.drives)
+    assert r.change_state(Transition.TRANSITION_CONFIGURE) and r.change_state(Transition.TRANSITION_ACTIVATE)
+    r.move()
+
+
+def test_sigint_mid_motion_stops_and_disables_the_drives(rig):
+    r = rig(**TOLERANT).start()
+    r.move()
+    t_int = time.monotonic()
+    code = r.proc.stop(signal.SIGINT)
+    t_exit = time.monotonic() - t_int
+    assert code == 0, r.log_text()
+    assert stopped(r.velocities()), r.drive_view()
+    assert all(d.state is State.SWITCH_ON_DISABLED for d in r.drives), r.drive_view()
+    time.sleep(0.7)                         # past the drives' consumer heartbeat timeout: released, no fault
+    assert all(d.state is State.SWITCH_ON_DISABLED for d in r.drives), r.drive_view()
+    print(f'\nSIGINT: drives stopped and disabled, process exited 0 after {t_exit * 1000:.0f} ms')
+    assert 'master closed' in r.log_text()
+
+
+@pytest.mark.parametrize('overrides, name', [
+    ({'insertion': {'pitch': 0.0}}, 'insertion.pitch'),
+    ({'rotation': {'node_id': 2}}, 'rotation.node_id'),
+    ({'bus': {'interface': 'no_such_can'}}, 'bus.interface'),
+], ids=['zero pitch', 'duplicate node id', 'unknown interface'])
+def test_invalid_configuration_is_refused_by_name(overrides, name, domain_id, tmp_path):
+    raw = yaml.safe_load((REPO / 'config' / 'robot_driver.yaml').read_text())[DRIVER]['ros__parameters']
+    path = tmp_path / 'bad.yaml'
+    path.write_text(yaml.safe_dump({DRIVER: {'ros__parameters': _merge(raw, overrides)}}))
+    node = NodeProcess(DRIVER, 'driver_node', domain_id, params=path)
+    code = node.proc.wait(30)
+    out = node.output()
+    print(f'\n{out.strip()}')
+    assert code == 2, out
+    assert f"parameter '{name}'" in out, out
