@@ -28,9 +28,15 @@ class Controller:
         self._held = None                   # (t, u1, u2) of the previous update
 
     def set_measured(self, depth, theta):
-        """Replace the integrated depth [m] and rotation theta [rad] by measurements."""
+        """Replace the integrated depth [m] and rotation theta [rad] by measurements.
+
+        The measurements hold at the time of the next :meth:`update`, which uses
+        them as they are: it does not add the held inputs over the interval
+        since the previous update on top (that would count the motion twice).
+        """
         self.depth = np.asarray(depth, dtype=float)
         self.state = replace(self.state, theta=np.asarray(theta, dtype=float))
+        self._held = None
 
     def update(self, t, e, desired_speed=0.0):
         """Inputs ``(u1, u2)`` to hold from time ``t`` [s] for error ``e`` (eq. 2) [m]."""

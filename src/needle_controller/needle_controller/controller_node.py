@@ -1,18 +1,504 @@
-"""ROS node of the sliding-mode controller (skeleton: declares and validates its parameters)."""
+"""ROS node of the sliding-mode controller: tip state in, needle command out, Steer action.
+
+Data flow (docs/architecture.md):
+
+- ``/estimator/tip_state`` (TipState, STREAM QoS): on every state of an active
+  goal the node forms the error (2), runs :class:`Controller.update` with the
+  measured depth and theta, and publishes ``/needle/command`` at once (the
+  latency path: no timer in between).
+- A timer at ``rate`` publishes ``/controller/status``; it commands zero when
+  there is no active goal or the tip state is stale (by its header stamp
+  against the node clock), and re-sends the held command when fresh states come
+  slower than ``rate``, so commands flow at least at ``rate``. Feedback of the
+  active goal goes out at about 10 Hz, ``/diagnostics`` at 1 Hz.
+- ``/controller/steer`` (action Steer): one goal at a time; a new goal
+  preempts the active one (which ends ABORTED with REASON_CANCELED, "preempted").
+  Goals are always accepted and then refused (aborted, REASON_REFUSED, with the
+  reason) when the target is unreachable (6), not finite, behind the tip or
+  past the depth limit, or when there is no valid fresh tip state: the client
+  gets the reason and nothing moves.
+- ``/controller/target`` (PointStamped): new target of a MODE_MOVING_POINT goal.
+
+A goal whose tip state is stale, not finite or invalid holds (zero command,
+STATE_HOLDING) and resumes with the next fresh state; it aborts after
+``hold_timeout`` of continuous holding. Goal outcomes: PASSED_TARGET,
+WITHIN_TOLERANCE, TRAJECTORY_END succeed; DEPTH_LIMIT, REFUSED, ABORTED and
+preemption abort; a client's cancel ends CANCELED.
+
+Executor: a SingleThreadedExecutor (``main_for(..., single_threaded=True)``).
+rclpy's MultiThreadedExecutor delayed tip-state callbacks by 20 ms (median) to
+200 ms (p99) here; the single-threaded one by 0.2 ms. So no callback blocks:
+the action execute callback is a coroutine awaiting its goal's end (an rclpy
+Future, set when the goal ends), resumed by the executor; timer, subscriptions
+and action run one after another. The lock is uncontended then; it keeps the
+node correct should it ever be spun by a multi-threaded executor.
+"""
+import math
+import threading
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PointStamped
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.node import Node
+from rclpy.task import Future
 
+from needle_common import topics
+from needle_common.conversions import frame, stamp_to_sec, vector3, xyz
 from needle_common.node_main import main_for
+from needle_common.qos import STREAM
 from needle_common.ros_params import declare
+from needle_model.unicycle import tip_error
+from needle_steering_msgs.action import Steer
+from needle_steering_msgs.msg import ControllerStatus, NeedleCommand, TipState
 
-from .parameters import SPEC
+from .controller import Controller
+from .error_bound import error_bound
+from .laws import RotationLimitedLaw, SlidingModeLaw, TrackingLaw
+from .parameters import SPEC, bound_warning, check_rules
+from .reachability import check_target
+from .sliding_surface import sigma
+from .termination import Stop, StopCriteria
+from .trajectory import Trajectory
+
+R = Steer.Result
+STOP_TO_RESULT = {
+    Stop.REACHED: (R.REASON_WITHIN_TOLERANCE, '||e|| within tolerance {tolerance:.3f} mm'),
+    Stop.PASSED: (R.REASON_PASSED_TARGET, 'e_z <= 0: error stopped decreasing'),
+    Stop.DEPTH_LIMIT: (R.REASON_DEPTH_LIMIT, 'insertion depth limit {depth_limit:.1f} mm reached'),
+    Stop.INVALID_ERROR: (R.REASON_ABORTED, 'aborted: error not finite'),
+}
+SUCCEEDED = (R.REASON_PASSED_TARGET, R.REASON_WITHIN_TOLERANCE, R.REASON_TRAJECTORY_END)
+FEEDBACK_PERIOD = 0.1       # [s]
+DIAGNOSTICS_PERIOD = 1.0    # [s]
+
+
+def _mm(v):
+    return '[' + ', '.join(f'{x * 1e3:.3f}' for x in np.asarray(v, dtype=float)) + '] mm'
+
+
+class _Tip:
+    """One received tip state, parsed; ``problem`` says why it is not usable (None = usable)."""
+
+    __slots__ = ('stamp', 'r', 'p', 'depth', 'theta', 'curvature', 'problem')
+
+    def __init__(self, msg):
+        self.stamp = stamp_to_sec(msg.header.stamp)
+        q = msg.pose.orientation
+        qn = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
+        self.depth, self.theta, self.curvature = msg.insertion_depth, msg.theta, msg.curvature
+        self.problem = None
+        if not msg.valid:
+            self.problem = 'tip state invalid (valid == false)'
+        elif msg.header.frame_id not in ('', topics.BASE_FRAME):
+            self.problem = f"tip state in frame '{msg.header.frame_id}', not '{topics.BASE_FRAME}'"
+        elif not (math.isfinite(qn) and qn > 1e-6):
+            self.problem = 'tip state orientation not finite or zero'
+        if self.problem is None:
+            self.r, self.p = frame(msg.pose)
+            if not (np.isfinite(self.r).all() and np.isfinite(self.p).all()
+                    and math.isfinite(self.depth) and math.isfinite(self.theta)):
+                self.problem = 'tip state not finite (NaN or inf)'
+        else:
+            self.r = self.p = None
+
+
+class _Goal:
+    """The controller's record of one Steer goal."""
+
+    def __init__(self, handle, t0):
+        self.handle = handle
+        self.id = bytes(handle.goal_id.uuid).hex()[:8]
+        self.mode = handle.request.mode
+        self.t0 = t0                    # node clock at acceptance [s]; trajectory time 0
+        self.t_end = None
+        self.law_name = ''
+        self.controller = None
+        self.target = None              # p_d of point goals [m]
+        self.trajectory = None
+        self.depth0 = self.theta0 = 0.0
+        self.e = np.full(3, np.nan)     # last error (2) from an estimated state [m]
+        self.holding_since = None       # node time the current hold began [s]
+        self.hold_reason = ''
+        self.last_feedback = -math.inf
+        self.code = None                # result reason code once ended
+        self.reason = ''
+        self.by_client = False          # ended by the client's cancel request
+        self.ended = Future()           # result set when the goal ends; its execute callback awaits it
+        self.returned = False           # the execute callback has returned the result
+
+    @property
+    def active(self):
+        return not self.ended.done()
 
 
 class ControllerNode(Node):
-    """Declares the parameters of config/needle_controller.yaml and validates them."""
+    """The sliding-mode steering controller (Rucker et al. 2013), laws (5), (19), (21), (22)."""
 
     def __init__(self):
         super().__init__('needle_controller')
-        self.params = declare(self, SPEC)
+        self.params = p = declare(self, SPEC)
+        check_rules(p)
+        self._law_name = p['law']
+        base = SlidingModeLaw(p['lambda1'], p['lambda2'], 0.0 if p['law'] == 'sign' else p['epsilon'])
+        self._point_law = (RotationLimitedLaw(base, p['theta_max'], p['alpha'])
+                           if p['law'] == 'rotation_limited' else base)
+        self._tracking_law = TrackingLaw(p['lambda1'], p['lambda2'], p['k_p'], p['u1_max'], p['epsilon'])
+        self._period = 1.0 / p['rate']
+
+        self._lock = threading.RLock()
+        self._goal = None
+        self._tip = None
+        self._last_cmd = NeedleCommand()
+        self._last_cmd_time = -math.inf
+        self._last_diag = -math.inf
+
+        self._cmd_pub = self.create_publisher(NeedleCommand, topics.NEEDLE_COMMAND, STREAM)
+        self._status_pub = self.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS, STREAM)
+        self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STREAM)
+        self.create_subscription(TipState, topics.TIP_STATE, self._on_tip_state, STREAM)
+        self.create_subscription(PointStamped, topics.CONTROLLER_TARGET, self._on_target, STREAM)
+        self.create_timer(self._period, self._on_timer)
+        self._action = ActionServer(
+            self, Steer, topics.STEER_ACTION, execute_callback=self._execute,
+            goal_callback=lambda _goal: GoalResponse.ACCEPT, cancel_callback=self._on_cancel)
+
+        warning = bound_warning(p['lambda1'], p['lambda2'], p['curvature'])
+        beta = error_bound(p['lambda1'], p['lambda2'], p['curvature'])
+        self.get_logger().info(
+            f"law {p['law']}: lambda1 {p['lambda1'] * 1e3:.3g} mm/s, lambda2 {p['lambda2']:.4g} rad/s, "
+            f"epsilon {math.degrees(p['epsilon']):.3g} deg, k {p['curvature']:.4g} 1/m, "
+            f"bound (14) {float(beta) * 1e3:.3g} mm; rate {p['rate']:g} Hz, "
+            f"state timeout {p['state_timeout']:g} s, hold timeout {p['hold_timeout']:g} s")
+        if warning:
+            self.get_logger().warning(warning)
+
+    # ------------------------------------------------------------------ helpers
+
+    def _now(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _problem(self, tip, now):
+        """Why ``tip`` must not be acted on at node time ``now`` (None: it may)."""
+        if tip is None:
+            return 'no tip state received'
+        if tip.problem:
+            return tip.problem
+        age = now - tip.stamp
+        if age > self.params['state_timeout']:
+            return f"tip state stale: {age:.3f} s old > timeout {self.params['state_timeout']:.3f} s"
+        if age < -self.params['state_timeout']:
+            return f'tip state stamped {-age:.3f} s in the future'
+        return None
+
+    def _publish_command(self, u1, u2, now):
+        msg = NeedleCommand(u1=float(u1), u2=float(u2))
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._cmd_pub.publish(msg)
+        self._last_cmd, self._last_cmd_time = msg, now
+
+    def _zero(self, now):
+        self._publish_command(0.0, 0.0, now)
+
+    def _finish(self, g, code, reason, now, by_client=False):
+        """End goal ``g`` (once): command zero at once, resume its execute callback."""
+        if not g.active:
+            return
+        g.code, g.reason, g.by_client, g.t_end = code, reason, by_client, now
+        self._zero(now)
+        log = self.get_logger().info if code in SUCCEEDED else self.get_logger().warning
+        log(f'goal {g.id} ended: {reason}; error {_mm(g.e)}')
+        g.ended.set_result(code)
+
+    def _hold(self, g, now, problem):
+        """Zero command while the state is unusable; abort after hold_timeout of it."""
+        if g.holding_since is None:
+            g.holding_since = now
+            self.get_logger().warning(f'goal {g.id} holding: {problem}', throttle_duration_sec=1.0)
+        g.hold_reason = problem
+        held = now - g.holding_since
+        if held >= self.params['hold_timeout']:
+            self._finish(g, R.REASON_ABORTED,
+                         f"aborted: {problem}; held {held:.2f} s >= hold_timeout "
+                         f"{self.params['hold_timeout']:g} s", now)
+        else:
+            self._zero(now)
+
+    def _abort_on_exception(self, where, exc):
+        self.get_logger().error(f'{where}: {exc!r}')
+        with self._lock:
+            now = self._now()
+            if self._goal is not None and self._goal.active:
+                self._finish(self._goal, R.REASON_ABORTED, f'aborted: internal error in {where}: {exc!r}', now)
+            else:
+                self._zero(now)
+
+    # --------------------------------------------------------------- callbacks
+
+    def _on_tip_state(self, msg):
+        try:
+            tip = _Tip(msg)
+            with self._lock:
+                self._tip = tip
+                g = self._goal
+                if g is None or not g.active:
+                    return
+                now = self._now()
+                problem = self._problem(tip, now)
+                if problem:
+                    self._hold(g, now, problem)
+                else:
+                    self._steer(g, tip, now)
+        except Exception as exc:  # never leave the needle moving on a bug
+            self._abort_on_exception('tip state callback', exc)
+
+    def _steer(self, g, tip, now):
+        t = tip.stamp - g.t0
+        if g.trajectory is not None:
+            p_d, v_d = g.trajectory.at(t)
+            speed = float(np.linalg.norm(v_d))
+        else:
+            p_d, speed = g.target, 0.0
+        e = tip_error(tip.r, tip.p, p_d)
+        g.controller.set_measured(tip.depth - g.depth0, tip.theta - g.theta0)
+        u1, u2 = g.controller.update(t, e, speed)
+        g.e = e
+        stop = Stop(int(g.controller.reason))
+        if stop != Stop.RUNNING:
+            code, why = STOP_TO_RESULT[stop]
+            criteria = g.controller.criteria
+            why = why.format(tolerance=criteria.tolerance * 1e3, depth_limit=criteria.depth_limit * 1e3)
+            self._finish(g, code, f'{why}; ||e|| = {np.linalg.norm(e) * 1e3:.3f} mm', now)
+        elif g.trajectory is not None and t >= g.trajectory.end:
+            self._finish(g, R.REASON_TRAJECTORY_END,
+                         f'trajectory end at t = {g.trajectory.end:.3f} s', now)
+        else:
+            self._publish_command(u1, u2, now)
+            if g.holding_since is not None:
+                self.get_logger().info(f'goal {g.id} resumed after {now - g.holding_since:.3f} s',
+                                       throttle_duration_sec=1.0)
+            g.holding_since, g.hold_reason = None, ''
+
+    def _on_target(self, msg):
+        p_d = xyz(msg.point)
+        with self._lock:
+            g = self._goal
+            if g is None or not g.active or g.mode != Steer.Goal.MODE_MOVING_POINT:
+                return
+            if msg.header.frame_id not in ('', topics.BASE_FRAME):
+                self.get_logger().warning(f"target in frame '{msg.header.frame_id}' ignored "
+                                          f"(need '{topics.BASE_FRAME}')", throttle_duration_sec=1.0)
+            elif not np.isfinite(p_d).all():
+                self.get_logger().warning('non-finite target ignored', throttle_duration_sec=1.0)
+            else:
+                g.target = p_d
+
+    def _on_timer(self):
+        try:
+            with self._lock:
+                now = self._now()
+                g = self._goal
+                if g is not None and g.active:
+                    problem = self._problem(self._tip, now)
+                    if problem:
+                        self._hold(g, now, problem)
+                    elif now - self._last_cmd_time > 1.5 * self._period:
+                        self._cmd_pub.publish(self._last_cmd)     # zero-order hold, original stamp
+                        self._last_cmd_time = now
+                    if g.active and now - g.last_feedback >= FEEDBACK_PERIOD:
+                        g.last_feedback = now
+                        g.handle.publish_feedback(self._feedback(g))
+                else:
+                    self._zero(now)
+                status = self._status()
+            self._status_pub.publish(status)
+            if now - self._last_diag >= DIAGNOSTICS_PERIOD:
+                self._last_diag = now
+                self._diag_pub.publish(self._diagnostics(status))
+        except Exception as exc:
+            self._abort_on_exception('timer', exc)
+
+    # ------------------------------------------------------------------ action
+
+    def _start(self, handle, now):
+        """A goal record for ``handle``; refused (ended) when it cannot be steered."""
+        g = _Goal(handle, now)
+        req, p = handle.request, self.params
+        g.law_name = 'trajectory' if req.mode == Steer.Goal.MODE_TRAJECTORY else self._law_name
+        tip = self._tip
+        problem = self._problem(tip, now)
+        depth_limit = req.max_insertion_depth if req.max_insertion_depth != 0 else p['max_insertion_depth']
+        tolerance = req.tolerance if req.tolerance != 0 else p['tolerance']
+        refusal = None
+        if problem:
+            refusal = f'no valid fresh tip state: {problem}'
+        elif not (math.isfinite(depth_limit) and 0 < depth_limit <= p['max_insertion_depth']):
+            refusal = (f'max_insertion_depth {req.max_insertion_depth!r} m not in '
+                       f"(0, {p['max_insertion_depth']:g}] m (0 = the controller's limit)")
+        elif not (math.isfinite(tolerance) and tolerance >= 0):
+            refusal = f'tolerance {req.tolerance!r} m is not finite and >= 0'
+        elif req.mode in (Steer.Goal.MODE_POINT, Steer.Goal.MODE_MOVING_POINT):
+            g.target = xyz(req.target)
+            g.e = tip_error(tip.r, tip.p, g.target)
+            reach = check_target(g.e, p['curvature'], depth_limit)
+            if not reach.ok:
+                refusal = reach.message
+            else:
+                g.controller = Controller(self._point_law, StopCriteria(tolerance, depth_limit, True))
+        elif req.mode == Steer.Goal.MODE_TRAJECTORY:
+            try:
+                g.trajectory = Trajectory.from_samples(
+                    [stamp_to_sec(q.time_from_start) for q in req.trajectory],
+                    [xyz(q.position) for q in req.trajectory], [xyz(q.velocity) for q in req.trajectory])
+            except ValueError as exc:
+                refusal = str(exc)
+            else:
+                g.e = tip_error(tip.r, tip.p, g.trajectory.at(0.0)[0])
+                # tracking (22): no stop at e_z <= 0 nor at a tolerance; ends at the last time
+                g.controller = Controller(self._tracking_law, StopCriteria(0.0, depth_limit, False))
+        else:
+            refusal = f'unknown mode {req.mode}'
+        if refusal:
+            self._finish(g, R.REASON_REFUSED, f'refused: {refusal}', now)
+        else:
+            g.depth0, g.theta0 = tip.depth, tip.theta
+            what = (f'trajectory of {len(req.trajectory)} points, {g.trajectory.end:.2f} s'
+                    if g.trajectory is not None else f'target {_mm(g.target)}')
+            self.get_logger().info(f'goal {g.id} accepted ({g.law_name}): {what}; '
+                                   f'initial error {_mm(g.e)}, depth limit {depth_limit * 1e3:.1f} mm')
+        return g
+
+    async def _execute(self, handle):
+        """Run one goal: start (or refuse) it, await its end, report the result."""
+        with self._lock:
+            now = self._now()
+            old = self._goal
+            if old is not None and old.active:
+                self._finish(old, R.REASON_CANCELED, 'preempted by a new goal', now)
+            try:
+                g = self._start(handle, now)
+            except Exception as exc:  # a bug must not leave the client waiting
+                self.get_logger().error(f'goal start: {exc!r}')
+                g = _Goal(handle, now)
+                self._finish(g, R.REASON_REFUSED, f'refused: internal error: {exc!r}', now)
+            self._goal = g
+        try:
+            await g.ended
+            with self._lock:
+                result = self._result(g)
+            # a client's cancel: the server marked the goal CANCELING right after the cancel
+            # callback returned, before this coroutine resumed (one thread)
+            if handle.is_cancel_requested and g.code == R.REASON_CANCELED:
+                handle.canceled()
+            elif g.code in SUCCEEDED:
+                handle.succeed()
+            else:
+                handle.abort()
+            return result
+        finally:
+            g.returned = True
+
+    def _on_cancel(self, handle):
+        with self._lock:
+            g = self._goal
+            if g is None or not g.active or g.handle is not handle:
+                return CancelResponse.REJECT
+            self._finish(g, R.REASON_CANCELED, 'canceled by the client', self._now(), by_client=True)
+        return CancelResponse.ACCEPT
+
+    def on_shutdown(self):
+        """Called by node_main while the context is up: end any goal, command zero.
+
+        Spins a little more so that the ended goal's execute callback returns and
+        its result reaches the client.
+        """
+        with self._lock:
+            now = self._now()
+            g = self._goal
+            if g is not None and g.active:
+                self._finish(g, R.REASON_ABORTED, 'aborted: controller shutting down', now)
+            else:
+                self._zero(now)
+        executor = self.executor
+        if g is not None and executor is not None:
+            end = time.monotonic() + 1.0
+            while time.monotonic() < end and not g.returned:
+                executor.spin_once(timeout_sec=0.01)
+            end = time.monotonic() + 0.1
+            while time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.01)
+
+    # ---------------------------------------------------------------- messages
+
+    def _result(self, g):
+        e = g.e
+        depth = float(g.controller.depth) if g.controller is not None else 0.0
+        return Steer.Result(reason_code=g.code, reason=g.reason, final_error=vector3(e),
+                            final_error_norm=float(np.linalg.norm(e)), insertion_depth=depth,
+                            duration=float(g.t_end - g.t0))
+
+    def _feedback(self, g):
+        return Steer.Feedback(error=vector3(g.e), error_norm=float(np.linalg.norm(g.e)),
+                              sigma=float(sigma(g.e)), theta=float(g.controller.state.theta),
+                              insertion_depth=float(g.controller.depth))
+
+    def _bound(self):
+        """(beta [m] or NaN, warning or None) for the gains and the curvature estimate."""
+        p, tip = self.params, self._tip
+        k = tip.curvature if tip is not None and math.isfinite(tip.curvature) and tip.curvature > 0 \
+            else p['curvature']
+        beta = float(error_bound(p['lambda1'], p['lambda2'], k))
+        return (beta if math.isfinite(beta) else math.nan), bound_warning(p['lambda1'], p['lambda2'], k)
+
+    def _status(self):
+        s = ControllerStatus()
+        s.header.stamp = self.get_clock().now().to_msg()
+        g = self._goal
+        e = np.full(3, np.nan)
+        if g is None:
+            s.state, s.reason, s.law = ControllerStatus.STATE_IDLE, 'no goal', self._law_name
+        else:
+            s.law, e = g.law_name, g.e
+            if g.active:
+                if g.holding_since is not None:
+                    s.state, s.reason = ControllerStatus.STATE_HOLDING, g.hold_reason
+                else:
+                    s.state = ControllerStatus.STATE_STEERING
+                    s.reason = (f'tracking trajectory (22), {g.trajectory.end:.2f} s'
+                                if g.trajectory is not None else f'steering to {_mm(g.target)}')
+            else:
+                s.state = (ControllerStatus.STATE_REFUSED if g.code == R.REASON_REFUSED
+                           else ControllerStatus.STATE_DONE)
+                s.reason = g.reason
+            if g.controller is not None:
+                s.theta = float(g.controller.state.theta)
+                s.rotation_unwinding = bool(g.controller.state.limiting)
+        s.error = vector3(e)
+        s.error_norm = float(np.linalg.norm(e))
+        s.sigma = float(sigma(e))
+        s.beta, warning = self._bound()
+        if warning:
+            s.reason += f'; WARNING: {warning}'
+        s.u1, s.u2 = self._last_cmd.u1, self._last_cmd.u2
+        return s
+
+    def _diagnostics(self, status):
+        names = {ControllerStatus.STATE_IDLE: 'idle', ControllerStatus.STATE_STEERING: 'steering',
+                 ControllerStatus.STATE_HOLDING: 'holding', ControllerStatus.STATE_DONE: 'done',
+                 ControllerStatus.STATE_REFUSED: 'refused'}
+        level = DiagnosticStatus.WARN if ('WARNING' in status.reason
+                                          or status.state == ControllerStatus.STATE_HOLDING) \
+            else DiagnosticStatus.OK
+        d = DiagnosticStatus(level=level, name=self.get_fully_qualified_name(), message=status.reason,
+                             hardware_id='needle_controller')
+        d.values = [KeyValue(key='state', value=names.get(status.state, str(status.state))),
+                    KeyValue(key='law', value=status.law),
+                    KeyValue(key='beta_m', value=repr(status.beta)),
+                    KeyValue(key='error_norm_m', value=repr(status.error_norm))]
+        out = DiagnosticArray(status=[d])
+        out.header.stamp = status.header.stamp
+        return out
 
 
-main = main_for(ControllerNode)
+main = main_for(ControllerNode, single_threaded=True)

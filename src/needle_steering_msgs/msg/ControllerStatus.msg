@@ -23,12 +23,15 @@ float64 sigma
 geometry_msgs/Vector3 error
 float64 error_norm
 
-# Base rotation theta of eq. (20) [rad] and the switch W of eq. (21).
+# Base rotation theta of eq. (20) [rad] since the goal's start (from the tip state) and
+# the switch W of eq. (21).
 float64 theta
 bool rotation_unwinding
 
 # Theoretical error bound beta_1 / k of eq. (14) [m] for the current gains and
-# curvature estimate; NaN when lambda2/lambda1 <= k (the bound does not hold).
+# curvature estimate (the tip state's curvature, else the controller's `curvature`
+# parameter); NaN when lambda2/lambda1 <= k (the bound does not hold; reason then
+# carries a WARNING).
 float64 beta
 
 # The command sent with this status: u1 [m/s], u2 [rad/s].

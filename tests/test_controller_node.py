@@ -1,0 +1,438 @@
+"""The controller node as its own process: steering in closed loop, refusals, stale/NaN states, cancel.
+
+The test process plays estimator and experiment runner: an ideal plant (model
+(1) stepped at 100 Hz with ``needle_model.unicycle.propagate`` and the latest
+received command) publishes TipState on /estimator/tip_state, and an
+ActionClient sends Steer goals. Every test waits for discovery before acting.
+"""
+import math
+import threading
+import time
+
+import numpy as np
+import pytest
+import yaml
+from action_msgs.msg import GoalStatus
+from geometry_msgs.msg import PointStamped
+from rclpy.action import ActionClient
+
+from needle_common import topics
+from needle_common.conversions import point, pose, sec_to_stamp, stamp_to_sec, vector3
+from needle_common.qos import STREAM
+from needle_controller.error_bound import error_bound
+from needle_controller.reachability import check_target
+from needle_experiments.node_processes import REPO, NodeProcess, wait_for
+from needle_model.unicycle import propagate, tip_error
+from needle_steering_msgs.action import Steer
+from needle_steering_msgs.msg import ControllerStatus, NeedleCommand, TipState, TrajectoryPoint
+
+K = 1 / 0.128                                   # phantom curvature [1/m]
+TABLE_I_TARGET = [0.020, -0.020, 0.085]         # Table I, trial 3 [m]
+# 4x the Sec. IX-B speeds, same ratio lambda2/lambda1; sampled layer 8 pi / 100 Hz / 10 deg = 1.44 < 2
+FAST = {'lambda1': 0.02, 'lambda2': 8 * math.pi}
+PERIOD = 0.01                                   # controller timer period at rate 100 Hz [s]
+STATE_TIMEOUT = 0.1
+SLACK = 0.015                                   # executor and DDS delivery jitter allowed [s]
+R = Steer.Result
+
+
+class Plant:
+    """Ideal needle at 100 Hz: propagates model (1) with the latest command, publishes TipState.
+
+    While the needle is commanded to move, each step waits (at most ``REPLY_WAIT``) for the
+    controller's reply to the previous state (a command stamped after it), so that the loop is
+    the sampled loop with one step of delay however loaded the machine is. With ``real_time``
+    set, each step propagates over the wall time since the previous state instead of 1/rate
+    (for trajectories, whose p_d(t) runs on the clock).
+    """
+
+    REPLY_WAIT = 0.05
+
+    def __init__(self, harness, rate=100.0):
+        self.h, self.dt = harness, 1.0 / rate
+        self.r, self.p = np.eye(3), np.zeros(3)
+        self.depth = self.theta = 0.0
+        self.running = threading.Event()
+        self.corrupt = None                     # None | 'nan' | 'invalid'
+        self.real_time = False
+        self.sent = []                          # (time, corrupt) of every published state
+        self._stop = False
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def start(self):
+        self.running.set()
+
+    def pause(self):
+        """Stop stepping and publishing; return the time of the last published state."""
+        self.running.clear()
+        time.sleep(2 * self.dt)
+        return self.sent[-1][0]
+
+    def close(self):
+        self._stop = True
+        self._thread.join(1.0)
+
+    def _run(self):
+        next_t = time.monotonic()
+        while not self._stop:
+            next_t += self.dt
+            time.sleep(max(0.0, next_t - time.monotonic()))
+            if not self.running.is_set():
+                continue
+            if self.h.latest_command() != (0.0, 0.0) and self.sent:
+                last = self.sent[-1][0]
+                end = time.monotonic() + self.REPLY_WAIT
+                while self.h.commands[-1][3] < last and time.monotonic() < end:
+                    time.sleep(0.0005)
+                next_t = max(next_t, time.monotonic())
+            u1, u2 = self.h.latest_command()
+            dt = min(time.time() - self.sent[-1][0], 0.1) if self.real_time and self.sent else self.dt
+            self.r, self.p = propagate(self.r, self.p, u1, u2, K, dt)
+            self.depth += u1 * dt
+            self.theta += u2 * dt
+            self.publish()
+
+    def publish(self):
+        msg = TipState(pose=pose(self.r, self.p), insertion_depth=self.depth, theta=self.theta,
+                       curvature=K, valid=self.corrupt != 'invalid')
+        if self.corrupt == 'nan':
+            msg.pose.position.x = math.nan
+        now = time.time()
+        msg.header.stamp = sec_to_stamp(now)
+        msg.header.frame_id = topics.BASE_FRAME
+        self.h.tip_pub.publish(msg)
+        self.sent.append((now, self.corrupt))
+
+    def error(self, target):
+        return tip_error(self.r, self.p, target)
+
+
+class Harness:
+    """The controller node process plus the test's publishers, subscribers and action client."""
+
+    def __init__(self, test_node, domain_id, tmp_path, **params):
+        values = yaml.safe_load((REPO / 'config' / 'needle_controller.yaml').read_text())
+        values['needle_controller']['ros__parameters'].update(params)
+        path = tmp_path / 'controller.yaml'
+        path.write_text(yaml.safe_dump(values))
+        self.log = tmp_path / 'controller.log'
+        self.proc = NodeProcess('needle_controller', 'controller_node', domain_id, params=path,
+                                log_path=self.log)
+        node = self.node = test_node.node
+        self.commands = []                      # (receipt time, u1, u2, header stamp)
+        self.statuses = []                      # (receipt time, ControllerStatus)
+        self.feedback = []
+        self.tip_pub = node.create_publisher(TipState, topics.TIP_STATE, STREAM)
+        self.target_pub = node.create_publisher(PointStamped, topics.CONTROLLER_TARGET, STREAM)
+        node.create_subscription(NeedleCommand, topics.NEEDLE_COMMAND,
+                                 lambda m: self.commands.append(
+                                     (time.time(), m.u1, m.u2, stamp_to_sec(m.header.stamp))), STREAM)
+        node.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS,
+                                 lambda m: self.statuses.append((time.time(), m)), STREAM)
+        self.client = ActionClient(node, Steer, topics.STEER_ACTION)
+        self.plant = Plant(self)
+        try:
+            wait_for(lambda: self.tip_pub.get_subscription_count() > 0, 20, what='controller tip-state subscription')
+            wait_for(lambda: self.target_pub.get_subscription_count() > 0, 20, what='controller target subscription')
+            wait_for(lambda: len(self.commands) > 5 and len(self.statuses) > 5, 20,
+                     what='controller commands and status')
+            assert self.client.wait_for_server(timeout_sec=20), 'action server not available'
+        except Exception:
+            self.close()
+            raise
+
+    def latest_command(self):
+        return (self.commands[-1][1], self.commands[-1][2]) if self.commands else (0.0, 0.0)
+
+    def status(self):
+        return self.statuses[-1][1]
+
+    def wait_status(self, predicate, timeout=5.0, what='status'):
+        wait_for(lambda: self.statuses and predicate(self.status()), timeout, what=what)
+        return self.status()
+
+    def send(self, mode=Steer.Goal.MODE_POINT, target=None, trajectory=(), tolerance=0.0, depth=0.0):
+        goal = Steer.Goal(mode=mode, tolerance=tolerance, max_insertion_depth=depth)
+        if target is not None:
+            goal.target.x, goal.target.y, goal.target.z = (float(v) for v in target)
+        goal.trajectory = list(trajectory)
+        future = self.client.send_goal_async(goal, feedback_callback=lambda f: self.feedback.append(
+            (time.time(), f.feedback)))
+        wait_for(future.done, 10, what='goal response')
+        handle = future.result()
+        assert handle.accepted
+        return handle
+
+    def result(self, handle, timeout=20.0):
+        future = handle.get_result_async()
+        wait_for(future.done, timeout, what='goal result')
+        return future.result()
+
+    def commands_between(self, t0, t1=math.inf):
+        return [c for c in list(self.commands) if t0 <= c[0] <= t1]
+
+    def close(self):
+        self.plant.close()
+        code = self.proc.stop()
+        return code
+
+    def log_text(self):
+        return self.log.read_text(errors='replace') if self.log.exists() else ''
+
+
+@pytest.fixture
+def controller(test_node, domain_id, tmp_path):
+    """A factory: ``controller(**params)`` starts the node with the config file's values overridden."""
+    made = []
+
+    def make(**params):
+        h = Harness(test_node, domain_id, tmp_path, **params)
+        made.append(h)
+        return h
+    yield make
+    for h in made:
+        code = h.close()
+        print(h.log_text()[-3000:])
+        assert code == 0, f'controller exited with {code}'
+
+
+def nonzero(cmds):
+    return [c for c in cmds if c[1] != 0.0 or c[2] != 0.0]
+
+
+def test_table_i_target_reached_in_closed_loop(controller):
+    h = controller(**FAST)
+    h.plant.start()
+    time.sleep(0.2)
+    status = h.status()
+    assert status.state == ControllerStatus.STATE_IDLE and 'WARNING' not in status.reason
+    assert status.beta == pytest.approx(float(error_bound(0.02, 8 * math.pi, K)), rel=1e-9)
+    t_send = time.time()
+    handle = h.send(target=TABLE_I_TARGET)
+    h.wait_status(lambda s: s.state == ControllerStatus.STATE_STEERING, what='STEERING')
+    res = h.result(handle)
+    r, true_error = res.result, h.plant.error(TABLE_I_TARGET)
+    print(f'\nTable I target {np.array(TABLE_I_TARGET) * 1e3} mm: {r.reason}; final error '
+          f'{r.final_error_norm * 1e3:.3f} mm (true {np.linalg.norm(true_error) * 1e3:.3f} mm), '
+          f'depth {r.insertion_depth * 1e3:.1f} mm in {r.duration:.2f} s, {len(h.feedback)} feedback')
+    assert res.status == GoalStatus.STATUS_SUCCEEDED
+    assert r.reason_code == R.REASON_PASSED_TARGET and 'e_z <= 0' in r.reason
+    assert r.final_error_norm < 0.3e-3 and np.linalg.norm(true_error) < 0.3e-3
+    assert r.final_error.z <= 0 and r.insertion_depth == pytest.approx(h.plant.depth, abs=1e-9)
+    assert 0.09 < r.insertion_depth < 0.095           # the ideal path is 90.8 mm long
+    assert 8 <= len(h.feedback) / r.duration <= 12      # ~10 Hz
+    steering = nonzero(h.commands_between(t_send))
+    assert steering and max(abs(c[1]) for c in steering) == pytest.approx(0.02)
+    # tip state -> command: computed (command stamp) and received back in the test process
+    stamps = np.array([c[3] for c in steering])
+    received = np.array([c[0] for c in steering])
+    sent = np.array([t for t, _ in h.plant.sent if t_send < t < stamps[-1]])
+    first = np.searchsorted(stamps, sent)
+    ok = first < len(stamps)
+    computed, round_trip = (stamps[first[ok]] - sent[ok]) * 1e3, (received[first[ok]] - sent[ok]) * 1e3
+    print(f'tip state -> command over {ok.sum()} states: computed p50 {np.median(computed):.2f} ms, '
+          f'p99 {np.percentile(computed, 99):.2f} ms; received back p50 {np.median(round_trip):.2f} ms, '
+          f'p99 {np.percentile(round_trip, 99):.2f} ms')
+    assert np.median(computed) < 5.0
+    done = h.wait_status(lambda s: s.state == ControllerStatus.STATE_DONE, what='DONE')
+    assert 'e_z <= 0' in done.reason
+    t_done = time.time()
+    time.sleep(0.3)
+    after = h.commands_between(t_done)
+    assert len(after) >= 20 and not nonzero(after)      # zero commands at the timer rate afterwards
+
+
+REFUSALS = [
+    ('inside the torus', [0.0, -0.005, 0.002], {}, ['inside the torus', '[ 0., -5.,  2.] mm']),
+    ('behind the tip', [0.0, 0.01, -0.01], {}, ['not in front of the tip', 'e_z = -10.000 mm']),
+    ('NaN target', [math.nan, 0.0, 0.05], {}, ['not finite', 'nan']),
+    ('past the depth limit', [0.0, 0.0, 0.12], {'depth': 0.1}, ['depth limit 100.0 mm', '120.0 mm']),
+    ('goal depth above the node limit', TABLE_I_TARGET, {'depth': 0.2}, ['max_insertion_depth', '0.2']),
+    ('bad trajectory', None, {'mode': Steer.Goal.MODE_TRAJECTORY,
+                              'trajectory': [TrajectoryPoint(), TrajectoryPoint()]},
+     ['not strictly increasing']),
+]
+
+
+def test_unreachable_goals_are_refused_and_nothing_moves(controller):
+    h = controller()
+    t_start = time.time()
+    # no tip state at all yet
+    res = h.result(h.send(target=TABLE_I_TARGET))
+    assert res.status == GoalStatus.STATUS_ABORTED and res.result.reason_code == R.REASON_REFUSED
+    assert 'no valid fresh tip state' in res.result.reason, res.result.reason
+    h.plant.start()                 # fixed states: the plant only moves if a non-zero command comes
+    time.sleep(0.2)
+    for name, target, kw, words in REFUSALS:
+        res = h.result(h.send(target=target, **kw))
+        reason = res.result.reason
+        print(f'\n{name}: {reason}')
+        assert res.status == GoalStatus.STATUS_ABORTED, name
+        assert res.result.reason_code == R.REASON_REFUSED, (name, reason)
+        assert reason.startswith('refused: ') and all(w in reason for w in words), (name, reason)
+        st = h.wait_status(lambda s: s.reason == reason, what=f'status of {name}')
+        assert st.state == ControllerStatus.STATE_REFUSED
+    time.sleep(0.2)
+    cmds = h.commands_between(t_start)
+    assert not nonzero(cmds), nonzero(cmds)[:5]
+    elapsed = time.time() - t_start
+    assert len(cmds) >= 0.5 * 100 * elapsed, f'{len(cmds)} commands in {elapsed:.2f} s'  # ~ timer rate
+    assert h.plant.depth == 0.0 and h.plant.theta == 0.0
+
+
+def test_stale_state_holds_within_one_period_and_resumes(controller):
+    h = controller(**FAST)
+    h.plant.start()
+    time.sleep(0.2)
+    handle = h.send(target=TABLE_I_TARGET)
+    h.wait_status(lambda s: s.state == ControllerStatus.STATE_STEERING, what='STEERING')
+    time.sleep(1.0)
+    t_last = h.plant.pause()
+    time.sleep(STATE_TIMEOUT + 0.4)
+    st = h.status()
+    assert st.state == ControllerStatus.STATE_HOLDING and 'stale' in st.reason, st.reason
+    deadline = t_last + STATE_TIMEOUT
+    before = h.commands_between(t_last, deadline - 0.002)
+    assert before and len(nonzero(before)) == len(before)  # the held command until the timeout
+    zeros = [c for c in h.commands_between(t_last) if c[1] == 0.0 and c[2] == 0.0]
+    delay, received = zeros[0][3] - deadline, zeros[0][0] - deadline
+    print(f'\nstale -> zero command: computed {delay * 1e3:.1f} ms, received {received * 1e3:.1f} ms '
+          f'after the state timeout expired (timer period {PERIOD * 1e3:.0f} ms)')
+    assert 0.0 <= delay <= PERIOD + SLACK
+    assert not nonzero(h.commands_between(zeros[0][0]))
+    t_resume = time.time()
+    h.plant.start()
+    h.wait_status(lambda s: s.state == ControllerStatus.STATE_STEERING, what='STEERING again')
+    assert nonzero(h.commands_between(t_resume))
+    res = h.result(handle)
+    assert res.result.reason_code == R.REASON_PASSED_TARGET, res.result.reason
+    assert res.result.final_error_norm < 0.3e-3
+
+
+def test_nan_and_invalid_states_command_zero_and_abort_after_hold_timeout(controller):
+    h = controller(hold_timeout=1.0, **FAST)
+    h.plant.start()
+    time.sleep(0.2)
+    handle = h.send(target=TABLE_I_TARGET)
+    h.wait_status(lambda s: s.state == ControllerStatus.STATE_STEERING, what='STEERING')
+    time.sleep(0.5)
+    h.plant.corrupt = 'nan'
+    wait_for(lambda: h.plant.sent[-1][1] == 'nan', 1, what='NaN state sent')
+    t_nan = next(t for t, c in h.plant.sent if c == 'nan')
+    st = h.wait_status(lambda s: s.state == ControllerStatus.STATE_HOLDING, what='HOLDING')
+    assert 'not finite' in st.reason, st.reason
+    zero = next(c for c in h.commands_between(t_nan) if c[1] == 0.0 and c[2] == 0.0)
+    print(f'\nNaN state -> zero command computed in {(zero[3] - t_nan) * 1e3:.1f} ms, '
+          f'received in {(zero[0] - t_nan) * 1e3:.1f} ms')
+    # the node zeroes on the NaN state itself (a few ms; the figure includes the test's own publish
+    # delay, tens of ms on a loaded machine), well before the state could go stale
+    assert zero[3] - t_nan < STATE_TIMEOUT
+    time.sleep(0.3)
+    h.plant.corrupt = 'invalid'
+    st = h.wait_status(lambda s: 'valid == false' in s.reason, what='invalid reason')
+    assert st.state == ControllerStatus.STATE_HOLDING
+    res = h.result(handle, timeout=5)
+    t_end = time.time()
+    assert res.status == GoalStatus.STATUS_ABORTED and res.result.reason_code == R.REASON_ABORTED
+    assert 'hold_timeout' in res.result.reason, res.result.reason
+    assert 0.95 < t_end - t_nan < 1.3
+    assert not nonzero(h.commands_between(zero[0]))
+
+
+def test_preempt_and_cancel_command_zero(controller):
+    h = controller(**FAST)
+    h.plant.start()
+    time.sleep(0.2)
+    first = h.send(target=TABLE_I_TARGET)
+    h.wait_status(lambda s: s.state == ControllerStatus.STATE_STEERING, what='STEERING')
+    time.sleep(0.5)
+    deeper = [0.02, -0.02, 0.1]
+    assert check_target(h.plant.error(deeper), K).ok
+    second = h.send(target=deeper)
+    res = h.result(first, timeout=5)
+    assert res.status == GoalStatus.STATUS_ABORTED and res.result.reason_code == R.REASON_CANCELED
+    assert 'preempted' in res.result.reason
+    time.sleep(0.5)
+    t_cancel = time.time()
+    assert nonzero(h.commands_between(t_cancel - 0.2, t_cancel))        # the second goal steers
+    future = second.cancel_goal_async()
+    wait_for(future.done, 5, what='cancel response')
+    assert len(future.result().goals_canceling) == 1
+    t_ack = time.time()
+    res = h.result(second, timeout=5)
+    assert res.status == GoalStatus.STATUS_CANCELED and res.result.reason_code == R.REASON_CANCELED
+    assert res.result.final_error_norm > 0.005 and math.isfinite(res.result.final_error_norm)
+    st = h.wait_status(lambda s: s.state == ControllerStatus.STATE_DONE, what='DONE')
+    assert 'canceled' in st.reason
+    time.sleep(0.3)
+    after = h.commands_between(t_ack + 0.05)
+    assert len(after) >= 20 and not nonzero(after)
+    zero = next(c for c in h.commands_between(t_cancel) if c[1] == 0.0 and c[2] == 0.0)
+    print(f'\ncancel: zero command computed {(zero[3] - t_cancel) * 1e3:.1f} ms after the request was sent, '
+          f'cancel acknowledged after {(t_ack - t_cancel) * 1e3:.1f} ms')
+
+
+def test_bound_warning_in_log_and_status(controller):
+    h = controller(lambda2=0.03)         # lambda2/lambda1 = 6 rad/m <= k = 7.8125 1/m
+    st = h.wait_status(lambda s: 'WARNING' in s.reason, what='warning in status')
+    assert 'lambda2/lambda1 = 6 rad/m <= k = 7.812' in st.reason and math.isnan(st.beta)
+    wait_for(lambda: 'lambda2/lambda1 = 6 rad/m' in h.log_text(), 5, what='warning in the log')
+    assert 'WARN' in h.log_text()
+
+
+def test_moving_target_and_trajectory(controller):
+    h = controller(**FAST)
+    h.plant.start()
+    time.sleep(0.2)
+    # Sec. IX-D: the target moves while inserting
+    handle = h.send(mode=Steer.Goal.MODE_MOVING_POINT, target=[0.0, -0.02, 0.085])
+    time.sleep(0.5)
+    moved = [0.02, -0.02, 0.085]
+    msg = PointStamped()
+    msg.header.frame_id = topics.BASE_FRAME
+    msg.point.x, msg.point.y, msg.point.z = moved
+    for _ in range(3):
+        h.target_pub.publish(msg)
+        time.sleep(0.05)
+    res = h.result(handle)
+    print(f'\nmoving target: {res.result.reason}, error {res.result.final_error_norm * 1e3:.3f} mm')
+    assert res.result.reason_code == R.REASON_PASSED_TARGET
+    assert res.result.final_error_norm < 0.3e-3 and np.linalg.norm(h.plant.error(moved)) < 0.3e-3
+    # law (22) along the phantom trajectory (24) for 2 s, from the current tip pose
+    r0, p0, t = h.plant.r.copy(), h.plant.p.copy(), np.arange(0, 2.01, 0.1)
+    a, b, w = 0.3e-3, 3e-3, 0.05
+    local = np.c_[a * t * np.sin(w * t), a * t * (np.cos(w * t) - 1), b * t]
+    velocity = np.c_[a * (np.sin(w * t) + w * t * np.cos(w * t)),
+                     a * (np.cos(w * t) - 1 - w * t * np.sin(w * t)), np.full_like(t, b)]
+    points = [TrajectoryPoint(position=point(p0 + r0 @ q), velocity=vector3(r0 @ v))
+              for q, v in zip(local, velocity)]
+    for sample, ti in zip(points, t):
+        sample.time_from_start.sec, sample.time_from_start.nanosec = int(ti), int(round((ti % 1) * 1e9))
+    h.plant.real_time = True
+    handle = h.send(mode=Steer.Goal.MODE_TRAJECTORY, trajectory=points)
+    st = h.wait_status(lambda s: s.state == ControllerStatus.STATE_STEERING, what='tracking')
+    assert st.law == 'trajectory'
+    res = h.result(handle)
+    r = res.result
+    print(f'trajectory (24) for 2 s: {r.reason}, final error {r.final_error_norm * 1e3:.3f} mm, '
+          f'depth {r.insertion_depth * 1e3:.2f} mm, {r.duration:.2f} s')
+    assert res.status == GoalStatus.STATUS_SUCCEEDED and r.reason_code == R.REASON_TRAJECTORY_END
+    assert 2.0 <= r.duration < 2.2 and r.final_error_norm < 0.5e-3
+    assert r.insertion_depth == pytest.approx(0.006, abs=0.0015)
+
+
+
+@pytest.mark.parametrize('params, words', [
+    ({'alpha': 5.0}, ["'alpha'", "'theta_max'", 'alpha < theta_max']),
+    ({'lambda2': 40.0}, ["'lambda2'", "'rate'", "'epsilon'", 'lambda2 / rate / epsilon < 2']),
+])
+def test_cross_parameter_rules_stop_the_node_with_exit_2(params, words, domain_id, tmp_path):
+    values = yaml.safe_load((REPO / 'config' / 'needle_controller.yaml').read_text())
+    values['needle_controller']['ros__parameters'].update(params)
+    path = tmp_path / 'bad.yaml'
+    path.write_text(yaml.safe_dump(values))
+    node = NodeProcess('needle_controller', 'controller_node', domain_id, params=path)
+    code = node.proc.wait(30)
+    out = node.output()
+    assert code == 2 and all(w in out for w in words), out
