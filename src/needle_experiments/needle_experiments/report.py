@@ -83,7 +83,7 @@ def plots(out: Path, records) -> list:
     for r in records:
         bag = bags[r['trial']]
         p = np.array([xyz(m.pose.position) for m in bag[topics.GROUND_TRUTH]]) * MM
-        s = np.array([xyz(m.pose.position) for m in bag[topics.TIP_STATE] if m.valid]) * MM
+        s = np.array([xyz(m.pose.position) for m in bag[topics.TIP_STATE] if m.valid]).reshape(-1, 3) * MM
         ax.plot(p[:, 0], p[:, 1], p[:, 2], lw=1.2, label=f"trial {r['trial']} true" if r is records[0] else None)
         ax.plot(s[:, 0], s[:, 1], s[:, 2], 'k:', lw=0.8, label='sensed (filtered)' if r is records[0] else None)
         target = (xyz(bag[TARGET_TRUTH][-1].point) * MM if bag[TARGET_TRUTH]
@@ -104,8 +104,9 @@ def plots(out: Path, records) -> list:
             ax.plot(t2, e2 * MM, ':', label=f"trial {r['trial']} sensed")
         else:
             t, e = series(bag[topics.CONTROLLER_STATUS], lambda m: m.error_norm)
-            keep = e > 0
-            ax.plot(t[keep] - t[keep][0] if keep.any() else t, e[keep] * MM, lw=1, label=f"trial {r['trial']}")
+            keep = np.isfinite(e) & (e > 0)
+            if keep.any():
+                ax.plot(t[keep] - t[keep][0], e[keep] * MM, lw=1, label=f"trial {r['trial']}")
     ax.set(xlabel='time (s)', ylabel='error (mm)', yscale='log',
            title='Error against time (cf. Fig. 7; point goals: sensed |e| of eq. 2)')
     ax.legend(fontsize=7, ncol=3)

@@ -11,6 +11,7 @@ plots (report.py). ``experiment_report DIR`` rebuilds the report from the bags.
 """
 import argparse
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -110,6 +111,7 @@ def main(argv=None):
     ap.add_argument('--trials', help='which trials, e.g. 1,3-5 (default all)')
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) or 42)
     args = ap.parse_args(argv)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)   # SIGTERM stops the graph as Ctrl-C does
     try:
         exp = load(experiment_path(args.experiment))
     except ConfigError as exc:

@@ -1,16 +1,17 @@
 """The runner's ROS side: waits for the graph, sends a Steer goal, follows it."""
-import threading
 import time
 
-import rclpy
 from needle_steering_msgs.action import Steer
 from needle_steering_msgs.msg import TipState, TrajectoryPoint
 from rclpy.action import ActionClient
-from rclpy.executors import SingleThreadedExecutor
 
 from needle_common import topics
 from needle_common.conversions import point, vector3
 from needle_common.qos import STREAM
+
+from .background_node import BackgroundNode
+
+NOT_READY = 'no valid fresh tip state'   # the controller's refusal before it has a state
 
 
 def goal_message(goal) -> Steer.Goal:
@@ -31,48 +32,46 @@ def goal_message(goal) -> Steer.Goal:
     return msg
 
 
-class TrialClient:
-    """An rclpy node in its own context on the experiment's domain."""
+class TrialClient(BackgroundNode):
+    """The runner's node on the experiment's domain: latest tip state, the Steer client."""
 
     def __init__(self, domain_id):
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node('experiment_runner', context=self.context)
+        super().__init__('experiment_runner', domain_id)
         self.state = None
         self.node.create_subscription(TipState, topics.TIP_STATE, self._on_state, STREAM)
         self.client = ActionClient(self.node, Steer, topics.STEER_ACTION)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
-
-    def _spin(self):
-        while self.context.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except Exception:   # the context closed while waiting
-                break
 
     def _on_state(self, msg):
         self.state = msg
 
     def wait_ready(self, timeout=60.0, alive=lambda: True):
-        """Until the estimator publishes a valid state and the action server is up."""
+        """Until the estimator publishes valid states, the controller subscribes and its action server is up."""
         end = time.monotonic() + timeout
         while time.monotonic() < end and alive():
-            if self.state is not None and self.state.valid and self.client.server_is_ready():
+            controller_listens = any(i.node_name == 'needle_controller'
+                                     for i in self.node.get_subscriptions_info_by_topic(topics.TIP_STATE))
+            if self.state is not None and self.state.valid and controller_listens and self.client.server_is_ready():
                 return
             time.sleep(0.05)
-        raise TimeoutError('the graph did not come up (no valid tip state or no /controller/steer server)')
+        raise TimeoutError('the graph did not come up (no valid tip state, or no controller)')
 
-    def run(self, goal, on_feedback=None, timeout=300.0):
-        """Send ``goal`` (Steer.Goal); return its result, or raise TimeoutError."""
+    def run(self, goal, on_feedback=None, timeout=300.0, attempts=20):
+        """Send ``goal`` (Steer.Goal); return its result, or raise TimeoutError.
+
+        A goal refused because the controller has no fresh tip state yet (its
+        subscription is still being matched) is sent again, up to ``attempts`` times.
+        """
         feedback = (lambda fb: on_feedback(fb.feedback)) if on_feedback else None
-        sent = self.client.send_goal_async(goal, feedback_callback=feedback)
-        handle = self._wait(sent, 10.0, 'goal acceptance')
-        if not handle.accepted:
-            raise RuntimeError('the controller rejected the goal')
-        return self._wait(handle.get_result_async(), timeout, 'the goal result').result
+        for _ in range(attempts):
+            handle = self._wait(self.client.send_goal_async(goal, feedback_callback=feedback), 10.0,
+                                'goal acceptance')
+            if not handle.accepted:
+                raise RuntimeError('the controller rejected the goal')
+            result = self._wait(handle.get_result_async(), timeout, 'the goal result').result
+            if not (result.reason_code == Steer.Result.REASON_REFUSED and NOT_READY in result.reason):
+                return result
+            time.sleep(0.5)
+        return result
 
     @staticmethod
     def _wait(future, timeout, what):
@@ -82,8 +81,3 @@ class TrialClient:
                 raise TimeoutError(f'no {what} within {timeout} s')
             time.sleep(0.02)
         return future.result()
-
-    def close(self):
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
-        self.thread.join(2)

@@ -1,0 +1,34 @@
+"""An rclpy node in its own context and DDS domain, spun by a background thread.
+
+For programs that are not nodes of the graph but talk to it: the experiment
+runner and the tests.
+"""
+import threading
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+
+class BackgroundNode:
+    """``self.node`` spins in a daemon thread until :meth:`close`."""
+
+    def __init__(self, name, domain_id):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self):
+        while self.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:   # the context closed while waiting
+                break
+
+    def close(self):
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+        self._thread.join(2)

@@ -1,0 +1,131 @@
+"""The whole graph against the sim plant, every node its own process (issue 6 acceptance).
+
+Each test runs experiments of config/experiments/ through the experiment
+runner (the same code as the README's main job), so the figures here are the
+ones the reports show. The tracker noise is the default (0.25 mm per axis,
+0.3 deg, 40 Hz, with dropouts and outliers).
+"""
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+from needle_common import topics
+from needle_common.conversions import stamp_to_sec
+from needle_experiments.experiment_config import load
+from needle_experiments.graph import Graph, free_port, write_params
+from needle_experiments.run_experiment import experiment_path, main, trial_overrides
+from needle_experiments.trial_analysis import read_bag
+from needle_experiments.trial_client import TrialClient, goal_message
+
+pytestmark = pytest.mark.slow
+MM = 1e3
+
+
+def run(name, out, domain_id, trials=None):
+    args = [name, '--out', str(out), '--domain', str(domain_id)] + (['--trials', trials] if trials else [])
+    assert main(args) == 0
+    return [yaml.safe_load(p.read_text()) for p in sorted(out.glob('trial_*/trial.yaml'))]
+
+
+def summary(records, key='true_error'):
+    errs = np.array([r['metrics'][key] for r in records])
+    for r in records:
+        m = r['metrics']
+        print(f"  trial {r['trial']}: true {m['true_error'] * MM:.3f} mm, sensed {m['sensed_error'] * MM:.3f} mm, "
+              f"{m['insertion_time']:.1f} s, {r['result']['reason']}")
+    return errs
+
+
+def test_table1_phantom(tmp_path, domain_id):
+    records = run('table1', tmp_path, domain_id)
+    errs = summary(records)
+    print(f'Table I: mean true error {errs.mean() * MM:.3f} mm, max {errs.max() * MM:.3f} mm')
+    assert len(records) == 9
+    assert errs.mean() <= 0.15e-3 and errs.max() <= 0.3e-3
+    assert all(r['result']['reason_code'] == 0 for r in records)   # stopped at e_z <= 0 (Sec. V-F)
+
+
+def test_table2_liver(tmp_path, domain_id):
+    errs = summary(run('table2', tmp_path, domain_id))
+    print(f'Table II: mean true error {errs.mean() * MM:.3f} mm')
+    assert errs.mean() <= 0.15e-3
+
+
+@pytest.mark.parametrize('name', ['trajectory_phantom', 'trajectory_liver'])
+def test_trajectory_tracking(name, tmp_path, domain_id):
+    rec, = run(name, tmp_path, domain_id)
+    rms = rec['metrics']['rms_true_tracking']
+    print(f"{name}: RMS true tracking error after 2 s {rms * MM:.3f} mm "
+          f"(sensed {rec['metrics']['rms_sensed_tracking'] * MM:.3f} mm)")
+    assert rms <= 0.5e-3
+
+
+def test_moving_target(tmp_path, domain_id):
+    records = run('table3_deformation', tmp_path, domain_id)
+    errs = summary(records)
+    for r in records:
+        print(f"  trial {r['trial']}: target moved {r['metrics']['target_displacement'] * MM:.1f} mm")
+        assert r['metrics']['target_displacement'] > 6e-3
+    assert errs.max() <= 0.5e-3
+
+
+def start_trial(tmp_path, domain_id, plant=None, target=(0.02, -0.02, 0.085)):
+    """The graph of one Table I trial with extra plant parameters, and its goal sent."""
+    exp = load(experiment_path('table1'))
+    goal = next(g for g in exp.goals if tuple(g.target) == target)
+    port = free_port()
+    overrides = trial_overrides(exp, goal, 11, port)
+    overrides['sim_plant'].update(plant or {})
+    params = write_params(tmp_path / 'params', overrides)
+    graph = Graph(params, domain_id, tmp_path / 'logs', bag=tmp_path / 'bag', can_port=port)
+    client = TrialClient(domain_id)
+    client.wait_ready(60.0, alive=lambda: not graph.dead())
+    return graph, client, client.client.send_goal_async(goal_message(goal))
+
+
+def test_controller_killed_mid_insertion_stops_the_carriage(tmp_path, domain_id):
+    graph, client, _ = start_trial(tmp_path, domain_id)
+    try:
+        time.sleep(6.0)
+        graph.procs['needle_controller'].kill()
+        time.sleep(1.5)
+    finally:
+        client.close()
+        graph.stop()
+    bag = read_bag(tmp_path / 'bag')
+    last_cmd = max(stamp_to_sec(m.header.stamp) for m in bag[topics.NEEDLE_COMMAND])
+    t = np.array([stamp_to_sec(m.header.stamp) for m in bag[topics.GROUND_TRUTH]])
+    depth = np.array([m.insertion_depth for m in bag[topics.GROUND_TRUTH]])
+    speed = np.diff(depth) / np.diff(t)
+    still = t[1:][(t[1:] > last_cmd) & (speed < 0.01 * 5e-3)]
+    stop = still[0] - last_cmd
+    print(f'carriage stopped {stop * 1e3:.0f} ms after the last command (watchdog 100 ms)')
+    assert depth[-1] > 0.02                      # it was inserting when the controller died
+    assert stop <= 0.150
+    assert np.all(speed[t[1:] > last_cmd + 0.15] < 0.01 * 5e-3)
+
+
+def test_tracker_silence_holds_then_resumes(tmp_path, domain_id):
+    graph, client, sent = start_trial(tmp_path, domain_id, plant={'tracker.silent_from': 5.0,
+                                                                  'tracker.silent_for': 0.5})
+    try:
+        handle = client._wait(sent, 10.0, 'goal acceptance')
+        result = client._wait(handle.get_result_async(), 120.0, 'the goal result').result
+        time.sleep(0.5)
+    finally:
+        client.close()
+        graph.stop()
+    bag = read_bag(tmp_path / 'bag')
+    samples = np.array([stamp_to_sec(m.header.stamp) for m in bag[topics.TRACKER_SAMPLE]])
+    gap = np.argmax(np.diff(samples))
+    g0, g1 = samples[gap], samples[gap + 1]
+    print(f'tracker silent {g1 - g0:.3f} s; result: {result.reason}, final sensed error '
+          f'{result.final_error_norm * MM:.3f} mm')
+    assert 0.45 <= g1 - g0 <= 0.6
+    moving_cmds = [m for m in bag[topics.NEEDLE_COMMAND] if m.u1 != 0 or m.u2 != 0]
+    held = [m for m in moving_cmds if g0 + 0.15 < stamp_to_sec(m.header.stamp) < g1]
+    assert held == []                            # no motion on stale data
+    assert any(stamp_to_sec(m.header.stamp) > g1 for m in moving_cmds)   # resumed
+    assert result.reason_code == 0 and result.final_error_norm < 0.5e-3
