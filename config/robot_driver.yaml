@@ -14,11 +14,11 @@ robot_driver:
       sync_period: 0.01              # SYNC, drive feedback on every SYNC [s] (100 Hz)
       master_node_id: 1              # node id of the master's heartbeat
       master_heartbeat_period: 0.02  # [s]
-      heartbeat_multiplier: 3.0      # drive lost after this many heartbeat periods of silence
+      heartbeat_multiplier: 6.0      # drive lost after this many heartbeat periods of silence (rig: 3)
     insertion:                       # carriage on a lead screw
       node_id: 2
       heartbeat_period: 0.05         # drive heartbeat (0x1017) [s]
-      consumer_heartbeat_timeout: 0.2  # drive stops when the master is silent this long (0x1016) [s]
+      consumer_heartbeat_timeout: 0.5  # drive stops when the master is silent this long (0x1016) [s]; rig: 0.1-0.2 (0.5 tolerates this shared 2-core host)
       pitch: 0.002                   # lead screw [m/rev]
       counts_per_rev: 4096           # motor encoder
       gear_ratio: 1.0                # motor revs per screw rev
@@ -29,7 +29,7 @@ robot_driver:
     rotation:                        # needle collet
       node_id: 3
       heartbeat_period: 0.05
-      consumer_heartbeat_timeout: 0.2
+      consumer_heartbeat_timeout: 0.5
       counts_per_rev: 4096
       gear_ratio: 1.0                # motor revs per collet rev
       max_velocity: 12.566370614359172  # [rad/s] (2 rev/s)

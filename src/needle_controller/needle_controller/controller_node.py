@@ -207,8 +207,11 @@ class ControllerNode(Node):
             return
         g.code, g.reason, g.by_client, g.t_end = code, reason, by_client, now
         self._zero(now)
-        log = self.get_logger().info if code in SUCCEEDED else self.get_logger().warning
-        log(f'goal {g.id} ended: {reason}; error {_mm(g.e)}')
+        text = f'goal {g.id} ended: {reason}; error {_mm(g.e)}'
+        if code in SUCCEEDED:     # one call site per severity: rclpy refuses a change at a call site
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
         g.ended.set_result(code)
 
     def _hold(self, g, now, problem):

@@ -64,7 +64,7 @@ class Probe(BackgroundNode):
 
     def _command(self, msg, info):
         with self.lock:
-            self.commands.append(info['source_timestamp'] * 1e-9)
+            self.commands.append((info['source_timestamp'] * 1e-9, msg.u1, msg.u2))
 
     def _read_bus(self):
         while not self.stop.is_set():
@@ -81,9 +81,15 @@ class Probe(BackgroundNode):
 
 
 def chains(samples, states, commands, frames):
-    """Per sample: (state - sample, command - state, frame - sample) latencies [s]."""
+    """Per sample: (state - sample, command - state, frame - sample) latencies [s].
+
+    Only commands that differ from the one before are followed to the bus:
+    the master writes the RPDO only when the target velocity changes.
+    """
     states = sorted(states)
-    commands, frames = np.sort(commands), np.sort(frames)
+    commands = sorted(commands)
+    changed = np.array([c[0] for prev, c in zip([(0, None, None)] + commands, commands) if c[1:] != prev[1:]])
+    commands, frames = np.array([c[0] for c in commands]), np.sort(frames)
     out = []
     for published, stamp in samples:
         state = next((t for t, fused in states if t >= published and abs(fused - stamp) < 1e-6), None)
@@ -92,6 +98,8 @@ def chains(samples, states, commands, frames):
         i = np.searchsorted(commands, state)
         if i == len(commands) or commands[i] - state > 0.05:
             continue      # not steering
+        if commands[i] not in changed:
+            continue      # the same velocity again: no new frame
         j = np.searchsorted(frames, commands[i])
         if j < len(frames):
             out.append((state - published, commands[i] - state, frames[j] - published))
