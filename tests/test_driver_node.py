@@ -17,14 +17,12 @@ before a trial is recovered with ~/recover.
 """
 import math
 import signal
-import socket
 import subprocess
 import sys
 import threading
 import time
 import uuid
 
-import can
 import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -41,6 +39,7 @@ from needle_experiments.node_processes import REPO, NodeProcess, ros_env, wait_f
 from robot_driver import bus_config
 from robot_driver.can_bus import open_bus
 from robot_driver.cia402 import State
+from sim_plant.can_server import server_process
 from sim_plant.drive_runner import DriveRunner
 from sim_plant.sim_drive import EMCY_HEARTBEAT, SimDrive
 
@@ -87,12 +86,6 @@ def _merge(base: dict, extra: dict) -> dict:
     return out
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        return s.getsockname()[1]
-
-
 def near(values, goals, rel=0.01):
     return all(abs(v - g) <= rel * abs(g) for v, g in zip(values, goals))
 
@@ -104,25 +97,8 @@ def stopped(values, scale=(U1, U2), rel=0.01):
 @pytest.fixture
 def can_url():
     """ws:// URL of a python-can-remote server (virtual channel, 127.0.0.1, free port), killed afterwards."""
-    port = _free_port()
-    server = subprocess.Popen(
-        [sys.executable, '-m', 'can_remote', '-i', 'virtual', '-c', 'driver-node-' + uuid.uuid4().hex,
-         '-H', '127.0.0.1', '-p', str(port)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    url = f'ws://127.0.0.1:{port}/'
-    try:
-        end = time.monotonic() + 10
-        while True:
-            assert server.poll() is None, 'python-can-remote server exited'
-            try:
-                can.Bus(interface='remote', channel=url).shutdown()
-                break
-            except OSError:
-                assert time.monotonic() < end, 'python-can-remote server did not come up'
-                time.sleep(0.05)
+    with server_process('driver-node-' + uuid.uuid4().hex) as url:
         yield url
-    finally:
-        server.kill()
-        server.wait()
 
 
 class Rig:

@@ -14,6 +14,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>rosbags</exec_depend>
+  <exec_depend>sim_plant</exec_depend>
+  <exec_depend>needle_estimator</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -25,10 +25,11 @@ from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
 from needle_common import topics
 from needle_common.conversions import stamp_to_sec
 from needle_common.qos import STREAM
+from sim_plant.can_server import free_port
 
 from .background_node import BackgroundNode
 from .experiment_config import load
-from .graph import Graph, free_port, write_params
+from .graph import Graph, write_params
 from .run_experiment import experiment_path, trial_overrides
 from .trial_client import TrialClient, goal_message
 

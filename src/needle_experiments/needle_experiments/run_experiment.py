@@ -19,10 +19,11 @@ from pathlib import Path
 import yaml
 
 from needle_common.param_spec import ConfigError
+from sim_plant.can_server import free_port
 
 from . import report
 from .experiment_config import load
-from .graph import Graph, free_port, write_params
+from .graph import Graph, write_params
 from .node_processes import REPO
 from .trial_analysis import point_metrics, read_bag, trajectory_metrics
 from .trial_client import TrialClient, goal_message

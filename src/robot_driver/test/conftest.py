@@ -5,17 +5,15 @@ in-process, a python-can-remote server bound to 127.0.0.1 on a free port
 across processes. Master and drives talk only through the bus.
 """
 import os
-import socket
-import subprocess
 import sys
 import time
 import uuid
 
-import can
 import pytest
 from robot_driver import bus_config
 from robot_driver.can_bus import open_bus
 from robot_driver.drive_master import DriveMaster
+from sim_plant.can_server import server_process
 from sim_plant.drive_runner import DriveRunner
 from sim_plant.sim_drive import SimDrive
 
@@ -143,31 +141,8 @@ def rig(rig_factory) -> Rig:
     return r
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture
 def remote_url():
     """URL of a python-can-remote server (virtual bus, 127.0.0.1, free port), killed afterwards."""
-    port = _free_port()
-    server = subprocess.Popen(
-        [sys.executable, '-m', 'can_remote', '-i', 'virtual', '-c', 'remote-' + uuid.uuid4().hex,
-         '-H', '127.0.0.1', '-p', str(port)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    url = f'ws://127.0.0.1:{port}/'
-    try:
-        end = time.monotonic() + 10
-        while True:
-            assert server.poll() is None, 'python-can-remote server exited'
-            try:
-                can.Bus(interface='remote', channel=url).shutdown()
-                break
-            except OSError:
-                assert time.monotonic() < end, 'python-can-remote server did not come up'
-                time.sleep(0.05)
+    with server_process('remote-' + uuid.uuid4().hex) as url:
         yield url
-    finally:
-        server.kill()
-        server.wait()

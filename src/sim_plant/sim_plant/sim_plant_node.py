@@ -12,7 +12,6 @@ import threading
 import time
 
 import numpy as np
-from can_remote.server import RemoteServer
 from geometry_msgs.msg import PointStamped
 from needle_steering_msgs.msg import TipState, TrackerSample
 from rclpy.node import Node
@@ -27,6 +26,7 @@ from robot_driver.can_bus import open_bus
 from robot_driver.scaling import AxisScaling
 
 from .aurora_tracker import TrackerModel
+from .can_server import serve, url
 from .drive_runner import DriveRunner
 from .needle_truth import NeedleDisturbances
 from .parameters import SPEC
@@ -66,10 +66,7 @@ class SimPlantNode(Node):
         self.lock = threading.Lock()
         self.fault_done = False
 
-        self.server = RemoteServer(host='127.0.0.1', port=p['can.port'], channel=p['can.channel'],
-                                   bustype='virtual')
-        self.server_thread = threading.Thread(target=self.server.serve_forever, name='can_server', daemon=True)
-        self.server_thread.start()
+        self.server = serve(p['can.port'], p['can.channel'])
         channel, bitrate = p['can.channel'], p['can.bitrate']
         self.drives = {
             'insertion': SimDrive(open_bus('virtual', channel, bitrate), p['insertion.node_id'],
@@ -83,7 +80,7 @@ class SimPlantNode(Node):
         self.create_service(Trigger, '~/inject_fault', self.on_inject_fault)
         self.create_timer(1.0 / p['ground_truth_rate'], self.publish_truth)
         self.runner.start()
-        self.get_logger().info(f"CAN server on ws://127.0.0.1:{p['can.port']}/ (virtual channel {channel}); "
+        self.get_logger().info(f"CAN server on {url(p['can.port'])} (virtual channel {channel}); "
                                f"true curvature {p['true_curvature']:.4f} 1/m")
 
     def on_step(self, dt, velocities):
