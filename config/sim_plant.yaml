@@ -17,7 +17,7 @@ sim_plant:
       counts_per_rev: 4096
       gear_ratio: 1.0
       lag: 0.002
-    step_period: 0.002            # simulation loop [s]; sub-steps of at most 1 ms
+    step_period: 0.004            # simulation loop [s]; sub-steps of at most 1 ms
     tracker:
       rate: 40.0                  # [Hz]
       position_noise: 0.00025     # std per axis [m]

@@ -7,6 +7,7 @@ The nodes start in the order of ros2_ws/bringup_sim.sh: sim_plant first, as it
 hosts the CAN server the driver connects to.
 """
 import copy
+import os
 import socket
 import time
 from pathlib import Path
@@ -18,13 +19,10 @@ from .node_processes import REPO, NodeProcess, wait_for
 NODES = [('sim_plant', 'sim_plant_node'), ('robot_driver', 'driver_node'),
          ('needle_estimator', 'estimator_node'), ('needle_controller', 'controller_node')]
 RECORDER = ('needle_experiments', 'record')
-
-
-def free_port() -> int:
-    """A TCP port free on 127.0.0.1 right now."""
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        return s.getsockname()[1]
+#: The processes that stand in for hardware timing (the drives, the CAN master) get a
+#: higher CPU priority when permitted, as a rig gives its bus master: a stall of the host
+#: then costs them less (heartbeats, SYNC).
+PRIORITY = {'sim_plant': -10, 'robot_driver': -10}
 
 
 def _nest(flat: dict) -> dict:
@@ -62,16 +60,18 @@ def write_params(folder: Path, overrides: dict) -> Path:
 class Graph:
     """The four nodes of the graph as separate processes, plus an optional recorder."""
 
-    def __init__(self, params: Path, domain_id: int, logs: Path, bag: Path = None, can_port: int = None):
+    def __init__(self, params: Path, domain_id: int, logs: Path, bag: Path = None, can_port: int = None,
+                 nodes=NODES):
         logs.mkdir(parents=True, exist_ok=True)
         self.procs = {}
         self.recorder = None
         if bag is not None:
             self.recorder = NodeProcess(*RECORDER, domain_id, args=['-o', str(bag)],
                                         log_path=logs / 'record.log')
-        for pkg, exe in NODES:
+        for pkg, exe in nodes:
             self.procs[pkg] = NodeProcess(pkg, exe, domain_id, params=params / f'{pkg}.yaml',
                                           log_path=logs / f'{pkg}.log')
+            _raise_priority(self.procs[pkg].proc.pid, PRIORITY.get(pkg, 0))
             if pkg == 'sim_plant' and can_port:
                 wait_for(lambda: _listening(can_port), 20, what=f'the sim CAN server on 127.0.0.1:{can_port}')
 
@@ -81,11 +81,22 @@ class Graph:
 
     def stop(self) -> dict:
         """Stop the nodes (controller first, plant last), then the recorder; exit codes."""
-        codes = {name: self.procs[name].stop() for name, _ in reversed(NODES)}
+        codes = {name: self.procs[name].stop() for name, _ in reversed(NODES) if name in self.procs}
         if self.recorder is not None:
             time.sleep(0.3)      # let the recorder take the last messages
             codes['record'] = self.recorder.stop()
         return codes
+
+
+def _raise_priority(pid: int, niceness: int):
+    """Renice ``pid`` (and its threads) to ``niceness`` if this user may; otherwise leave it."""
+    if niceness == 0:
+        return
+    try:
+        for tid in os.listdir(f'/proc/{pid}/task'):
+            os.setpriority(os.PRIO_PROCESS, int(tid), niceness)
+    except (PermissionError, FileNotFoundError, ProcessLookupError):
+        pass
 
 
 def _listening(port: int) -> bool:

@@ -28,7 +28,7 @@ SPEC = [
     Param('rotation.counts_per_rev', 4096, 'motor encoder counts per revolution', min=1),
     Param('rotation.gear_ratio', 1.0, 'motor revolutions per collet revolution', min=0.0, min_exclusive=True),
     Param('rotation.lag', 0.002, 'shaft velocity time constant', 's', min=0.0),
-    Param('step_period', 0.002, 'period of the simulation loop (sub-steps of at most 1 ms)', 's',
+    Param('step_period', 0.004, 'period of the simulation loop (sub-steps of at most 1 ms)', 's',
           min=0.0005, max=0.005),
     # the Aurora-like tracker
     Param('tracker.rate', 40.0, 'sample rate', 'Hz', min=1.0, max=1000.0),
