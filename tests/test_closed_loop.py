@@ -5,6 +5,7 @@ runner (the same code as the README's main job), so the figures here are the
 ones the reports show. The tracker noise is the default (0.25 mm per axis,
 0.3 deg, 40 Hz, with dropouts and outliers).
 """
+import threading
 import time
 
 import numpy as np
@@ -14,10 +15,12 @@ import yaml
 from needle_common import topics
 from needle_common.conversions import stamp_to_sec
 from needle_experiments.experiment_config import load
-from needle_experiments.graph import Graph, free_port, write_params
+from needle_experiments.graph import Graph, write_params
+from needle_experiments.node_processes import REPO, wait_for
 from needle_experiments.run_experiment import experiment_path, main, trial_overrides
 from needle_experiments.trial_analysis import read_bag
 from needle_experiments.trial_client import TrialClient, goal_message
+from sim_plant.can_server import free_port
 
 pytestmark = pytest.mark.slow
 MM = 1e3
@@ -72,7 +75,10 @@ def test_moving_target(tmp_path, domain_id):
 
 
 def start_trial(tmp_path, domain_id, plant=None, target=(0.02, -0.02, 0.085)):
-    """The graph of one Table I trial with extra plant parameters, and its goal sent."""
+    """The graph of one Table I trial with extra plant parameters; its goal runs in a thread.
+
+    Returns the graph, the client, the thread and a list that receives the result.
+    """
     exp = load(experiment_path('table1'))
     goal = next(g for g in exp.goals if tuple(g.target) == target)
     port = free_port()
@@ -82,13 +88,18 @@ def start_trial(tmp_path, domain_id, plant=None, target=(0.02, -0.02, 0.085)):
     graph = Graph(params, domain_id, tmp_path / 'logs', bag=tmp_path / 'bag', can_port=port)
     client = TrialClient(domain_id)
     client.wait_ready(60.0, alive=lambda: not graph.dead())
-    return graph, client, client.client.send_goal_async(goal_message(goal))
+    results = []
+    thread = threading.Thread(target=lambda: results.append(client.run(goal_message(goal), timeout=120.0)),
+                              daemon=True)
+    thread.start()
+    return graph, client, thread, results
 
 
 def test_controller_killed_mid_insertion_stops_the_carriage(tmp_path, domain_id):
-    graph, client, _ = start_trial(tmp_path, domain_id)
+    graph, client, _, _ = start_trial(tmp_path, domain_id)
     try:
-        time.sleep(6.0)
+        wait_for(lambda: client.state is not None and client.state.insertion_depth > 0.02, 30,
+                 what='20 mm of insertion')
         graph.procs['needle_controller'].kill()
         time.sleep(1.5)
     finally:
@@ -108,11 +119,11 @@ def test_controller_killed_mid_insertion_stops_the_carriage(tmp_path, domain_id)
 
 
 def test_tracker_silence_holds_then_resumes(tmp_path, domain_id):
-    graph, client, sent = start_trial(tmp_path, domain_id, plant={'tracker.silent_from': 5.0,
-                                                                  'tracker.silent_for': 0.5})
+    graph, client, thread, results = start_trial(tmp_path, domain_id, plant={'tracker.silent_from': 5.0,
+                                                                              'tracker.silent_for': 0.5})
     try:
-        handle = client._wait(sent, 10.0, 'goal acceptance')
-        result = client._wait(handle.get_result_async(), 120.0, 'the goal result').result
+        thread.join(130.0)
+        result, = results
         time.sleep(0.5)
     finally:
         client.close()
@@ -129,3 +140,15 @@ def test_tracker_silence_holds_then_resumes(tmp_path, domain_id):
     assert held == []                            # no motion on stale data
     assert any(stamp_to_sec(m.header.stamp) > g1 for m in moving_cmds)   # resumed
     assert result.reason_code == 0 and result.final_error_norm < 0.5e-3
+
+
+def test_curvature_calibration_from_a_recorded_straight_insertion(tmp_path, domain_id):
+    """Sec. IX-A through the graph: straight insertion recorded, plane + circle fit, parameter written."""
+    from needle_experiments.calibrate_curvature import main as calibrate
+    params = tmp_path / 'needle_estimator.yaml'
+    params.write_text((REPO / 'config' / 'needle_estimator.yaml').read_text())
+    assert calibrate(['--run', '--depth', '0.08', '--out', str(tmp_path / 'run'), '--write', str(params),
+                      '--domain', str(domain_id)]) == 0
+    k = yaml.safe_load(params.read_text())['needle_estimator']['ros__parameters']['curvature']
+    print(f'calibrated k = {k:.4f} 1/m (true 7.8125): {100 * (k / 7.8125 - 1):+.2f} %')
+    assert abs(k / 7.8125 - 1) < 0.02

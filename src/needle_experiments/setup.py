@@ -15,6 +15,7 @@ setup(
     description='Experiment tooling: recording, echo, bag info, experiment runner and reports.',
     license='Apache-2.0',
     entry_points={'console_scripts': [
+        'calibrate_curvature = needle_experiments.calibrate_curvature:main',
         'latency_benchmark = needle_experiments.latency_benchmark:main',
         'experiment_report = needle_experiments.run_experiment:report_main',
         'run_experiment = needle_experiments.run_experiment:main',

@@ -84,7 +84,7 @@ def plots(out: Path, records) -> list:
         bag = bags[r['trial']]
         p = np.array([xyz(m.pose.position) for m in bag[topics.GROUND_TRUTH]]) * MM
         s = np.array([xyz(m.pose.position) for m in bag[topics.TIP_STATE] if m.valid]).reshape(-1, 3) * MM
-        ax.plot(p[:, 0], p[:, 1], p[:, 2], lw=1.2, label=f"trial {r['trial']} true" if r is records[0] else None)
+        ax.plot(p[:, 0], p[:, 1], p[:, 2], lw=1.2, label='true tip, a colour per trial' if r is records[0] else None)
         ax.plot(s[:, 0], s[:, 1], s[:, 2], 'k:', lw=0.8, label='sensed (filtered)' if r is records[0] else None)
         target = (xyz(bag[TARGET_TRUTH][-1].point) * MM if bag[TARGET_TRUTH]
                   else np.asarray(r['goal'].get('target') or p[-1] / MM) * MM)
