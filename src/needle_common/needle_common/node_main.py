@@ -11,22 +11,33 @@ import threading
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.lifecycle import LifecycleNodeMixin
 from rclpy.signals import SignalHandlerOptions
 
 from .param_spec import ConfigError
 
 
-def run(node_factory, args=None, single_threaded=False) -> int:
-    """Create the node, spin it until SIGINT/SIGTERM, shut it down; return the exit code.
+def multi_threaded():
+    """rclpy's MultiThreadedExecutor with 2 threads: for nodes off the latency path."""
+    return MultiThreadedExecutor(num_threads=2)
 
-    ``single_threaded``: spin a SingleThreadedExecutor instead of the
-    MultiThreadedExecutor (2 threads). Measured here (rclpy 7.1.6, 100 Hz
-    messages): the multi-threaded one delays subscription callbacks by 20 ms
-    (median) to 200 ms (p99) after the message arrived, the single-threaded one
-    by 0.2 ms (median), < 1 ms (p99); nodes on the latency path want it (their
-    callbacks must then never block: use ``async`` action execute callbacks).
-    """
+
+#: The executors a node process may spin, fastest first. Measured here (rclpy
+#: 7.1.5, 100 Hz messages): the multi-threaded one delays subscription callbacks
+#: by 20 ms (median) to 200 ms (p99) after the message arrived; the
+#: single-threaded one by 0.2 ms (median), < 1 ms (p99). The EventsExecutor
+#: (C++, rclpy.experimental) spends a third less CPU per callback than the
+#: single-threaded one, but re-runs a pending coroutine at once: a node whose
+#: action execute callback awaits (the controller) would spin a core on it
+#: (84 % CPU measured), so such a node takes SingleThreadedExecutor.
+#: Callbacks of the single-threaded ones must never block.
+EVENTS, SINGLE_THREADED, MULTI_THREADED = EventsExecutor, SingleThreadedExecutor, multi_threaded
+
+
+def run(node_factory, args=None, executor=MULTI_THREADED) -> int:
+    """Create the node, spin it with ``executor()`` until SIGINT/SIGTERM, shut it
+    down; return the exit code."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -35,10 +46,10 @@ def run(node_factory, args=None, single_threaded=False) -> int:
     code = 0
     try:
         node = node_factory()
-        executor = SingleThreadedExecutor() if single_threaded else MultiThreadedExecutor(num_threads=2)
-        executor.add_node(node)
+        spinner = executor()
+        spinner.add_node(node)
         while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.05)
+            spinner.spin_once(timeout_sec=0.05)
     except ConfigError as exc:
         name = node.get_name() if node else getattr(node_factory, '__name__', 'node')
         print(f'[{name}] configuration error: {exc}', file=sys.stderr, flush=True)
@@ -68,8 +79,8 @@ def _shut_down(node) -> None:
         shutdown()
 
 
-def main_for(node_factory, single_threaded=False):
+def main_for(node_factory, executor=MULTI_THREADED):
     """A console_scripts entry point running ``node_factory`` (see :func:`run`)."""
     def main(args=None):
-        sys.exit(run(node_factory, args, single_threaded))
+        sys.exit(run(node_factory, args, executor))
     return main

@@ -25,13 +25,14 @@ STATE_HOLDING) and resumes with the next fresh state; it aborts after
 WITHIN_TOLERANCE, TRAJECTORY_END succeed; DEPTH_LIMIT, REFUSED, ABORTED and
 preemption abort; a client's cancel ends CANCELED.
 
-Executor: a SingleThreadedExecutor (``main_for(..., single_threaded=True)``).
-rclpy's MultiThreadedExecutor delayed tip-state callbacks by 20 ms (median) to
-200 ms (p99) here; the single-threaded one by 0.2 ms. So no callback blocks:
-the action execute callback is a coroutine awaiting its goal's end (an rclpy
-Future, set when the goal ends), resumed by the executor; timer, subscriptions
-and action run one after another. The lock is uncontended then; it keeps the
-node correct should it ever be spun by a multi-threaded executor.
+Executors: the node's callbacks (tip state, target, timer) run on the
+EventsExecutor (``needle_common.node_main``: the least CPU per callback). The
+Steer action lives on a second node, ``needle_controller_goals``, spun by a
+SingleThreadedExecutor in a thread of its own: its execute callback is a
+coroutine awaiting its goal's end (an rclpy Future, set when the goal ends),
+which the EventsExecutor would re-run without pause (84 % CPU measured) and
+the single-threaded one resumes only when woken. The lock serialises the two
+threads; no callback blocks on anything but it.
 """
 import math
 import threading
@@ -41,12 +42,13 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.task import Future
 
 from needle_common import topics
 from needle_common.conversions import frame, stamp_to_sec, vector3, xyz
-from needle_common.node_main import main_for
+from needle_common.node_main import EVENTS, main_for
 from needle_common.qos import STREAM
 from needle_common.ros_params import declare
 from needle_model.unicycle import tip_error
@@ -160,9 +162,15 @@ class ControllerNode(Node):
         self.create_subscription(TipState, topics.TIP_STATE, self._on_tip_state, STREAM)
         self.create_subscription(PointStamped, topics.CONTROLLER_TARGET, self._on_target, STREAM)
         self.create_timer(self._period, self._on_timer)
+        self._goal_node = Node('needle_controller_goals', context=self.context, start_parameter_services=False)
         self._action = ActionServer(
-            self, Steer, topics.STEER_ACTION, execute_callback=self._execute,
+            self._goal_node, Steer, topics.STEER_ACTION, execute_callback=self._execute,
             goal_callback=lambda _goal: GoalResponse.ACCEPT, cancel_callback=self._on_cancel)
+        self._goal_executor = SingleThreadedExecutor(context=self.context)
+        self._goal_executor.add_node(self._goal_node)
+        self._goal_thread_stop = threading.Event()
+        self._goal_thread = threading.Thread(target=self._spin_goals, name='steer_action', daemon=True)
+        self._goal_thread.start()
 
         warning = bound_warning(p['lambda1'], p['lambda2'], p['curvature'])
         beta = error_bound(p['lambda1'], p['lambda2'], p['curvature'])
@@ -173,6 +181,22 @@ class ControllerNode(Node):
             f"state timeout {p['state_timeout']:g} s, hold timeout {p['hold_timeout']:g} s")
         if warning:
             self.get_logger().warning(warning)
+
+    def _spin_goals(self):
+        """The action's thread: spin its executor until the node is destroyed."""
+        try:
+            while not self._goal_thread_stop.is_set() and self.context.ok():
+                self._goal_executor.spin_once(timeout_sec=0.05)
+        except ExternalShutdownException:
+            pass
+
+    def destroy_node(self):
+        self._goal_thread_stop.set()
+        self._goal_executor.wake()
+        self._goal_thread.join(2.0)
+        self._action.destroy()
+        self._goal_node.destroy_node()
+        super().destroy_node()
 
     # ------------------------------------------------------------------ helpers
 
@@ -213,6 +237,7 @@ class ControllerNode(Node):
         else:
             self.get_logger().warning(text)
         g.ended.set_result(code)
+        self._goal_executor.wake()      # resume the execute callback now
 
     def _hold(self, g, now, problem):
         """Zero command while the state is unusable; abort after hold_timeout of it."""
@@ -413,8 +438,8 @@ class ControllerNode(Node):
     def on_shutdown(self):
         """Called by node_main while the context is up: end any goal, command zero.
 
-        Spins a little more so that the ended goal's execute callback returns and
-        its result reaches the client.
+        Waits a little so that the ended goal's execute callback returns (in the
+        action's thread) and its result reaches the client.
         """
         with self._lock:
             now = self._now()
@@ -423,14 +448,11 @@ class ControllerNode(Node):
                 self._finish(g, R.REASON_ABORTED, 'aborted: controller shutting down', now)
             else:
                 self._zero(now)
-        executor = self.executor
-        if g is not None and executor is not None:
+        if g is not None:
             end = time.monotonic() + 1.0
             while time.monotonic() < end and not g.returned:
-                executor.spin_once(timeout_sec=0.01)
-            end = time.monotonic() + 0.1
-            while time.monotonic() < end:
-                executor.spin_once(timeout_sec=0.01)
+                time.sleep(0.01)
+            time.sleep(0.1)
 
     # ---------------------------------------------------------------- messages
 
@@ -504,4 +526,4 @@ class ControllerNode(Node):
         return out
 
 
-main = main_for(ControllerNode, single_threaded=True)
+main = main_for(ControllerNode, executor=EVENTS)

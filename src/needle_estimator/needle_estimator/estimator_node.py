@@ -7,7 +7,6 @@ present on a copy of the filter (the filter's own time only advances with
 samples, so late samples are not dropped); diagnostics at 1 Hz; a reset
 service.
 """
-import copy
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
@@ -17,7 +16,7 @@ from std_srvs.srv import Trigger
 
 from needle_common import topics
 from needle_common.conversions import pose, sec_to_stamp, stamp_to_sec, xyz
-from needle_common.node_main import main_for
+from needle_common.node_main import EVENTS, main_for
 from needle_common.qos import STREAM
 from needle_common.ros_params import declare
 from needle_model.so3 import rot_z
@@ -95,8 +94,7 @@ class EstimatorNode(Node):
         msg.header.frame_id = topics.BASE_FRAME
         msg.curvature = float(self.filter.curvature)
         if self.filter.initialised:
-            f = copy.deepcopy(self.filter)
-            f.predict(now)
+            f = self.filter.predicted(now)
             msg.pose = pose(f.rotation, f.position)
             msg.covariance = [float(c) for c in f.covariance().ravel()]
             msg.insertion_depth = float(self.travelled_before[0] + f.motion.travelled[0])
@@ -131,4 +129,4 @@ class EstimatorNode(Node):
         return response
 
 
-main = main_for(EstimatorNode, single_threaded=True)
+main = main_for(EstimatorNode, executor=EVENTS)

@@ -20,6 +20,7 @@ the steps are small.
 Each sample is gated: a Mahalanobis distance (NIS) above the chi-square
 quantile of ``gate_probability`` (5 DOF) rejects it unfused.
 """
+import copy
 from dataclasses import dataclass, field
 from enum import Enum
 
@@ -138,6 +139,17 @@ class TipFilter:
         self._kf.P = 0.5 * (self._kf.P + self._kf.P.T)
         self.time = stamp
         return True
+
+    def predicted(self, stamp):
+        """A copy of this filter predicted to ``stamp`` by :meth:`predict`; this one is unchanged.
+
+        Shallow: ``predict`` only rebinds attributes (of the filter, its
+        KalmanFilter and its JointMotion), so the copy shares nothing it changes.
+        """
+        ahead = copy.copy(self)
+        ahead._kf, ahead.motion = copy.copy(self._kf), copy.copy(self.motion)
+        ahead.predict(stamp)
+        return ahead
 
     def update(self, sample):
         """Predict to the sample's stamp, gate it, fuse it; returns the outcome."""

@@ -68,6 +68,21 @@ def test_prediction_is_exact_and_splits_freely():
     assert np.allclose(a.motion.travelled, [0.01, 6.0])
 
 
+def test_predicted_is_a_prediction_that_leaves_the_filter_alone():
+    flt = started(process_noise=ProcessNoise())
+    flt.motion.set_command(0.005, 3.0)
+    flt.predict(0.2)
+    before = (flt.time, flt.rotation.copy(), flt.position.copy(), flt.covariance(), flt.motion.travelled.copy())
+    ahead = flt.predicted(0.35)
+    assert (flt.time, flt.motion.travelled.tolist()) == (before[0], before[4].tolist())
+    assert np.array_equal(flt.rotation, before[1]) and np.array_equal(flt.position, before[2])
+    assert np.array_equal(flt.covariance(), before[3])
+    flt.predict(0.35)                                     # the same as predicting the filter itself
+    assert ahead.time == flt.time and np.allclose(ahead.motion.travelled, flt.motion.travelled)
+    assert np.array_equal(ahead.rotation, flt.rotation) and np.array_equal(ahead.position, flt.position)
+    assert np.array_equal(ahead.covariance(), flt.covariance())
+
+
 def test_gap_grows_the_covariance_and_stale_samples_are_dropped():
     flt = started()
     flt.motion.set_command(0.005, 0.0)

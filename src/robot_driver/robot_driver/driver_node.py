@@ -38,7 +38,7 @@ Services (std_srvs/Trigger): ``~/enable`` (enable the drives; ACTIVE only),
 ``~/halt`` (quick stop; until ``~/enable`` or ``~/recover``), ``~/recover``
 (fault reset and enable; when INACTIVE it leaves the drives disabled).
 
-Executor: single-threaded (``main_for(..., single_threaded=True)``: rclpy's
+Executor: the EventsExecutor (``needle_common.node_main``: rclpy's
 multi-threaded one delays callbacks by tens of ms here). Only the lifecycle
 transitions, ``~/enable`` and ``~/recover`` block it (SDO set-up, at most a few
 seconds, no motion meanwhile); joint states come from a thread of their own.
@@ -58,7 +58,7 @@ from std_srvs.srv import Trigger
 
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp, stamp_to_sec
-from needle_common.node_main import main_for
+from needle_common.node_main import EVENTS, main_for
 from needle_common.param_spec import ConfigError
 from needle_common.qos import STREAM
 from needle_common.ros_params import declare
@@ -523,4 +523,4 @@ class DriverNode(LifecycleNode):
         return status
 
 
-main = main_for(DriverNode, single_threaded=True)
+main = main_for(DriverNode, executor=EVENTS)

@@ -19,7 +19,7 @@ from std_srvs.srv import Trigger
 
 from needle_common import topics
 from needle_common.conversions import point, pose, sec_to_stamp, vector3
-from needle_common.node_main import main_for
+from needle_common.node_main import EVENTS, main_for
 from needle_common.qos import STREAM
 from needle_common.ros_params import declare
 from robot_driver.can_bus import open_bus
@@ -150,4 +150,4 @@ class SimPlantNode(Node):
         self.server.server_close()
 
 
-main = main_for(SimPlantNode, single_threaded=True)
+main = main_for(SimPlantNode, executor=EVENTS)
