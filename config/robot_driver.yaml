@@ -13,7 +13,7 @@ robot_driver:
       bitrate: 1000000               # [bit/s] (rig: 1 Mbit/s)
       sync_period: 0.01              # SYNC, drive feedback on every SYNC [s] (100 Hz)
       master_node_id: 1              # node id of the master's heartbeat
-      master_heartbeat_period: 0.02  # [s]
+      master_heartbeat_period: 0.05  # [s]
       heartbeat_multiplier: 20.0     # drive lost after this many heartbeat periods of silence (rig: 3; 1 s tolerates stalls of this shared host)
     insertion:                       # carriage on a lead screw
       node_id: 2

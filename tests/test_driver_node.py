@@ -321,10 +321,10 @@ def test_starts_active_publishes_joint_states_and_reaches_the_commanded_speed(ri
     r = rig(**TOLERANT).start()
     assert r.lifecycle_state() == 'active'
     assert all(d.state is State.OPERATION_ENABLED for d in r.drives)
-    # per SYNC one rotation position TPDO (0x183) and one joint state stamped with the newest position
+    # per SYNC one rotation feedback TPDO2 (0x283) and one joint state stamped with the newest position
     # feedback: both counted by bus time, which a stall of this process does not shift
     tpdos, rpdos = [], []
-    r.drives[0].network.subscribe(0x183, lambda can_id, data, stamp: tpdos.append(stamp))
+    r.drives[0].network.subscribe(0x283, lambda can_id, data, stamp: tpdos.append(stamp))
     r.drives[0].network.subscribe(0x202, lambda can_id, data, stamp: rpdos.append(
         (stamp, int.from_bytes(bytes(data[2:6]), 'little', signed=True))))
 

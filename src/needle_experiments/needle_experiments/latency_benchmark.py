@@ -1,16 +1,19 @@
 """latency_benchmark: tracker sample -> velocity frame on the CAN bus, and the graph's CPU.
 
-    latency_benchmark [--trial 3] [--domain N]
+    latency_benchmark [--trials 3 5 7] [--domain N]
 
-Runs one Table I insertion against the sim plant (no recorder) and follows
-each tracker sample along the event path of docs/architecture.md: its
+Runs Table I insertions against the sim plant (no recorder), a fresh graph
+for each, and follows each tracker sample along the event path of
+docs/architecture.md: its
 publication (the DDS source timestamp), the tip state the estimator
 publishes after fusing it (the state whose header stamp minus
 measurement_age is the sample's stamp), the command the controller publishes
 on that state, and the first RPDO1 frame (0x200 + node id) on the CAN bus
 after that command, as a listener on the simulated bus sees it. Prints p50,
-p99 and max per hop, and the CPU time of every node process over the
-insertion, as a share of one core.
+p99 and max per hop over all insertions (and writes every sample's figures
+to latency.csv), the CPU time of every node process and of the benchmark's
+own process over the insertions, as a share of one core, and the CAN frame
+rate.
 """
 import argparse
 import os
@@ -49,6 +52,7 @@ class Probe(BackgroundNode):
                                        (NeedleCommand, topics.NEEDLE_COMMAND, self._command)):
             self.node.create_subscription(msg_type, topic, store, STREAM)
         self.cob_ids = {RPDO1 + n for n in node_ids}
+        self.n_frames = 0
         self.bus = can.Bus(interface='remote', channel=f'ws://127.0.0.1:{port}/')
         self.stop = threading.Event()
         self.reader = threading.Thread(target=self._read_bus, daemon=True)
@@ -70,6 +74,7 @@ class Probe(BackgroundNode):
     def _read_bus(self):
         while not self.stop.is_set():
             frame = self.bus.recv(0.1)
+            self.n_frames += frame is not None
             if frame is not None and frame.arbitration_id in self.cob_ids:
                 with self.lock:
                     self.frames.append(frame.timestamp)
@@ -82,7 +87,8 @@ class Probe(BackgroundNode):
 
 
 def chains(samples, states, commands, frames):
-    """Per sample: (state - sample, command - state, frame - sample) latencies [s].
+    """Publication times of the samples followed, and per sample (state - sample, command - state,
+    frame - command, frame - sample) latencies [s].
 
     Only commands that differ from the one before are followed to the bus:
     the master writes the RPDO only when the target velocity changes.
@@ -91,7 +97,7 @@ def chains(samples, states, commands, frames):
     commands = sorted(commands)
     changed = np.array([c[0] for prev, c in zip([(0, None, None)] + commands, commands) if c[1:] != prev[1:]])
     commands, frames = np.array([c[0] for c in commands]), np.sort(frames)
-    out = []
+    out, followed = [], []
     for published, stamp in samples:
         state = next((t for t, fused in states if t >= published and abs(fused - stamp) < 1e-6), None)
         if state is None:
@@ -103,8 +109,9 @@ def chains(samples, states, commands, frames):
             continue      # the same velocity again: no new frame
         j = np.searchsorted(frames, commands[i])
         if j < len(frames):
-            out.append((state - published, commands[i] - state, frames[j] - published))
-    return np.array(out)
+            out.append((state - published, commands[i] - state, frames[j] - commands[i], frames[j] - published))
+            followed.append(published)
+    return np.array(followed), np.array(out).reshape(-1, 4)
 
 
 def cpu_seconds(pid):
@@ -112,41 +119,59 @@ def cpu_seconds(pid):
     return (int(fields[11]) + int(fields[12])) / CLK_TCK     # utime + stime
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(prog='latency_benchmark', description=__doc__.split('\n\n')[0])
-    ap.add_argument('--trial', type=int, default=3, help='Table I trial (target) to insert to')
-    ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) or 43)
-    ap.add_argument('--out', type=Path, default=Path('/tmp/latency_benchmark'))
-    args = ap.parse_args(argv)
-    exp = load(experiment_path('table1'))
-    goal = exp.goals[args.trial - 1]
+def insertion(exp, trial, domain_id, out):
+    """One Table I insertion to target ``trial`` with the probe: its figures."""
+    goal = exp.goals[trial - 1]
     port = free_port()
-    params = write_params(args.out / 'params', trial_overrides(exp, goal, exp.seed, port))
-    graph = Graph(params, args.domain, args.out / 'logs', can_port=port)
-    client = TrialClient(args.domain)
-    probe = Probe(args.domain, port, (2, 3))
+    params = write_params(out / 'params', trial_overrides(exp, goal, exp.seed, port))
+    graph = Graph(params, domain_id, out / 'logs', can_port=port)
+    client = TrialClient(domain_id)
+    probe = Probe(domain_id, port, (2, 3))
     try:
         client.wait_ready(60.0, alive=lambda: not graph.dead())
         cpu0 = {n: cpu_seconds(p.proc.pid) for n, p in graph.procs.items()}
-        t0 = time.monotonic()
+        own0, frames0, t0 = sum(os.times()[:2]), probe.n_frames, time.monotonic()
         result = client.run(goal_message(goal))
         wall = time.monotonic() - t0
         cpu = {n: (cpu_seconds(p.proc.pid) - cpu0[n]) / wall for n, p in graph.procs.items()}
+        cpu['benchmark (probe, client)'] = (sum(os.times()[:2]) - own0) / wall
+        frame_rate = (probe.n_frames - frames0) / wall
     finally:
         probe.close()
         client.close()
         graph.stop()
     with probe.lock:
-        lat = chains(probe.samples, probe.states, probe.commands, probe.frames) * 1e3
-    print(f'insertion to Table I target {args.trial}: {wall:.1f} s, {result.reason}, '
-          f'{len(probe.samples)} samples, {len(lat)} followed to the CAN bus')
-    for name, col in (('sample -> tip state', 0), ('tip state -> command', 1), ('sample -> CAN frame', 2)):
+        published, lat = chains(probe.samples, probe.states, probe.commands, probe.frames)
+    print(f'insertion to Table I target {trial}: {wall:.1f} s, {result.reason}; {len(probe.samples)} samples, '
+          f'{len(lat)} followed to the CAN bus (p99 {np.percentile(lat[:, 3], 99) * 1e3:.2f} ms); '
+          f'CAN {frame_rate:.0f} frames/s', flush=True)
+    return published, lat * 1e3, cpu, wall
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog='latency_benchmark', description=__doc__.split('\n\n')[0])
+    ap.add_argument('--trials', type=int, nargs='+', default=[3, 5, 7],
+                    help='Table I trials (targets) to insert to, a fresh graph each')
+    ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) or 43)
+    ap.add_argument('--out', type=Path, default=Path('/tmp/latency_benchmark'))
+    args = ap.parse_args(argv)
+    exp = load(experiment_path('table1'))
+    runs = [insertion(exp, trial, args.domain, args.out / f'trial_{trial}') for trial in args.trials]
+    lat = np.vstack([r[1] for r in runs])
+    walls = np.array([r[3] for r in runs])
+    header = 'trial,sample_published_s,sample_to_state_ms,state_to_command_ms,command_to_frame_ms,sample_to_frame_ms'
+    rows = [np.column_stack([np.full(len(r[0]), t), r[0], r[1]]) for t, r in zip(args.trials, runs)]
+    np.savetxt(args.out / 'latency.csv', np.vstack(rows), delimiter=',', header=header, comments='', fmt='%.6f')
+    print(f'{len(runs)} insertions, {walls.sum():.1f} s, {len(lat)} samples followed (all in {args.out}/latency.csv)')
+    for name, col in (('sample -> tip state', 0), ('tip state -> command', 1), ('command -> CAN frame', 2),
+                      ('sample -> CAN frame', 3)):
         v = lat[:, col]
         print(f'  {name:22s} p50 {np.percentile(v, 50):6.2f} ms   p99 {np.percentile(v, 99):6.2f} ms   '
               f'max {v.max():6.2f} ms')
+    cpu = {n: sum(r[2][n] * r[3] for r in runs) / walls.sum() for n in runs[0][2]}
     for name, share in cpu.items():
-        print(f'  CPU {name:18s} {share * 100:5.1f} % of one core')
-    graph_share = sum(v for n, v in cpu.items() if n != 'sim_plant')
-    print(f'  CPU of the graph (estimator + controller + driver) {graph_share * 100:.1f} % of one core; '
-          f'with the sim plant {sum(cpu.values()) * 100:.1f} %')
+        print(f'  CPU {name:26s} {share * 100:5.1f} % of one core')
+    rig = ('robot_driver', 'needle_estimator', 'needle_controller')
+    print(f'  CPU of the graph (estimator + controller + driver) {sum(cpu[n] for n in rig) * 100:.1f} % of one '
+          f'core; with the sim plant {sum(cpu[n] for n in rig + ("sim_plant",)) * 100:.1f} %')
     return 0

@@ -52,7 +52,7 @@ SPEC = [
     Param('bus.sync_period', 0.01, 'SYNC period; the drives send their feedback on every SYNC', 's',
           min=0.001, max=1.0),
     Param('bus.master_node_id', 1, "node id of the master's heartbeat", min=1, max=127),
-    Param('bus.master_heartbeat_period', 0.02, 'heartbeat period the master produces', 's', min=0.001, max=65.535),
+    Param('bus.master_heartbeat_period', 0.05, 'heartbeat period the master produces', 's', min=0.001, max=65.535),
     Param('bus.heartbeat_multiplier', 3.0, 'a drive is lost after this many of its heartbeat periods of silence',
           min=1.0, min_exclusive=True),
     *_drive_spec('insertion', 2, 0.02, 0.5, 'm'),

@@ -66,7 +66,7 @@ from needle_common.ros_params import declare
 from . import bus_config
 from .drive_master import DriveMaster
 from .parameters import NODE_SPEC, SPEC
-from .remote_drive import FAULT_STATES, TPDO_MAP, DriveError
+from .remote_drive import FAULT_STATES, SYNC_TPDOS, DriveError
 
 SUCCESS = TransitionCallbackReturn.SUCCESS
 FAILURE = TransitionCallbackReturn.FAILURE
@@ -148,7 +148,7 @@ class _CommandStats:
 class _JointStatePublisher:
     """Publishes the joint state once the feedback TPDOs of every drive for a SYNC are in.
 
-    canopen's receive thread counts each drive's TPDOs; when every TPDO has come
+    canopen's receive thread counts each drive's synchronous TPDOs; when every one has come
     once more (the drives' answers to one SYNC, even when they interleave with
     the next SYNC's) it takes a snapshot (stamp, positions, velocities) into a
     queue, so that feedback a stall of this process let pile up still comes out
@@ -160,13 +160,13 @@ class _JointStatePublisher:
         self._drives = tuple(master.drives)
         self._publish = publish
         self._idle = idle
-        self._received = {(d.name, n): 0 for d in self._drives for n in TPDO_MAP}
+        self._received = {(d.name, n): 0 for d in self._drives for n in SYNC_TPDOS}
         self._complete = 0                  # SYNCs whose feedback every TPDO has delivered
         self._queue = collections.deque(maxlen=100)
         self._ready = threading.Event()
         self._stop = False
         for d in self._drives:
-            for n in TPDO_MAP:
+            for n in SYNC_TPDOS:
                 d.node.tpdo[n].add_callback(functools.partial(self._on_tpdo, (d.name, n)))
         self._thread = threading.Thread(target=self._run, name='joint_state_publisher', daemon=True)
         self._thread.start()

@@ -16,11 +16,15 @@ from . import cia402
 from .bus_config import DriveConfig
 from .cia402 import State
 
-#: The mapping the master writes: RPDO1 asynchronous (255: applied at once),
-#: TPDOs synchronous (1: sent on every SYNC).
+#: The mapping the master writes: RPDO1 asynchronous (255: applied at once);
+#: TPDO1 the statusword, event-driven (255: sent when it changes), TPDO2 the
+#: feedback, synchronous (1: on every SYNC). One feedback frame per drive and
+#: SYNC instead of two: half the bus load of mapping the statusword on SYNC.
 RPDO_MAP = {1: (255, (cia402.CONTROLWORD, cia402.TARGET_VELOCITY))}
-TPDO_MAP = {1: (1, (cia402.STATUSWORD, cia402.POSITION_ACTUAL)),
-            2: (1, (cia402.VELOCITY_ACTUAL,))}
+TPDO_MAP = {1: (255, (cia402.STATUSWORD,)),
+            2: (1, (cia402.POSITION_ACTUAL, cia402.VELOCITY_ACTUAL))}
+#: The TPDOs every SYNC brings
+SYNC_TPDOS = tuple(n for n, (trans_type, _) in TPDO_MAP.items() if 1 <= trans_type <= 240)
 
 
 FAULT_STATES = (State.FAULT, State.FAULT_REACTION_ACTIVE)

@@ -75,16 +75,16 @@ def test_nmt_sdo_pdo_mapping_sync_and_state_machine_there_and_back(rig_factory):
         assert sdo[0x1017].raw == 50 and sdo[0x1016][1].raw == (1 << 16 | 200)
         assert sdo[cia402.PROFILE_ACCELERATION].raw == ins.cfg.scaling.to_counts(0.5)
         assert [sdo[0x1600][i].raw for i in range(3)] == [2, 0x60400010, 0x60FF0020]
-        assert [sdo[0x1A00][i].raw for i in range(3)] == [2, 0x60410010, 0x60640020]
-        assert [sdo[0x1A01][i].raw for i in range(2)] == [1, 0x606C0020]
-        assert (sdo[0x1400][2].raw, sdo[0x1800][2].raw, sdo[0x1801][2].raw) == (255, 1, 1)
+        assert [sdo[0x1A00][i].raw for i in range(2)] == [1, 0x60410010]
+        assert [sdo[0x1A01][i].raw for i in range(3)] == [2, 0x60640020, 0x606C0020]
+        assert (sdo[0x1400][2].raw, sdo[0x1800][2].raw, sdo[0x1801][2].raw) == (255, 255, 1)
         assert sdo[0x1401][1].raw & 1 << 31 and sdo[0x1802][1].raw & 1 << 31     # unused maps disabled
         # the set-up on the bus: NMT pre-operational and start, SDO to and from each drive
         setup = received(spy, 0.0)
         for node_id in (2, 3):
             assert (0x000, bytes([0x80, node_id])) in setup and (0x000, bytes([0x01, node_id])) in setup
             assert {0x600 + node_id, 0x580 + node_id} <= {cob_id for cob_id, _ in setup}
-        # SYNC -> TPDO1 and TPDO2 of both drives, every cycle
+        # SYNC -> TPDO2 (feedback) of both drives, every cycle; TPDO1 (statusword) only on a change
 
         def trial():
             start, ids = time.monotonic(), [cob_id for cob_id, _ in received(spy, 0.3)]
@@ -92,9 +92,13 @@ def test_nmt_sdo_pdo_mapping_sync_and_state_machine_there_and_back(rig_factory):
         spy_ids = timed(rig, trial)
         syncs = spy_ids.count(0x80)
         assert syncs >= 20
-        for cob_id in (0x182, 0x282, 0x183, 0x283):
+        for cob_id in (0x282, 0x283):
             assert abs(spy_ids.count(cob_id) - syncs) <= 2, hex(cob_id)
+        assert spy_ids.count(0x182) == spy_ids.count(0x183) == 0       # enabled all along: no change
+        received(spy, 0.0)                                              # drop what is queued
         rig.master.disable()
+        changes = [cob_id for cob_id, _ in received(spy, 0.1)]
+        assert 1 <= changes.count(0x182) <= 3 and 1 <= changes.count(0x183) <= 3   # enabled -> disabled
         assert {s.state for s in rig.master.joint_state().drives.values()} == {'SWITCH_ON_DISABLED'}
         assert all(d.state is State.SWITCH_ON_DISABLED for d in rig.drives)
     finally:

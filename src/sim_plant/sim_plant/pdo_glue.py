@@ -5,12 +5,21 @@ dictionary nor sends its TPDOs on SYNC. This glue does both, only in NMT
 OPERATIONAL, and re-reads the maps from the node's own object dictionary
 whenever the node enters OPERATIONAL, i.e. after the master has written them
 by SDO. RPDOs are applied on reception (asynchronous transmission types);
-TPDOs of types 1..240 are sent on every n-th SYNC.
+TPDOs of types 1..240 are sent on every n-th SYNC; event-driven TPDOs (types
+254, 255) when their data changed (:meth:`PdoGlue.send_changed`, called by the
+device after every change it makes), no sooner than their inhibit time
+(0x1800 sub 3, 100 us units) after the last one, and once on entering
+OPERATIONAL. (Their event timer, 0x1800 sub 5, is not simulated.)
 """
+import math
+import threading
+import time
+
 import canopen
 
 SYNC_COB_ID = 0x80
 NMT_COB_ID = 0
+EVENT_DRIVEN = (254, 255)
 
 
 class PdoGlue:
@@ -19,6 +28,8 @@ class PdoGlue:
     def __init__(self, node: canopen.LocalNode):
         self.node = node
         self._sync_count = 0
+        self._events = threading.Lock()
+        self._sent = {}                 # event-driven TPDO number -> (data sent, monotonic time)
         # Subscribed after the node's own NMT handler, so the new state is set when this runs.
         node.network.subscribe(NMT_COB_ID, self._on_nmt)
         node.network.subscribe(SYNC_COB_ID, self._on_sync)
@@ -33,6 +44,9 @@ class PdoGlue:
         if data[1] in (0, self.node.id) and self.operational:
             self.node.rpdo.read()
             self.node.tpdo.read()
+            with self._events:
+                self._sent.clear()
+            self.send_changed()
 
     def _on_rpdo(self, pdo_map) -> None:
         if self.operational and pdo_map.enabled:
@@ -48,3 +62,21 @@ class PdoGlue:
                 for var in pdo_map.map:
                     var.set_data(self.node.get_data(var.index, var.subindex))
                 pdo_map.transmit()
+
+    def send_changed(self) -> None:
+        """Send each event-driven TPDO whose mapped data differ from what it last sent."""
+        if not self.operational:
+            return
+        with self._events:
+            for number, pdo_map in self.node.tpdo.map.items():
+                if not (pdo_map.enabled and pdo_map.trans_type in EVENT_DRIVEN):
+                    continue
+                data = tuple(self.node.get_data(var.index, var.subindex) for var in pdo_map.map)
+                last, at = self._sent.get(number, (None, -math.inf))
+                now = time.monotonic()
+                if data == last or now - at < (pdo_map.inhibit_time or 0) * 1e-4:
+                    continue
+                for var, value in zip(pdo_map.map, data):
+                    var.set_data(value)
+                pdo_map.transmit()
+                self._sent[number] = (data, now)

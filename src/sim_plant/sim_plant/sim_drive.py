@@ -124,6 +124,7 @@ class SimDrive:
         with self._lock:
             for i in range(n):
                 out[i] = self._substep(h)
+            self._pdo.send_changed()
         return self.scaling.to_si(out)
 
     def close(self) -> None:
@@ -201,6 +202,7 @@ class SimDrive:
         self._error_code = code
         self.state = State.FAULT_REACTION_ACTIVE
         self.node.emcy.send(code, register=1)
+        self._pdo.send_changed()
 
     # --- object dictionary ------------------------------------------------
     def _od_object(self, index: int, subindex: int):
@@ -216,6 +218,8 @@ class SimDrive:
                 self._watch_master(value >> 16 & 0x7F)
             if (index, subindex) in self._od:
                 self._od[(index, subindex)] = value
+            if index == cia402.CONTROLWORD:
+                self._pdo.send_changed()       # the new statusword at once, as a drive does
 
     def _on_controlword(self, controlword: int) -> None:
         before = self.state

@@ -148,6 +148,30 @@ def test_rpdo_applied_and_tpdos_sent_on_sync_only_when_operational(bench):
     assert tpdo2[cia402.VELOCITY_ACTUAL].raw == 2048                   # 1 mm/s, from the RPDO
 
 
+def test_event_driven_tpdo_sends_the_statusword_on_each_change_only(bench):
+    tpdo1 = bench.node.tpdo[1]
+    tpdo1.clear()
+    tpdo1.add_variable(cia402.STATUSWORD)
+    tpdo1.cob_id, tpdo1.trans_type, tpdo1.enabled = tpdo1.predefined_cob_id, 255, True
+    tpdo1.save()
+    bench.node.nmt.state = 'OPERATIONAL'
+    bench.barrier()
+    sent = [d for i, d in frames(bench.spy, 0.05) if i == 0x182]
+    assert [cia402.state_of(int.from_bytes(d, 'little')) for d in sent] == [State.SWITCH_ON_DISABLED]  # on start
+    bench.enable()                                     # three controlwords, three new states
+    bench.drive.advance(0.05)
+    for _ in range(3):
+        bench.network.sync.transmit()
+    bench.barrier()
+    sent = [cia402.state_of(int.from_bytes(d, 'little')) for i, d in frames(bench.spy, 0.05) if i == 0x182]
+    assert sent == [State.READY_TO_SWITCH_ON, State.SWITCHED_ON, State.OPERATION_ENABLED]
+    bench.drive.inject_fault(0x2310)                   # at once, not at the next step
+    assert [i for i, _ in frames(bench.spy, 0.05) if i == 0x182] == [0x182]
+    bench.drive.advance(0.01)                          # standing: the stop ends in FAULT at once
+    sent = [cia402.state_of(int.from_bytes(d, 'little')) for i, d in frames(bench.spy, 0.05) if i == 0x182]
+    assert sent == [State.FAULT]
+
+
 def test_lost_master_heartbeat_faults_and_stops_the_drive(bench):
     bench.sdo[0x1016][1].raw = 1 << 16 | 100          # master node 1, 100 ms
     bench.move()
