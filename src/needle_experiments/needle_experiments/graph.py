@@ -71,7 +71,7 @@ class Graph:
         for pkg, exe in nodes:
             self.procs[pkg] = NodeProcess(pkg, exe, domain_id, params=params / f'{pkg}.yaml',
                                           log_path=logs / f'{pkg}.log')
-            _raise_priority(self.procs[pkg].proc.pid, PRIORITY.get(pkg, 0))
+            renice(self.procs[pkg].proc.pid, PRIORITY.get(pkg, 0))
             if pkg == 'sim_plant' and can_port:
                 wait_for(lambda: _listening(can_port), 20, what=f'the sim CAN server on 127.0.0.1:{can_port}')
 
@@ -88,10 +88,8 @@ class Graph:
         return codes
 
 
-def _raise_priority(pid: int, niceness: int):
-    """Renice ``pid`` (and its threads) to ``niceness`` if this user may; otherwise leave it."""
-    if niceness == 0:
-        return
+def renice(pid: int, niceness: int):
+    """Set the niceness of every thread of ``pid`` if this user may; otherwise leave it."""
     try:
         for tid in os.listdir(f'/proc/{pid}/task'):
             os.setpriority(os.PRIO_PROCESS, int(tid), niceness)

@@ -24,19 +24,24 @@ from pathlib import Path
 import can
 import numpy as np
 from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from needle_common import topics
 from needle_common.conversions import stamp_to_sec
-from needle_common.qos import STREAM
 from sim_plant.can_server import free_port
 
 from .background_node import BackgroundNode
 from .experiment_config import load
-from .graph import Graph, write_params
+from .graph import Graph, renice, write_params
 from .run_experiment import experiment_path, trial_overrides
 from .trial_client import TrialClient, goal_message
 
 RPDO1 = 0x200
+#: The benchmark's own threads (probe, trial client) run below the graph's priority: they
+#: timestamp nothing themselves (DDS source and CAN bus times), so their delays cost no accuracy,
+#: and they must not take the CPU from the path they measure. Deep queues keep every message.
+OWN_NICENESS = 10
+PROBE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 CLK_TCK = os.sysconf('SC_CLK_TCK')
 
 
@@ -50,7 +55,7 @@ class Probe(BackgroundNode):
         for msg_type, topic, store in ((TrackerSample, topics.TRACKER_SAMPLE, self._sample),
                                        (TipState, topics.TIP_STATE, self._state),
                                        (NeedleCommand, topics.NEEDLE_COMMAND, self._command)):
-            self.node.create_subscription(msg_type, topic, store, STREAM)
+            self.node.create_subscription(msg_type, topic, store, PROBE_QOS)
         self.cob_ids = {RPDO1 + n for n in node_ids}
         self.n_frames = 0
         self.bus = can.Bus(interface='remote', channel=f'ws://127.0.0.1:{port}/')
@@ -119,6 +124,16 @@ def cpu_seconds(pid):
     return (int(fields[11]) + int(fields[12])) / CLK_TCK     # utime + stime
 
 
+def host_speed_ms() -> float:
+    """Time of a fixed pure-Python loop [ms]: this shared host's speed varies (about 180 ms on a
+    quiet one, twice that when it is busy), and every figure here scales with it."""
+    start = time.perf_counter()
+    total = 0
+    for i in range(3_000_000):
+        total += i
+    return (time.perf_counter() - start) * 1e3
+
+
 def insertion(exp, trial, domain_id, out):
     """One Table I insertion to target ``trial`` with the probe: its figures."""
     goal = exp.goals[trial - 1]
@@ -127,6 +142,7 @@ def insertion(exp, trial, domain_id, out):
     graph = Graph(params, domain_id, out / 'logs', can_port=port)
     client = TrialClient(domain_id)
     probe = Probe(domain_id, port, (2, 3))
+    renice(os.getpid(), OWN_NICENESS)
     try:
         client.wait_ready(60.0, alive=lambda: not graph.dead())
         cpu0 = {n: cpu_seconds(p.proc.pid) for n, p in graph.procs.items()}
@@ -156,13 +172,16 @@ def main(argv=None):
     ap.add_argument('--out', type=Path, default=Path('/tmp/latency_benchmark'))
     args = ap.parse_args(argv)
     exp = load(experiment_path('table1'))
+    speed = [host_speed_ms()]
     runs = [insertion(exp, trial, args.domain, args.out / f'trial_{trial}') for trial in args.trials]
+    speed.append(host_speed_ms())
     lat = np.vstack([r[1] for r in runs])
     walls = np.array([r[3] for r in runs])
     header = 'trial,sample_published_s,sample_to_state_ms,state_to_command_ms,command_to_frame_ms,sample_to_frame_ms'
     rows = [np.column_stack([np.full(len(r[0]), t), r[0], r[1]]) for t, r in zip(args.trials, runs)]
     np.savetxt(args.out / 'latency.csv', np.vstack(rows), delimiter=',', header=header, comments='', fmt='%.6f')
-    print(f'{len(runs)} insertions, {walls.sum():.1f} s, {len(lat)} samples followed (all in {args.out}/latency.csv)')
+    print(f'{len(runs)} insertions, {walls.sum():.1f} s, {len(lat)} samples followed (all in {args.out}/latency.csv); '
+          f'host speed: reference loop {speed[0]:.0f} ms before, {speed[1]:.0f} ms after (quiet host: about 180)')
     for name, col in (('sample -> tip state', 0), ('tip state -> command', 1), ('command -> CAN frame', 2),
                       ('sample -> CAN frame', 3)):
         v = lat[:, col]
