@@ -77,7 +77,8 @@ def test_moving_target(tmp_path, domain_id):
 def start_trial(tmp_path, domain_id, plant=None, target=(0.02, -0.02, 0.085)):
     """The graph of one Table I trial with extra plant parameters; its goal runs in a thread.
 
-    Returns the graph, the client, the thread and a list that receives the result.
+    Returns the graph, the client, the thread and a list that receives the result (or the
+    exception the goal ended in: a killed controller leaves the client waiting until its timeout).
     """
     exp = load(experiment_path('table1'))
     goal = next(g for g in exp.goals if tuple(g.target) == target)
@@ -89,8 +90,13 @@ def start_trial(tmp_path, domain_id, plant=None, target=(0.02, -0.02, 0.085)):
     client = TrialClient(domain_id)
     client.wait_ready(60.0, alive=lambda: not graph.dead())
     results = []
-    thread = threading.Thread(target=lambda: results.append(client.run(goal_message(goal), timeout=120.0)),
-                              daemon=True)
+
+    def run():
+        try:
+            results.append(client.run(goal_message(goal), timeout=120.0))
+        except Exception as exc:
+            results.append(exc)
+    thread = threading.Thread(target=run, daemon=True)
     thread.start()
     return graph, client, thread, results
 
@@ -124,6 +130,8 @@ def test_tracker_silence_holds_then_resumes(tmp_path, domain_id):
     try:
         thread.join(130.0)
         result, = results
+        if isinstance(result, Exception):
+            raise result
         time.sleep(0.5)
     finally:
         client.close()

@@ -1,7 +1,8 @@
 """The true needle of the simulated rig: model (1) driven by the drives' shaft motion.
 
-The tip frame integrates exactly (needle_model.propagate) over sub-steps of
-constant shaft velocity, at most 1 ms each. The disturbances of a real
+The tip frame integrates exactly (eq. (7)-(8), needle_model.relative_motion,
+one vectorised call per batch) over sub-steps of constant shaft velocity, at
+most 1 ms each. The disturbances of a real
 insertion are optional and off by default:
 
 - torsional lag: the tip's axial angle follows the base angle through a
@@ -15,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from needle_model.unicycle import propagate
+from needle_model.unicycle import relative_motion
 
 MAX_STEP = 1e-3  # s
 
@@ -64,17 +65,32 @@ class TrueNeedle:
     def advance(self, dt, insertion_velocity, rotation_velocity):
         """Move for ``dt`` s with constant shaft velocities [m/s], [rad/s]."""
         n = max(1, int(np.ceil(dt / MAX_STEP - 1e-9)))
-        h = dt / n
-        for _ in range(n):
-            dcar = insertion_velocity * h
+        self.advance_substeps(dt / n, [insertion_velocity] * n, [rotation_velocity] * n)
+
+    def advance_substeps(self, h, insertion_velocities, rotation_velocities):
+        """Sub-steps of ``h`` s (at most MAX_STEP), each with its constant shaft velocities.
+
+        Returns the tip frames ``(R, p)`` at the start of each sub-step and the
+        carriage travel [m] at the end of each.
+        """
+        u1, u2, k, carriage = [], [], [], []
+        for v_ins, v_rot in zip(insertion_velocities, rotation_velocities):
+            dcar = v_ins * h
             dtip = self._tip_advance(dcar)
             self.carriage += dcar
-            self.base_angle += rotation_velocity * h
+            self.base_angle += v_rot * h
             if self.dist.torsion_tau > 0:
                 dangle = (self.base_angle - self.tip_angle) * (1 - np.exp(-h / self.dist.torsion_tau))
             else:
                 dangle = self.base_angle - self.tip_angle
             self.tip_angle += dangle
-            self.rotation, self.position = propagate(
-                self.rotation, self.position, dtip / h, dangle / h, self.curvature(), h)
+            u1.append(dtip / h)
+            u2.append(dangle / h)
+            k.append(self.curvature())
             self.depth += dtip
+            carriage.append(self.carriage)
+        starts = []
+        for r_star, p_star in zip(*relative_motion(u1, u2, k, h)):     # eq. (7): g <- g g*
+            starts.append((self.rotation, self.position))
+            self.rotation, self.position = self.rotation @ r_star, self.rotation @ p_star + self.position
+        return starts, carriage

@@ -44,14 +44,14 @@ class SimRig:
     def step(self, t0, h, insertion_velocities, rotation_velocities):
         """Integrate sub-steps of ``h`` s from time ``t0``; queue the samples measured."""
         t = t0
-        for v_ins, v_rot in zip(insertion_velocities, rotation_velocities):
+        starts, carriage = self.needle.advance_substeps(h, insertion_velocities, rotation_velocities)
+        for (r, p), travel in zip(starts, carriage):
             if self.tracker.due(t):
-                sample = self.tracker.measure(self.needle.rotation, self.needle.position)
+                sample = self.tracker.measure(r, p)
                 if not self.silent(t):
                     self.queue.append(sample)
-            self.needle.advance(h, v_ins, v_rot)
             t += h
-            if self.insertion_start is None and self.needle.carriage > STARTED_DEPTH:
+            if self.insertion_start is None and travel > STARTED_DEPTH:
                 self.insertion_start = t
 
     def since_start(self, t):

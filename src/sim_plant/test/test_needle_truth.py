@@ -23,6 +23,18 @@ def test_substeps_at_most_1ms_and_step_independent():
     assert np.allclose(a.position, b.position, atol=1e-15)
 
 
+def test_substeps_of_varying_velocity_compose_exactly_and_report_their_start_frames():
+    n = TrueNeedle(K)
+    v_ins, v_rot = [0.001, 0.004, 0.005, 0.0], [0.0, 2.0, -6.0, 1.0]
+    starts, carriage = n.advance_substeps(0.001, v_ins, v_rot)
+    r, p = np.eye(3), np.zeros(3)
+    for (r0, p0), u1, u2 in zip(starts, v_ins, v_rot):
+        assert np.allclose(r0, r, rtol=0, atol=1e-15) and np.allclose(p0, p, rtol=0, atol=1e-15)
+        r, p = propagate(r, p, u1, u2, K, 0.001)
+    assert np.allclose(n.rotation, r, atol=1e-15) and np.allclose(n.position, p, atol=1e-15)
+    assert np.allclose(carriage, np.cumsum(v_ins) * 0.001, atol=1e-18)
+
+
 def test_torsional_lag_delays_tip_rotation():
     n = TrueNeedle(K, NeedleDisturbances(torsion_tau=0.2))
     n.advance(0.2, 0.0, np.pi)            # base turns pi/5
