@@ -5,6 +5,7 @@ context is still up, so it can still publish a final zero command; then the
 node is destroyed and the process exits 0. A managed (lifecycle) node takes its
 shutdown transition instead, which runs its ``on_shutdown(state)`` callback.
 """
+import gc
 import signal
 import sys
 import threading
@@ -35,6 +36,7 @@ def multi_threaded():
 EVENTS, SINGLE_THREADED, MULTI_THREADED = EventsExecutor, SingleThreadedExecutor, multi_threaded
 
 
+
 def run(node_factory, args=None, executor=MULTI_THREADED) -> int:
     """Create the node, spin it with ``executor()`` until SIGINT/SIGTERM, shut it
     down; return the exit code."""
@@ -46,6 +48,11 @@ def run(node_factory, args=None, executor=MULTI_THREADED) -> int:
     code = 0
     try:
         node = node_factory()
+        # After start-up the process holds about 90 000 objects (rclpy, numpy, scipy); a
+        # full collection scans them all: 24 ms on a quiet host, several times that on a
+        # busy one, enough to starve a 100 ms watchdog. Frozen, later collections skip them.
+        gc.collect()
+        gc.freeze()
         spinner = executor()
         spinner.add_node(node)
         while not stop.is_set() and rclpy.ok():

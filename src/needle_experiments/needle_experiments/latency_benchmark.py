@@ -125,7 +125,7 @@ def cpu_seconds(pid):
 
 
 def host_speed_ms() -> float:
-    """Time of a fixed pure-Python loop [ms]: this shared host's speed varies (about 180 ms on a
+    """Time of a fixed pure-Python loop [ms]: this shared host's speed varies (about 80 ms on a
     quiet one, twice that when it is busy), and every figure here scales with it."""
     start = time.perf_counter()
     total = 0
@@ -181,7 +181,7 @@ def main(argv=None):
     rows = [np.column_stack([np.full(len(r[0]), t), r[0], r[1]]) for t, r in zip(args.trials, runs)]
     np.savetxt(args.out / 'latency.csv', np.vstack(rows), delimiter=',', header=header, comments='', fmt='%.6f')
     print(f'{len(runs)} insertions, {walls.sum():.1f} s, {len(lat)} samples followed (all in {args.out}/latency.csv); '
-          f'host speed: reference loop {speed[0]:.0f} ms before, {speed[1]:.0f} ms after (quiet host: about 180)')
+          f'host speed: reference loop {speed[0]:.0f} ms before, {speed[1]:.0f} ms after (quiet host: about 80)')
     for name, col in (('sample -> tip state', 0), ('tip state -> command', 1), ('command -> CAN frame', 2),
                       ('sample -> CAN frame', 3)):
         v = lat[:, col]
