@@ -88,7 +88,7 @@ def start_trial(tmp_path, domain_id, plant=None, target=(0.02, -0.02, 0.085)):
     params = write_params(tmp_path / 'params', overrides)
     graph = Graph(params, domain_id, tmp_path / 'logs', bag=tmp_path / 'bag', can_port=port)
     client = TrialClient(domain_id)
-    client.wait_ready(60.0, alive=lambda: not graph.dead())
+    client.wait_ready(60.0, alive=lambda: not graph.dead(), recorded=TrialClient.RECORDED)
     results = []
 
     def run():

@@ -96,7 +96,7 @@ class EstimatorNode(Node):
         if self.filter.initialised:
             f = self.filter.predicted(now)
             msg.pose = pose(f.rotation, f.position)
-            msg.covariance = [float(c) for c in f.covariance().ravel()]
+            msg.covariance = f.covariance().ravel()            # float64[36], row-major
             msg.insertion_depth = float(self.travelled_before[0] + f.motion.travelled[0])
             msg.theta = float(self.travelled_before[1] + f.motion.travelled[1])
             msg.measurement_age = float(now - f.diagnostics.last_fused_stamp)

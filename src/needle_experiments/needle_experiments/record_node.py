@@ -108,6 +108,8 @@ def _bag_qos(q) -> Qos:
                bool(q.avoid_ros_namespace_conventions))
 
 
+NODE_NAME = 'needle_recorder'
+
 class _Topic:
     __slots__ = ('name', 'msgtype', 'connection', 'subscription', 'header_stamp', 'count')
 
@@ -122,7 +124,7 @@ class Recorder(Node):
     """Subscribes to the chosen topics as they appear and writes their CDR bytes to a bag."""
 
     def __init__(self, opts):
-        super().__init__('needle_recorder', enable_rosout=False, start_parameter_services=False)
+        super().__init__(NODE_NAME, enable_rosout=False, start_parameter_services=False)
         self.opts = opts
         self.registry = TypeRegistry()
         self.writer = Writer(opts.output, version=9, storage_plugin=STORAGES[opts.storage])

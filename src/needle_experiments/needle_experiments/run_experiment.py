@@ -79,7 +79,7 @@ def run_trial(exp, number, goal, seed, folder: Path, domain_id, total, started) 
             print(f'  trial {number} of {total}  {now - started:6.1f} s  depth {fb.insertion_depth * 1e3:5.1f} mm'
                   f'  error {fb.error_norm * 1e3:6.2f} mm', flush=True)
     try:
-        client.wait_ready(60.0, alive=lambda: not graph.dead())
+        client.wait_ready(60.0, alive=lambda: not graph.dead(), recorded=TrialClient.RECORDED)
         result = client.run(goal_message(goal), progress)
         time.sleep(COAST)
     finally:

@@ -10,6 +10,7 @@ from needle_common.conversions import point, vector3
 from needle_common.qos import STREAM
 
 from .background_node import BackgroundNode
+from .record_node import NODE_NAME as RECORDER
 
 NOT_READY = 'no valid fresh tip state'   # the controller's refusal before it has a state
 
@@ -35,6 +36,10 @@ def goal_message(goal) -> Steer.Goal:
 class TrialClient(BackgroundNode):
     """The runner's node on the experiment's domain: latest tip state, the Steer client."""
 
+    #: what a trial's bag must hold from the goal's start on (the recorder subscribes as topics appear)
+    RECORDED = (topics.GROUND_TRUTH, topics.TRACKER_SAMPLE, topics.TIP_STATE, topics.NEEDLE_COMMAND,
+                topics.CONTROLLER_STATUS)
+
     def __init__(self, domain_id):
         super().__init__('experiment_runner', domain_id)
         self.state = None
@@ -44,16 +49,22 @@ class TrialClient(BackgroundNode):
     def _on_state(self, msg):
         self.state = msg
 
-    def wait_ready(self, timeout=60.0, alive=lambda: True):
-        """Until the estimator publishes valid states, the controller subscribes and its action server is up."""
+    def wait_ready(self, timeout=60.0, alive=lambda: True, recorded=()):
+        """Until the estimator publishes valid states, the controller subscribes, its action server
+        is up, and the recorder subscribes to every topic of ``recorded`` (a goal sent before that
+        would be recorded without its start)."""
         end = time.monotonic() + timeout
         while time.monotonic() < end and alive():
-            controller_listens = any(i.node_name == 'needle_controller'
-                                     for i in self.node.get_subscriptions_info_by_topic(topics.TIP_STATE))
-            if self.state is not None and self.state.valid and controller_listens and self.client.server_is_ready():
+            if (self.state is not None and self.state.valid and self._subscribed('needle_controller', topics.TIP_STATE)
+                    and self.client.server_is_ready()
+                    and all(self._subscribed(RECORDER, topic) for topic in recorded)):
                 return
             time.sleep(0.05)
-        raise TimeoutError('the graph did not come up (no valid tip state, or no controller)')
+        raise TimeoutError('the graph did not come up (no valid tip state, no controller, or a topic of '
+                           f'{list(recorded)} not recorded)')
+
+    def _subscribed(self, node_name, topic):
+        return any(i.node_name == node_name for i in self.node.get_subscriptions_info_by_topic(topic))
 
     def run(self, goal, on_feedback=None, timeout=300.0, attempts=20):
         """Send ``goal`` (Steer.Goal); return its result, or raise TimeoutError.

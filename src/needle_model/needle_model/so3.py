@@ -59,25 +59,20 @@ def exp_so3(phi):
 def quat_from_matrix(r):
     """Unit quaternion (x, y, z, w), w >= 0, of ``r`` (Shepperd's method)."""
     r = np.asarray(r, dtype=float)
+    rt = np.swapaxes(r, -1, -2)
+    sym, skew = r + rt, r - rt
     tr = np.trace(r, axis1=-2, axis2=-1)
-    d = np.diagonal(r, axis1=-2, axis2=-1)
-    # four candidate 4*q_i^2 - 1 values; use the largest for conditioning
-    cand = np.stack([1 + 2 * d[..., 0] - tr, 1 + 2 * d[..., 1] - tr,
-                     1 + 2 * d[..., 2] - tr, 1 + tr], axis=-1)
-    i = np.argmax(cand, axis=-1)
-    s = 2.0 * np.sqrt(np.maximum(np.take_along_axis(cand, i[..., None], -1)[..., 0], 1e-300))
-    r21, r12 = r[..., 2, 1], r[..., 1, 2]
-    r02, r20 = r[..., 0, 2], r[..., 2, 0]
-    r10, r01 = r[..., 1, 0], r[..., 0, 1]
-    rows = [
-        [s / 4, (r01 + r10) / s, (r02 + r20) / s, (r21 - r12) / s],
-        [(r01 + r10) / s, s / 4, (r12 + r21) / s, (r02 - r20) / s],
-        [(r02 + r20) / s, (r12 + r21) / s, s / 4, (r10 - r01) / s],
-        [(r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s, s / 4],
-    ]
-    q = np.stack([np.stack(row, -1) for row in rows], -2)
-    q = np.take_along_axis(q, i[..., None, None].repeat(4, -1), -2)[..., 0, :]
-    q = np.where((q[..., 3] < 0)[..., None], -q, q)
+    # k[a, b] = 4 q_a q_b for (x, y, z, w), from the entries of r
+    k = np.empty(r.shape[:-2] + (4, 4))
+    k[..., :3, :3] = sym
+    idx = np.arange(3)
+    k[..., idx, idx] = 1.0 + 2.0 * np.diagonal(r, axis1=-2, axis2=-1) - tr[..., None]
+    k[..., :3, 3] = k[..., 3, :3] = np.stack([skew[..., 2, 1], skew[..., 0, 2], skew[..., 1, 0]], -1)
+    k[..., 3, 3] = 1.0 + tr
+    # the row of the largest 4 q_i^2 is the best conditioned: q = k[i] / (4 |q_i|) up to sign
+    i = np.argmax(np.diagonal(k, axis1=-2, axis2=-1), axis=-1)
+    q = np.take_along_axis(k, i[..., None, None], -2)[..., 0, :]
+    q = q * np.where(q[..., 3] < 0, -1.0, 1.0)[..., None]
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
