@@ -34,6 +34,7 @@ from std_srvs.srv import Trigger
 
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp, stamp_to_sec
+from needle_common.polling import poll
 from needle_common.qos import STREAM
 from needle_experiments.node_processes import REPO, NodeProcess, ros_env, wait_for
 from robot_driver import bus_config
@@ -305,17 +306,6 @@ def timed(rig, trial):
     pytest.fail('host too loaded: every trial stalled')
 
 
-def poll(condition, start, timeout=2.0):
-    """Poll ``condition()`` every ms; (monotonic time when true, worst gap between polls)."""
-    gap, last = 0.0, time.monotonic()
-    while not condition():
-        now = time.monotonic()
-        gap, last = max(gap, now - last), now
-        assert now - start < timeout, 'timed out'
-        time.sleep(0.001)
-    return time.monotonic(), gap
-
-
 # --- tests ---------------------------------------------------------------------
 def test_starts_active_publishes_joint_states_and_reaches_the_commanded_speed(rig):
     r = rig(**TOLERANT).start()
@@ -351,7 +341,7 @@ def test_starts_active_publishes_joint_states_and_reaches_the_commanded_speed(ri
     stamps = [stamp_to_sec(m.header.stamp) for _, m in received]
     assert all(b > a for a, b in zip(stamps, stamps[1:]))           # one per SYNC, in order
 
-    bounds = [u / d.max_acceleration + 5 * LAG + 2 * r.cfg.bus.sync_period + DDS_SLACK
+    bounds = [u / d.limits.max_acceleration + 5 * LAG + 2 * r.cfg.bus.sync_period + DDS_SLACK
               for u, d in zip((U1, U2), r.cfg.drives)]
 
     def trial():
@@ -368,7 +358,7 @@ def test_starts_active_publishes_joint_states_and_reaches_the_commanded_speed(ri
                     if reached[i] is None and near([m.velocity[i]], [goal]):
                         reached[i] = t
             return None not in reached
-        end, gap = poll(there, begin)
+        end, gap = poll(there, begin, 2.0)
         start, wall_start = r.sent[n_sent]          # the first command of (U1, U2)
         first_rpdo = next((f for f, c in list(rpdos) if f >= wall_start - 0.0005 and c), math.inf)
         if first_rpdo - wall_start > STALL:         # the command path stalled (figure measured below)
@@ -445,7 +435,7 @@ def test_killed_commander_both_axes_stop_within_150_ms_of_its_last_command(rig):
                     if stop_sim[i] is None and abs(d.velocity) <= 0.01 * u:
                         stop_sim[i] = d.time
                 return None not in stop_sim
-            poll(both, time.monotonic())
+            poll(both, time.monotonic(), 2.0)
             if any(d.state is not State.OPERATION_ENABLED for d in r.drives):
                 return None                     # stopped by a fault a host stall caused, not the watchdog
             stops = []
@@ -487,7 +477,7 @@ def test_killed_driver_drives_stop_on_the_lost_heartbeat(rig):
     r.proc.kill()
     killed, killed_sim = time.monotonic(), r.drives[0].time
     at_stop = []
-    t_stop, _ = poll(lambda: stopped(r.velocities()) and not at_stop.append(r.drives[0].time), killed)
+    t_stop, _ = poll(lambda: stopped(r.velocities()) and not at_stop.append(r.drives[0].time), killed, 2.0)
     stop, stop_sim = t_stop - killed, at_stop[0] - killed_sim
     after_heartbeat = at_stop[0] - heartbeats[-1]
     timeout = r.cfg.insertion.consumer_heartbeat_timeout
@@ -530,7 +520,7 @@ def test_emcy_fault_stops_both_axes_is_reported_and_recovered(rig):
 
 def test_speed_limit_clamped_non_finite_refused_halt_and_enable(rig):
     r = rig(**TOLERANT).start()
-    limits = (r.cfg.insertion.max_velocity, -r.cfg.rotation.max_velocity)
+    limits = (r.cfg.insertion.limits.max_velocity, -r.cfg.rotation.limits.max_velocity)
     t0 = time.monotonic()
     r.command(0.05, -30.0)                                          # 2.5x and 2.4x the limits
     r.wait(lambda: near(r.reported(), limits) and near(r.velocities(), limits), 3.0, 'speed at the limits')

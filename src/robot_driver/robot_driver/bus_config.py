@@ -15,6 +15,7 @@ import can
 import yaml
 from needle_common.param_spec import ConfigError, Param, validate
 
+from .command_shaper import AxisLimits
 from .scaling import AxisScaling
 
 INT32_MAX = 2 ** 31 - 1
@@ -83,10 +84,7 @@ class DriveConfig:
     heartbeat_period: float
     consumer_heartbeat_timeout: float
     scaling: AxisScaling
-    max_velocity: float
-    max_acceleration: float
-    min_position: float = -math.inf
-    max_position: float = math.inf
+    limits: AxisLimits
 
 
 @dataclass(frozen=True)
@@ -111,12 +109,12 @@ def _flatten(values: Mapping[str, Any], prefix: str = '') -> dict:
     return flat
 
 
-def _drive(v: dict, name: str, scaling: AxisScaling, **limits) -> DriveConfig:
+def _drive(v: dict, name: str, scaling: AxisScaling, **travel) -> DriveConfig:
     g = {k.split('.', 1)[1]: x for k, x in v.items() if k.startswith(name + '.')}
-    drive = DriveConfig(name, g['node_id'], g['heartbeat_period'], g['consumer_heartbeat_timeout'], scaling,
-                        g['max_velocity'], g['max_acceleration'], **limits)
-    for key, value, limit in (('max_velocity', drive.max_velocity, INT32_MAX),
-                              ('max_acceleration', drive.max_acceleration, UINT32_MAX)):
+    limits = AxisLimits(g['max_velocity'], g['max_acceleration'], **travel)
+    drive = DriveConfig(name, g['node_id'], g['heartbeat_period'], g['consumer_heartbeat_timeout'], scaling, limits)
+    for key, value, limit in (('max_velocity', limits.max_velocity, INT32_MAX),
+                              ('max_acceleration', limits.max_acceleration, UINT32_MAX)):
         if scaling.to_counts(value) > limit:
             raise ConfigError(f"parameter '{name}.{key}' = {value!r}: too large for the drive "
                               f'({scaling.to_counts(value)} counts exceed {limit})')
@@ -135,7 +133,7 @@ def _check_consistency(cfg: DriverConfig) -> None:
             raise ConfigError(f"parameter '{drive.name}.consumer_heartbeat_timeout' = "
                               f'{drive.consumer_heartbeat_timeout!r}: must exceed bus.master_heartbeat_period '
                               f'({cfg.bus.master_heartbeat_period!r})')
-    ins = cfg.insertion
+    ins = cfg.insertion.limits
     if not ins.min_position < ins.max_position:
         raise ConfigError(f"parameter 'insertion.max_position' = {ins.max_position!r}: must exceed "
                           f'insertion.min_position ({ins.min_position!r})')

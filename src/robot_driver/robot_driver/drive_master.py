@@ -22,7 +22,7 @@ import canopen
 from .bus_config import DriverConfig
 from .can_bus import NOTIFIER_CYCLE, open_bus
 from .cia402 import Command, State
-from .command_shaper import AxisLimits, CommandResult, CommandShaper, Pair
+from .command_shaper import CommandResult, CommandShaper, Pair
 from .remote_drive import DriveError, DriveStatus, RemoteDrive
 
 logger = logging.getLogger(__name__)
@@ -62,7 +62,7 @@ class DriveMaster:
         self._enabled = False
         self._last_update = -math.inf
         self._shaper = CommandShaper(
-            [AxisLimits(d.max_velocity, d.max_acceleration, d.min_position, d.max_position) for d in cfg.drives],
+            [d.limits for d in cfg.drives],
             cfg.command_timeout, feedback_age=2 * cfg.bus.sync_period, period=cfg.bus.sync_period)
         self._stop = threading.Event()
         self._thread: Optional[threading.Thread] = None

@@ -393,7 +393,7 @@ class DriverNode(LifecycleNode):
         self._stats.commanded(time.monotonic(), u1 != 0.0 or u2 != 0.0)
         if any(result.velocity_clamped):
             self._stats.count('clamped')
-            limits = [d.max_velocity for d in self.cfg.drives]
+            limits = [d.limits.max_velocity for d in self.cfg.drives]
             clamped = [math.copysign(min(abs(u), m), u) for u, m in zip((u1, u2), limits)]
             log.warning(f'command ({u1:.6g} m/s, {u2:.6g} rad/s) exceeds the speed limits '
                         f'({limits[0]:.6g} m/s, {limits[1]:.6g} rad/s): clamped to '

@@ -136,7 +136,7 @@ class RemoteDrive:
         self.node.nmt.state = 'PRE-OPERATIONAL'
         try:
             sdo[cia402.MODES_OF_OPERATION].raw = cia402.PROFILE_VELOCITY_MODE
-            ramp = cfg.scaling.to_counts(cfg.max_acceleration)
+            ramp = cfg.scaling.to_counts(cfg.limits.max_acceleration)
             for index in (cia402.PROFILE_ACCELERATION, cia402.PROFILE_DECELERATION,
                           cia402.QUICK_STOP_DECELERATION):
                 sdo[index].raw = ramp

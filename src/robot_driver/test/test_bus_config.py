@@ -17,8 +17,8 @@ def test_committed_config_loads_with_simulation_defaults():
     assert (cfg.bus.master_node_id, cfg.insertion.node_id, cfg.rotation.node_id) == (1, 2, 3)
     assert cfg.insertion.scaling.to_counts(0.002) == 4096
     assert cfg.rotation.scaling.to_counts(2 * math.pi) == 4096
-    assert (cfg.insertion.min_position, cfg.insertion.max_position) == (0.0, 0.15)
-    assert cfg.rotation.max_position == math.inf
+    assert (cfg.insertion.limits.min_position, cfg.insertion.limits.max_position) == (0.0, 0.15)
+    assert cfg.rotation.limits.max_position == math.inf
     assert bus_config.load(yaml.safe_load(CONFIG.read_text())['robot_driver']['ros__parameters']) == cfg
 
 

@@ -9,6 +9,7 @@ import time
 
 import can
 import pytest
+from needle_common.polling import poll
 from robot_driver import cia402
 from robot_driver.cia402 import State
 from robot_driver.remote_drive import DriveError
@@ -37,17 +38,6 @@ def timed(rig, trial):
             return figures
         print(f'trial disturbed by a {late * 1000:.0f} ms host stall, repeated')
     pytest.fail(f'host too loaded: every trial stalled for more than {STALL * 1000:.0f} ms')
-
-
-def poll(condition, start, timeout=1.0):
-    """Poll ``condition()`` every ms; (time since ``start`` when true, worst gap between polls)."""
-    gap, last = 0.0, time.monotonic()
-    while not condition():
-        now = time.monotonic()
-        gap, last = max(gap, now - last), now
-        assert now - start < timeout, 'timed out'
-        time.sleep(0.001)
-    return time.monotonic() - start, gap
 
 
 def received(bus, duration):
@@ -108,7 +98,7 @@ def test_nmt_sdo_pdo_mapping_sync_and_state_machine_there_and_back(rig_factory):
 def test_commanded_velocities_are_reached_and_reported_within_the_lag(rig):
     """Bound: ramp at max acceleration, 5 lag time constants (to 1 %), two SYNC periods of reporting."""
     cfg = rig.cfg
-    bounds = [u / d.max_acceleration + 5 * rig.lag + 2 * cfg.bus.sync_period + 0.005
+    bounds = [u / d.limits.max_acceleration + 5 * rig.lag + 2 * cfg.bus.sync_period + 0.005
               for u, d in zip((U1, U2), cfg.drives)]
 
     def trial():
@@ -141,9 +131,9 @@ def test_command_watchdog_stops_both_axes_within_150_ms(rig):
         rig.reach(U1, U2)
         last = time.monotonic()
         rig.master.command(U1, U2)
-        t_stop, gap1 = poll(lambda: stopped(rig.master.joint_state().velocity), last)
-        t_zero, gap2 = poll(lambda: rig.master.joint_state().velocity == (0.0, 0.0), last)
-        return (t_stop, t_zero), max(gap1, gap2)
+        t_stop, gap1 = poll(lambda: stopped(rig.master.joint_state().velocity), last, 1.0)
+        t_zero, gap2 = poll(lambda: rig.master.joint_state().velocity == (0.0, 0.0), last, 1.0)
+        return (t_stop - last, t_zero - last), max(gap1, gap2)
 
     t_stop, t_zero = timed(rig, trial)
     print(f'\nwatchdog: both axes below 1 % {t_stop * 1000:.1f} ms after the last command, '
