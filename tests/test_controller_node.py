@@ -281,13 +281,20 @@ def test_unreachable_goals_are_refused_and_nothing_moves(controller):
     assert h.plant.depth == 0.0 and h.plant.theta == 0.0
 
 
-def test_stale_state_holds_within_one_period_and_resumes(controller):
-    h = controller(**FAST)
+def steering(controller, steer_for, **params):
+    """A controller (FAST gains, ``params``) steering its running plant to TABLE_I_TARGET for
+    ``steer_for`` s: (harness, goal handle)."""
+    h = controller(**dict(FAST, **params))
     h.plant.start()
     time.sleep(0.2)
     handle = h.send(target=TABLE_I_TARGET)
     h.wait_status(lambda s: s.state == ControllerStatus.STATE_STEERING, what='STEERING')
-    time.sleep(1.0)
+    time.sleep(steer_for)
+    return h, handle
+
+
+def test_stale_state_holds_within_one_period_and_resumes(controller):
+    h, handle = steering(controller, 1.0)
     t_last = h.plant.pause()
     time.sleep(STATE_TIMEOUT + 0.4)
     st = h.status()
@@ -311,12 +318,7 @@ def test_stale_state_holds_within_one_period_and_resumes(controller):
 
 
 def test_nan_and_invalid_states_command_zero_and_abort_after_hold_timeout(controller):
-    h = controller(hold_timeout=1.0, **FAST)
-    h.plant.start()
-    time.sleep(0.2)
-    handle = h.send(target=TABLE_I_TARGET)
-    h.wait_status(lambda s: s.state == ControllerStatus.STATE_STEERING, what='STEERING')
-    time.sleep(0.5)
+    h, handle = steering(controller, 0.5, hold_timeout=1.0)
     h.plant.corrupt = 'nan'
     wait_for(lambda: h.plant.sent[-1][1] == 'nan', 1, what='NaN state sent')
     t_nan = next(t for t, c in h.plant.sent if c == 'nan')
@@ -341,12 +343,7 @@ def test_nan_and_invalid_states_command_zero_and_abort_after_hold_timeout(contro
 
 
 def test_preempt_and_cancel_command_zero(controller):
-    h = controller(**FAST)
-    h.plant.start()
-    time.sleep(0.2)
-    first = h.send(target=TABLE_I_TARGET)
-    h.wait_status(lambda s: s.state == ControllerStatus.STATE_STEERING, what='STEERING')
-    time.sleep(0.5)
+    h, first = steering(controller, 0.5)
     deeper = [0.02, -0.02, 0.1]
     assert check_target(h.plant.error(deeper), K).ok
     second = h.send(target=deeper)
