@@ -160,7 +160,7 @@ def insertion(exp, trial, domain_id, out):
         published, lat = chains(probe.samples, probe.states, probe.commands, probe.frames)
     print(f'insertion to Table I target {trial}: {wall:.1f} s, {result.reason}; {len(probe.samples)} samples, '
           f'{len(lat)} followed to the CAN bus (p99 {np.percentile(lat[:, 3], 99) * 1e3:.2f} ms); '
-          f'CAN {frame_rate:.0f} frames/s', flush=True)
+          f'CAN {frame_rate:.0f} frames/s; benchmark CPU {cpu["benchmark (probe, client)"] * 100:.0f} %', flush=True)
     return published, lat * 1e3, cpu, wall
 
 
