@@ -57,8 +57,17 @@ class AuroraTracker:
         self.hidden_until = -np.inf
 
     def due(self, t) -> bool:
-        """True when a tracker frame falls at or before time ``t``."""
+        """True when a tracker frame falls at or before time ``t``.
+
+        Frames that a stall of the simulation let pass unmeasured are lost (the
+        frame number skips them) and the schedule restarts at ``t``: a frame is
+        never measured on a pose later than its stamp by more than a call period.
+        """
+        period = 1.0 / self.model.rate
         if self.next_time is None:
+            self.next_time = t
+        elif t - self.next_time >= period - 1e-9:
+            self.frame += int((t - self.next_time + 1e-9) // period)
             self.next_time = t
         return t >= self.next_time - 1e-9
 

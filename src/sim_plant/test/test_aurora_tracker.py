@@ -27,6 +27,16 @@ def test_noise_rms_and_rate():
     assert [x.frame_number for x in s[:3]] == [1, 2, 3]
 
 
+def test_frames_missed_in_a_stall_are_lost_not_measured_late():
+    tr = AuroraTracker(TrackerModel(dropout_probability=0.0, outlier_probability=0.0))
+    assert tr.due(0.0) and tr.measure(np.eye(3), np.zeros(3)).frame_number == 1
+    assert not tr.due(0.02)
+    assert tr.due(0.5)                                   # a 0.5 s stall: 19 frames were due meanwhile
+    s = tr.measure(np.eye(3), np.zeros(3))
+    assert s.stamp == 0.5 and s.frame_number == 21       # stamped when measured; frames 2-20 lost
+    assert not tr.due(0.52) and tr.due(0.525)            # the 40 Hz schedule goes on from there
+
+
 def test_same_seed_same_noise_other_seed_other_noise():
     a, b = run(TrackerModel(seed=7), 50), run(TrackerModel(seed=7), 50)
     c = run(TrackerModel(seed=8), 50)
