@@ -36,7 +36,6 @@ def multi_threaded():
 EVENTS, SINGLE_THREADED, MULTI_THREADED = EventsExecutor, SingleThreadedExecutor, multi_threaded
 
 
-
 def run(node_factory, args=None, executor=MULTI_THREADED) -> int:
     """Create the node, spin it with ``executor()`` until SIGINT/SIGTERM, shut it
     down; return the exit code."""

@@ -24,7 +24,7 @@ from needle_steering_msgs.msg import NeedleCommand
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp, xyz
 from needle_estimator.curvature_calibration import calibrate_curvature
-from sim_plant.can_server import free_port
+from sim_plant.can_server import free_port, url
 
 from .background_node import BackgroundNode
 from .experiment_config import load
@@ -66,7 +66,7 @@ def record_straight_insertion(out: Path, plant: dict, depth, speed, domain_id) -
     """Run the graph without the controller and insert ``depth`` m at ``speed`` m/s, no rotation."""
     port = free_port()
     params = write_params(out / 'params', {'sim_plant': dict(plant, **{'can.port': port}),
-                                           'robot_driver': {'bus.channel': f'ws://127.0.0.1:{port}/'}})
+                                           'robot_driver': {'bus.channel': url(port)}})
     nodes = [n for n in NODES if n[0] != 'needle_controller']
     graph = Graph(params, domain_id, out / 'logs', bag=out / 'bag', can_port=port, nodes=nodes)
     probe = BackgroundNode('curvature_calibration', domain_id)

@@ -4,9 +4,8 @@
 
 Runs Table I insertions against the sim plant (no recorder), a fresh graph
 for each, and follows each tracker sample along the event path of
-docs/architecture.md: its
-publication (the DDS source timestamp), the tip state the estimator
-publishes after fusing it (the state whose header stamp minus
+docs/architecture.md: its publication (the DDS source timestamp), the tip
+state the estimator publishes after fusing it (the state whose header stamp minus
 measurement_age is the sample's stamp), the command the controller publishes
 on that state, and the first RPDO1 frame (0x200 + node id) on the CAN bus
 after that command, as a listener on the simulated bus sees it. Prints p50,
@@ -28,7 +27,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from needle_common import topics
 from needle_common.conversions import stamp_to_sec
-from sim_plant.can_server import free_port
+from sim_plant.can_server import free_port, url
 
 from .background_node import BackgroundNode
 from .experiment_config import load
@@ -58,7 +57,7 @@ class Probe(BackgroundNode):
             self.node.create_subscription(msg_type, topic, store, PROBE_QOS)
         self.cob_ids = {RPDO1 + n for n in node_ids}
         self.n_frames = 0
-        self.bus = can.Bus(interface='remote', channel=f'ws://127.0.0.1:{port}/')
+        self.bus = can.Bus(interface='remote', channel=url(port))
         self.stop = threading.Event()
         self.reader = threading.Thread(target=self._read_bus, daemon=True)
         self.reader.start()

@@ -110,6 +110,7 @@ def _bag_qos(q) -> Qos:
 
 NODE_NAME = 'needle_recorder'
 
+
 class _Topic:
     __slots__ = ('name', 'msgtype', 'connection', 'subscription', 'header_stamp', 'count')
 

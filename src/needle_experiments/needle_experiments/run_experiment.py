@@ -19,7 +19,7 @@ from pathlib import Path
 import yaml
 
 from needle_common.param_spec import ConfigError
-from sim_plant.can_server import free_port
+from sim_plant.can_server import free_port, url
 
 from . import report
 from .experiment_config import load
@@ -43,7 +43,7 @@ def trial_overrides(exp, goal, seed, port) -> dict:
         plant.update({'target.enabled': True, 'target.position': list(goal.target),
                       'target.displacement': list(goal.moving.displacement),
                       'target.start': goal.moving.start, 'target.duration': goal.moving.duration})
-    driver = dict(exp.driver, **{'bus.channel': f'ws://127.0.0.1:{port}/'})
+    driver = dict(exp.driver, **{'bus.channel': url(port)})
     return {'sim_plant': plant, 'robot_driver': driver, 'needle_estimator': exp.estimator,
             'needle_controller': exp.controller}
 

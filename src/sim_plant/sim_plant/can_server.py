@@ -1,7 +1,7 @@
 """The simulated CAN bus between processes: a python-can-remote server on loopback.
 
 The server serves a python-can ``virtual`` channel over a websocket bound to
-127.0.0.1 (never 0.0.0.0): drives on that channel in the server's process and
+127.0.0.1 only (loopback, no other interface): drives on that channel in the server's process and
 clients opening ``interface='remote', channel='ws://127.0.0.1:PORT/'`` in
 other processes share one bus. The sim_plant node runs it in a thread
 (:func:`serve`); tests run it as its own process (:func:`server_process`).
