@@ -6,6 +6,7 @@ sim_plant:
       port: 54321                 # CAN server on ws://127.0.0.1:PORT/ (robot_driver bus.channel)
       channel: sim_can            # virtual channel of the simulated drives
       bitrate: 1000000
+      trace: ''                   # every frame on the bus to this file (.log candump, .asc, .blf, .csv); '' off
     insertion:                    # true mechanics (the driver's config describes the same robot)
       node_id: 2
       pitch: 0.002                # [m/rev]

@@ -8,11 +8,12 @@ docs/architecture.md: its publication (the DDS source timestamp), the tip
 state the estimator publishes after fusing it (the state whose header stamp minus
 measurement_age is the sample's stamp), the command the controller publishes
 on that state, and the first RPDO1 frame (0x200 + node id) on the CAN bus
-after that command, as a listener on the simulated bus sees it. Prints p50,
-p99 and max per hop over all insertions (and writes every sample's figures
-to latency.csv), the CPU time of every node process and of the benchmark's
-own process over the insertions, as a share of one core, and the CAN frame
-rate.
+after that command, with the time the sim plant's bus took it, from the plant's
+CAN trace (``can.trace``, read back after the insertion: no listener on the bus
+adds work while the path runs). Prints p50, p99 and max per hop over all
+insertions (and writes every sample's figures to latency.csv), the CPU time of
+every node process and of the benchmark's own process over the insertions, as
+a share of one core, and the CAN frame rate.
 """
 import argparse
 import os
@@ -22,45 +23,40 @@ from pathlib import Path
 
 import can
 import numpy as np
+import yaml
 from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from needle_common import topics
 from needle_common.conversions import stamp_to_sec
-from sim_plant.can_server import free_port, url
+from sim_plant.can_server import free_port
 
 from .background_node import BackgroundNode
 from .experiment_config import load
-from .graph import Graph, renice, write_params
+from .graph import Graph, write_params
 from .run_experiment import experiment_path, trial_overrides
 from .trial_client import TrialClient, goal_message
 
 RPDO1 = 0x200
-#: The benchmark's own threads (probe, trial client) run below the graph's priority: they
-#: timestamp nothing themselves (DDS source and CAN bus times), so their delays cost no accuracy,
-#: and they must not take the CPU from the path they measure. Deep queues keep every message.
-OWN_NICENESS = 10
+#: The benchmark's own threads (probe, trial client) run only on CPU time nothing else wants
+#: (SCHED_IDLE): they timestamp nothing themselves (DDS source times, the CAN trace), so their
+#: delays cost no accuracy, and they must not take the CPU from the path they measure. Deep
+#: queues keep every message.
 PROBE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 CLK_TCK = os.sysconf('SC_CLK_TCK')
 
 
 class Probe(BackgroundNode):
-    """Collects (receive-side) timestamps of samples, states, commands and CAN frames."""
+    """Collects the DDS source timestamps of samples, states and commands."""
 
-    def __init__(self, domain_id, port, node_ids):
+    def __init__(self, domain_id):
         super().__init__('latency_probe', domain_id)
         self.lock = threading.Lock()
-        self.samples, self.states, self.commands, self.frames = [], [], [], []
+        self.samples, self.states, self.commands = [], [], []
         for msg_type, topic, store in ((TrackerSample, topics.TRACKER_SAMPLE, self._sample),
                                        (TipState, topics.TIP_STATE, self._state),
                                        (NeedleCommand, topics.NEEDLE_COMMAND, self._command)):
             self.node.create_subscription(msg_type, topic, store, PROBE_QOS)
-        self.cob_ids = {RPDO1 + n for n in node_ids}
-        self.n_frames = 0
-        self.bus = can.Bus(interface='remote', channel=url(port))
-        self.stop = threading.Event()
-        self.reader = threading.Thread(target=self._read_bus, daemon=True)
-        self.reader.start()
 
     def _sample(self, msg, info):
         with self.lock:
@@ -75,19 +71,12 @@ class Probe(BackgroundNode):
         with self.lock:
             self.commands.append((info['source_timestamp'] * 1e-9, msg.u1, msg.u2))
 
-    def _read_bus(self):
-        while not self.stop.is_set():
-            frame = self.bus.recv(0.1)
-            self.n_frames += frame is not None
-            if frame is not None and frame.arbitration_id in self.cob_ids:
-                with self.lock:
-                    self.frames.append(frame.timestamp)
 
-    def close(self):
-        self.stop.set()
-        self.reader.join(1)
-        self.bus.shutdown()
-        super().close()
+
+def traced_frames(path, node_ids, start, end):
+    """(times of the drives' RPDO1 frames, number of all frames) in the CAN trace from ``start`` to ``end``."""
+    frames = [(m.timestamp, m.arbitration_id) for m in can.LogReader(path) if start <= m.timestamp <= end]
+    return [t for t, cob_id in frames if cob_id - RPDO1 in node_ids], len(frames)
 
 
 def chains(samples, states, commands, frames):
@@ -118,6 +107,12 @@ def chains(samples, states, commands, frames):
     return np.array(followed), np.array(out).reshape(-1, 4)
 
 
+def run_when_idle(pid):
+    """Every thread of ``pid`` (and those it starts later) to SCHED_IDLE."""
+    for tid in os.listdir(f'/proc/{pid}/task'):
+        os.sched_setscheduler(int(tid), os.SCHED_IDLE, os.sched_param(0))
+
+
 def cpu_seconds(pid):
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / CLK_TCK     # utime + stime
@@ -137,26 +132,32 @@ def insertion(exp, trial, domain_id, out):
     """One Table I insertion to target ``trial`` with the probe: its figures."""
     goal = exp.goals[trial - 1]
     port = free_port()
-    params = write_params(out / 'params', trial_overrides(exp, goal, exp.seed, port))
+    overrides = trial_overrides(exp, goal, exp.seed, port)
+    trace = out / 'can.log'
+    overrides['sim_plant']['can.trace'] = str(trace)
+    params = write_params(out / 'params', overrides)
     graph = Graph(params, domain_id, out / 'logs', can_port=port)
     client = TrialClient(domain_id)
-    probe = Probe(domain_id, port, (2, 3))
-    renice(os.getpid(), OWN_NICENESS)
+    probe = Probe(domain_id)
+    run_when_idle(os.getpid())
     try:
         client.wait_ready(60.0, alive=lambda: not graph.dead())
         cpu0 = {n: cpu_seconds(p.proc.pid) for n, p in graph.procs.items()}
-        own0, frames0, t0 = sum(os.times()[:2]), probe.n_frames, time.monotonic()
+        own0, t0, start = sum(os.times()[:2]), time.monotonic(), time.time()
         result = client.run(goal_message(goal))
-        wall = time.monotonic() - t0
+        wall, end = time.monotonic() - t0, time.time()
         cpu = {n: (cpu_seconds(p.proc.pid) - cpu0[n]) / wall for n, p in graph.procs.items()}
         cpu['benchmark (probe, client)'] = (sum(os.times()[:2]) - own0) / wall
-        frame_rate = (probe.n_frames - frames0) / wall
     finally:
         probe.close()
         client.close()
-        graph.stop()
+        graph.stop()       # the sim plant closes its trace
+    plant = yaml.safe_load((params / 'sim_plant.yaml').read_text())['sim_plant']['ros__parameters']
+    frames, n_frames = traced_frames(trace, (plant['insertion']['node_id'], plant['rotation']['node_id']),
+                                     start, end)
+    frame_rate = n_frames / wall
     with probe.lock:
-        published, lat = chains(probe.samples, probe.states, probe.commands, probe.frames)
+        published, lat = chains(probe.samples, probe.states, probe.commands, frames)
     print(f'insertion to Table I target {trial}: {wall:.1f} s, {result.reason}; {len(probe.samples)} samples, '
           f'{len(lat)} followed to the CAN bus (p99 {np.percentile(lat[:, 3], 99) * 1e3:.2f} ms); '
           f'CAN {frame_rate:.0f} frames/s; benchmark CPU {cpu["benchmark (probe, client)"] * 100:.0f} %', flush=True)

@@ -1,7 +1,9 @@
 """Parameters of the simulated plant node (config/sim_plant.yaml), SI units."""
 import math
+from pathlib import Path
 
 import numpy as np
+from can.io.logger import MESSAGE_WRITERS
 
 from needle_common.param_spec import Param
 
@@ -11,6 +13,17 @@ def _vector3(value):
     return None if ok else 'must be three finite numbers'
 
 
+def _trace_file(value):
+    if value == '':
+        return None
+    path = Path(value)
+    if path.suffix.lower() not in MESSAGE_WRITERS:
+        return f"needs a python-can log suffix ({', '.join(sorted(MESSAGE_WRITERS))}), not '{path.suffix}'"
+    if not path.parent.is_dir():
+        return f'folder {path.parent} does not exist'
+    return None
+
+
 SPEC = [
     Param('true_curvature', 1 / 0.128, 'true path curvature k of the simulated needle (unknown to the graph)',
           '1/m', min=0.0),
@@ -18,6 +31,8 @@ SPEC = [
     Param('can.port', 54321, 'TCP port of the CAN server (bound to 127.0.0.1)', min=1024, max=65535),
     Param('can.channel', 'sim_can', 'virtual channel the simulated drives sit on'),
     Param('can.bitrate', 1000000, 'bit rate', 'bit/s', min=10000, max=1000000),
+    Param('can.trace', '', 'file that receives every frame on the bus with its time (as candump -l on a rig; '
+          'the format by the suffix, .log = candump); empty: no trace', check=_trace_file),
     # true mechanics of the simulated robot
     Param('insertion.node_id', 2, 'node id of the insertion drive', min=1, max=127),
     Param('insertion.pitch', 0.002, 'lead screw pitch', 'm/rev', min=0.0, min_exclusive=True),

@@ -7,10 +7,14 @@ drives in real time; their shaft motion drives the true tip (model (1), true
 curvature unknown to the graph); tracker samples are measured on the true
 pose and published after the tracker's latency. Ground truth goes to
 /sim_plant/ground_truth (evaluation only: no node of the graph subscribes).
+With ``can.trace`` set, every frame on the bus goes to that file with the time
+it was sent (python-can's Logger; ``.log`` is candump's format), as
+``candump -l`` records a rig's bus; the file is complete once the node stops.
 """
 import threading
 import time
 
+import can
 import numpy as np
 from geometry_msgs.msg import PointStamped
 from needle_steering_msgs.msg import TipState, TrackerSample
@@ -68,6 +72,10 @@ class SimPlantNode(Node):
 
         self.server = serve(p['can.port'], p['can.channel'])
         channel, bitrate = p['can.channel'], p['can.bitrate']
+        self.trace = None
+        if p['can.trace']:      # before the drives boot: their boot-up frames are traced too
+            self.trace = can.Notifier(open_bus('virtual', channel, bitrate), [can.Logger(p['can.trace'])],
+                                      timeout=0.1)
         self.drives = {
             'insertion': SimDrive(open_bus('virtual', channel, bitrate), p['insertion.node_id'],
                                   AxisScaling.lead_screw(p['insertion.pitch'], p['insertion.counts_per_rev'],
@@ -148,6 +156,9 @@ class SimPlantNode(Node):
             d.close()
         self.server.shutdown()
         self.server.server_close()
+        if self.trace is not None:
+            self.trace.stop()            # closes the file
+            self.trace.bus.shutdown()
 
 
 main = main_for(SimPlantNode, executor=EVENTS)
