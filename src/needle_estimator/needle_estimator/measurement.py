@@ -6,6 +6,7 @@ y components of a rotation vector in the tip frame [rad].  Its z component is
 zero by construction, so the filter never sees roll directly.  To first order
 the residual is ``JACOBIAN @ x`` with ``x`` the error state (error_state.py).
 """
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,10 +25,11 @@ class TrackerSample:
     visible: bool = True    # the tracker's own validity flag
 
     def usable(self):
-        """Visible, finite, and with a non-zero tangent."""
-        values = np.concatenate([np.ravel(self.position), np.ravel(self.tangent)])
-        return (self.visible and values.size == 6 and bool(np.all(np.isfinite(values)))
-                and np.linalg.norm(self.tangent) > 0.0)
+        """Visible, finite, and with a non-zero tangent (on floats: on the latency path, a
+        handful of numpy calls cost more than the check)."""
+        values = [*np.ravel(self.position), *np.ravel(self.tangent)]
+        return (self.visible and len(values) == 6 and all(map(math.isfinite, values))
+                and any(values[3:]))
 
 
 def tilt(r, tangent):

@@ -134,7 +134,7 @@ class TipFilter:
         f = transition(self.rotation, r, p - self.position)
         self.rotation, self.position = r, p
         g = noise_jacobian(r)
-        q = g @ np.diag(self.process_noise.variances(u1 * dt, u2 * dt, dt)) @ g.T
+        q = (g * self.process_noise.variances(u1 * dt, u2 * dt, dt)) @ g.T      # G diag(v) G^T
         self._kf.predict(F=f, Q=q)
         self._kf.P = 0.5 * (self._kf.P + self._kf.P.T)
         self.time = stamp

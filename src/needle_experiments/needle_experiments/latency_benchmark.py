@@ -23,15 +23,16 @@ from pathlib import Path
 
 import can
 import numpy as np
+import rclpy
 import yaml
 from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
+from rclpy.serialization import deserialize_message
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from needle_common import topics
 from needle_common.conversions import stamp_to_sec
 from sim_plant.can_server import free_port
 
-from .background_node import BackgroundNode
 from .experiment_config import load
 from .graph import Graph, write_params
 from .run_experiment import experiment_path, trial_overrides
@@ -46,31 +47,54 @@ PROBE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=
 CLK_TCK = os.sysconf('SC_CLK_TCK')
 
 
-class Probe(BackgroundNode):
-    """Collects the DDS source timestamps of samples, states and commands."""
+class Probe:
+    """Takes every sample, state and command with its DDS source timestamp, without an executor.
+
+    The messages wait, serialized, in the subscriptions' queues (depth 1000) and a thread takes
+    them all every ``TAKE_PERIOD``: the probe wakes ten times a second, not once per message (a
+    second probe spun by an executor raised the p99 it measures by 1.0 ms), and decodes them
+    after the insertion.
+    """
+    TOPICS = {'samples': (TrackerSample, topics.TRACKER_SAMPLE), 'states': (TipState, topics.TIP_STATE),
+              'commands': (NeedleCommand, topics.NEEDLE_COMMAND)}
+    TAKE_PERIOD = 0.1   # [s]
 
     def __init__(self, domain_id):
-        super().__init__('latency_probe', domain_id)
-        self.lock = threading.Lock()
-        self.samples, self.states, self.commands = [], [], []
-        for msg_type, topic, store in ((TrackerSample, topics.TRACKER_SAMPLE, self._sample),
-                                       (TipState, topics.TIP_STATE, self._state),
-                                       (NeedleCommand, topics.NEEDLE_COMMAND, self._command)):
-            self.node.create_subscription(msg_type, topic, store, PROBE_QOS)
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node('latency_probe', context=self.context, start_parameter_services=False)
+        self._subs = {name: self.node.create_subscription(msg_type, topic, lambda _msg: None, PROBE_QOS, raw=True)
+                      for name, (msg_type, topic) in self.TOPICS.items()}
+        self._taken = {name: [] for name in self.TOPICS}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._take_loop, daemon=True)
+        self._thread.start()
 
-    def _sample(self, msg, info):
-        with self.lock:
-            self.samples.append((info['source_timestamp'] * 1e-9, stamp_to_sec(msg.header.stamp)))
+    def _take_all(self):
+        for name, sub in self._subs.items():
+            with sub.handle:
+                while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
+                    self._taken[name].append((taken[1]['source_timestamp'] * 1e-9, taken[0]))
 
-    def _state(self, msg, info):
-        with self.lock:
-            self.states.append((info['source_timestamp'] * 1e-9,
-                                stamp_to_sec(msg.header.stamp) - msg.measurement_age))
+    def _take_loop(self):
+        while not self._stop.wait(self.TAKE_PERIOD):
+            self._take_all()
 
-    def _command(self, msg, info):
-        with self.lock:
-            self.commands.append((info['source_timestamp'] * 1e-9, msg.u1, msg.u2))
+    def close(self):
+        """Stop taking (after the queues' last messages) and leave the domain."""
+        self._stop.set()
+        self._thread.join()
+        self._take_all()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
 
+    def records(self):
+        """(samples, states, commands) as :func:`chains` takes them, decoded."""
+        def decoded(name):
+            return [(t, deserialize_message(raw, self.TOPICS[name][0])) for t, raw in self._taken[name]]
+        return ([(t, stamp_to_sec(m.header.stamp)) for t, m in decoded('samples')],
+                [(t, stamp_to_sec(m.header.stamp) - m.measurement_age) for t, m in decoded('states')],
+                [(t, m.u1, m.u2) for t, m in decoded('commands')])
 
 
 def traced_frames(path, node_ids, start, end):
@@ -156,9 +180,9 @@ def insertion(exp, trial, domain_id, out):
     frames, n_frames = traced_frames(trace, (plant['insertion']['node_id'], plant['rotation']['node_id']),
                                      start, end)
     frame_rate = n_frames / wall
-    with probe.lock:
-        published, lat = chains(probe.samples, probe.states, probe.commands, frames)
-    print(f'insertion to Table I target {trial}: {wall:.1f} s, {result.reason}; {len(probe.samples)} samples, '
+    samples, states, commands = probe.records()
+    published, lat = chains(samples, states, commands, frames)
+    print(f'insertion to Table I target {trial}: {wall:.1f} s, {result.reason}; {len(samples)} samples, '
           f'{len(lat)} followed to the CAN bus (p99 {np.percentile(lat[:, 3], 99) * 1e3:.2f} ms); '
           f'CAN {frame_rate:.0f} frames/s; benchmark CPU {cpu["benchmark (probe, client)"] * 100:.0f} %', flush=True)
     return published, lat * 1e3, cpu, wall
