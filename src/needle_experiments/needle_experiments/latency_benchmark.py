@@ -1,6 +1,6 @@
 """latency_benchmark: tracker sample -> velocity frame on the CAN bus, and the graph's CPU.
 
-    latency_benchmark [--trials 3 5 7] [--domain N]
+    latency_benchmark [--trials 3 5 7] [--settle 2.0] [--domain N]
 
 Runs Table I insertions against the sim plant (no recorder), a fresh graph
 for each, and follows each tracker sample along the event path of
@@ -45,6 +45,11 @@ RPDO1 = 0x200
 #: queues keep every message.
 PROBE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 CLK_TCK = os.sysconf('SC_CLK_TCK')
+#: A rig's graph runs long before an insertion; this one starts for each. Its start-up work
+#: (DDS discovery, the driver's configuration, the first garbage collections) goes on for about
+#: a second after it is ready and stalled single chains by up to 200 ms when the insertion
+#: began at once, so the insertion waits this long [s].
+SETTLE = 2.0
 
 
 class Probe:
@@ -152,8 +157,9 @@ def host_speed_ms() -> float:
     return (time.perf_counter() - start) * 1e3
 
 
-def insertion(exp, trial, domain_id, out):
-    """One Table I insertion to target ``trial`` with the probe: its figures."""
+def insertion(exp, trial, domain_id, out, settle):
+    """One Table I insertion to target ``trial`` with the probe, ``settle`` s after the graph is
+    ready: its figures."""
     goal = exp.goals[trial - 1]
     port = free_port()
     overrides = trial_overrides(exp, goal, exp.seed, port)
@@ -166,6 +172,7 @@ def insertion(exp, trial, domain_id, out):
     run_when_idle(os.getpid())
     try:
         client.wait_ready(60.0, alive=lambda: not graph.dead())
+        time.sleep(settle)
         cpu0 = {n: cpu_seconds(p.proc.pid) for n, p in graph.procs.items()}
         own0, t0, start = sum(os.times()[:2]), time.monotonic(), time.time()
         result = client.run(goal_message(goal))
@@ -194,10 +201,12 @@ def main(argv=None):
                     help='Table I trials (targets) to insert to, a fresh graph each')
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) or 43)
     ap.add_argument('--out', type=Path, default=Path('/tmp/latency_benchmark'))
+    ap.add_argument('--settle', type=float, default=SETTLE,
+                    help='seconds from the graph being ready to the insertion (default %(default)s)')
     args = ap.parse_args(argv)
     exp = load(experiment_path('table1'))
     speed = [host_speed_ms()]
-    runs = [insertion(exp, trial, args.domain, args.out / f'trial_{trial}') for trial in args.trials]
+    runs = [insertion(exp, trial, args.domain, args.out / f'trial_{trial}', args.settle) for trial in args.trials]
     speed.append(host_speed_ms())
     lat = np.vstack([r[1] for r in runs])
     walls = np.array([r[3] for r in runs])
