@@ -1,6 +1,6 @@
 """latency_benchmark: tracker sample -> velocity frame on the CAN bus, and the graph's CPU.
 
-    latency_benchmark [--trials 3 5 7] [--settle 2.0] [--domain N]
+    latency_benchmark [--trials 1 2 ... 9] [--settle 2.0] [--domain N]
 
 Runs Table I insertions against the sim plant (no recorder), a fresh graph
 for each, and follows each tracker sample along the event path of
@@ -197,8 +197,9 @@ def insertion(exp, trial, domain_id, out, settle):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog='latency_benchmark', description=__doc__.split('\n\n')[0])
-    ap.add_argument('--trials', type=int, nargs='+', default=[3, 5, 7],
-                    help='Table I trials (targets) to insert to, a fresh graph each')
+    ap.add_argument('--trials', type=int, nargs='+', default=list(range(1, 10)),
+                    help='Table I trials (targets) to insert to, a fresh graph each (default: all nine, '
+                         'about 3 minutes; a p99 over fewer samples moves more between runs)')
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) or 43)
     ap.add_argument('--out', type=Path, default=Path('/tmp/latency_benchmark'))
     ap.add_argument('--settle', type=float, default=SETTLE,
