@@ -50,6 +50,7 @@ CLK_TCK = os.sysconf('SC_CLK_TCK')
 #: a second after it is ready and stalled single chains by up to 200 ms when the insertion
 #: began at once, so the insertion waits this long [s].
 SETTLE = 2.0
+TARGET_P99_MS, TARGET_CPU = 5.0, 0.5     # the issue's targets
 
 
 class Probe:
@@ -225,6 +226,11 @@ def main(argv=None):
     for name, share in cpu.items():
         print(f'  CPU {name:26s} {share * 100:5.1f} % of one core')
     rig = ('robot_driver', 'needle_estimator', 'needle_controller')
-    print(f'  CPU of the graph (estimator + controller + driver) {sum(cpu[n] for n in rig) * 100:.1f} % of one '
+    graph_cpu = sum(cpu[n] for n in rig)
+    print(f'  CPU of the graph (estimator + controller + driver) {graph_cpu * 100:.1f} % of one '
           f'core; with the sim plant {sum(cpu[n] for n in rig + ("sim_plant",)) * 100:.1f} %')
+    p99 = np.percentile(lat[:, 3], 99)
+    print(f'targets: sample -> CAN frame p99 <= {TARGET_P99_MS:g} ms {"met" if p99 <= TARGET_P99_MS else "NOT met"} '
+          f'({p99:.2f}); graph < {TARGET_CPU * 100:g} % of one core {"met" if graph_cpu < TARGET_CPU else "NOT met"} '
+          f'({graph_cpu * 100:.1f} %)')
     return 0
