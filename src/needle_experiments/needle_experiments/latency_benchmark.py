@@ -13,7 +13,8 @@ CAN trace (``can.trace``, read back after the insertion: no listener on the bus
 adds work while the path runs). Prints p50, p99 and max per hop over all
 insertions (and writes every sample's figures to latency.csv), the CPU time of
 every node process and of the benchmark's own process over the insertions, as
-a share of one core, and the CAN frame rate.
+a share of one core, and the CAN frame rate; last, the figures against the
+issue's targets (p99 <= 5 ms, graph under 50 % of one core).
 """
 import argparse
 import os
@@ -46,9 +47,9 @@ RPDO1 = 0x200
 PROBE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 CLK_TCK = os.sysconf('SC_CLK_TCK')
 #: A rig's graph runs long before an insertion; this one starts for each. Its start-up work
-#: (DDS discovery, the driver's configuration, the first garbage collections) goes on for about
-#: a second after it is ready and stalled single chains by up to 200 ms when the insertion
-#: began at once, so the insertion waits this long [s].
+#: (DDS discovery, the driver's configuration, the nodes' first full garbage collections, seen
+#: up to 0.5 s after the graph was ready) stalled single chains by up to 214 ms when the
+#: insertion began at once, so the insertion waits this long [s].
 SETTLE = 2.0
 TARGET_P99_MS, TARGET_CPU = 5.0, 0.5     # the issue's targets
 
