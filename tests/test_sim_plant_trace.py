@@ -1,12 +1,11 @@
 """sim_plant's CAN trace (``can.trace``): every frame on the simulated bus with its time, read back by python-can."""
-import socket
 import time
 
 import can
 import yaml
 
 from needle_experiments.node_processes import NodeProcess, wait_for
-from sim_plant.can_server import HOST, free_port, url
+from sim_plant.can_server import free_port, listening, url
 
 FRAME = can.Message(arbitration_id=0x123, data=b'\x01\x02\x03', is_extended_id=False)   # no CANopen object
 BOOT_UP = 0x700       # + node id, data 00: sent as each simulated drive starts
@@ -20,16 +19,11 @@ def _start(tmp_path, domain_id, trace):
     return node, port
 
 
-def _listening(port):
-    with socket.socket() as s:
-        return s.connect_ex((HOST, port)) == 0
-
-
 def test_the_trace_holds_a_frame_a_client_sent_with_its_time_and_the_drives_boot_up(domain_id, tmp_path):
     trace = tmp_path / 'can.log'
     node, port = _start(tmp_path, domain_id, str(trace))
     try:
-        wait_for(lambda: _listening(port), 20, what='the sim CAN server')
+        wait_for(lambda: listening(port), 20, what='the sim CAN server')
         bus = can.Bus(interface='remote', channel=url(port))
         before = time.time()
         bus.send(FRAME)

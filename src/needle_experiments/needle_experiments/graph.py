@@ -8,11 +8,11 @@ hosts the CAN server the driver connects to.
 """
 import copy
 import os
-import socket
 import time
 from pathlib import Path
 
 import yaml
+from sim_plant.can_server import listening
 
 from .node_processes import REPO, NodeProcess, wait_for
 
@@ -73,7 +73,7 @@ class Graph:
                                           log_path=logs / f'{pkg}.log')
             renice(self.procs[pkg].proc.pid, PRIORITY.get(pkg, 0))
             if pkg == 'sim_plant' and can_port:
-                wait_for(lambda: _listening(can_port), 20, what=f'the sim CAN server on 127.0.0.1:{can_port}')
+                wait_for(lambda: listening(can_port), 20, what=f'the sim CAN server on 127.0.0.1:{can_port}')
 
     def dead(self):
         """Names of nodes that exited."""
@@ -88,15 +88,20 @@ class Graph:
         return codes
 
 
+def _threads(pid: int):
+    return [int(tid) for tid in os.listdir(f'/proc/{pid}/task')]
+
+
 def renice(pid: int, niceness: int):
     """Set the niceness of every thread of ``pid`` if this user may; otherwise leave it."""
     try:
-        for tid in os.listdir(f'/proc/{pid}/task'):
-            os.setpriority(os.PRIO_PROCESS, int(tid), niceness)
+        for tid in _threads(pid):
+            os.setpriority(os.PRIO_PROCESS, tid, niceness)
     except (PermissionError, FileNotFoundError, ProcessLookupError):
         pass
 
 
-def _listening(port: int) -> bool:
-    with socket.socket() as s:
-        return s.connect_ex(('127.0.0.1', port)) == 0
+def run_when_idle(pid: int):
+    """Every thread of ``pid`` (and those it starts later) to SCHED_IDLE: CPU time nothing else wants."""
+    for tid in _threads(pid):
+        os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))

@@ -35,7 +35,7 @@ from needle_common.conversions import stamp_to_sec
 from sim_plant.can_server import free_port
 
 from .experiment_config import load
-from .graph import Graph, write_params
+from .graph import Graph, run_when_idle, write_params
 from .run_experiment import experiment_path, trial_overrides
 from .trial_client import TrialClient, goal_message
 
@@ -136,12 +136,6 @@ def chains(samples, states, commands, frames):
             out.append((state - published, commands[i] - state, frames[j] - commands[i], frames[j] - published))
             followed.append(published)
     return np.array(followed), np.array(out).reshape(-1, 4)
-
-
-def run_when_idle(pid):
-    """Every thread of ``pid`` (and those it starts later) to SCHED_IDLE."""
-    for tid in os.listdir(f'/proc/{pid}/task'):
-        os.sched_setscheduler(int(tid), os.SCHED_IDLE, os.sched_param(0))
 
 
 def cpu_seconds(pid):

@@ -26,6 +26,12 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def listening(port: int) -> bool:
+    """Whether a server accepts connections on 127.0.0.1:``port`` now."""
+    with socket.socket() as s:
+        return s.connect_ex((HOST, port)) == 0
+
+
 def url(port: int) -> str:
     """What a remote client opens as its channel."""
     return f'ws://{HOST}:{port}/'
