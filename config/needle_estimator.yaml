@@ -15,4 +15,6 @@ needle_estimator:
     initial_roll_sigma: 0.05     # [rad]; 1.8138 = roll unknown
     max_prediction_time: 0.1     # no fused sample for longer: state invalid [s]
     max_consecutive_rejections: 20
+    target_acceleration_noise: 0.0001  # target coil filter [m/s^1.5] (tissue deformation, Sec. IX-D)
+    target_timeout: 1.0          # target coil filter: restart after a longer gap [s]
     rate: 100.0                  # tip state rate [Hz]

@@ -1,29 +1,35 @@
-"""The estimator node between processes: samples and joint states in, tip states out."""
+"""The estimator node between processes: samples and joint states in, tip states out;
+target coil samples in, the filtered target out."""
 import threading
 import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped
 from needle_steering_msgs.msg import TipState, TrackerSample
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from needle_common import topics
-from needle_common.conversions import frame, point, sec_to_stamp, vector3
+from needle_common.conversions import frame, point, sec_to_stamp, stamp_to_sec, vector3, xyz
 from needle_experiments.node_processes import NodeProcess, wait_for
 from needle_model.unicycle import propagate
 
 K = 1 / 0.128
 U1, U2 = 0.005, 0.5
+TARGET = np.array([0.01, -0.015, 0.09])
 
 
 class FakeRig:
-    """Publishes a noisy 40 Hz tracker and 100 Hz joint states of a needle following model (1)."""
+    """Publishes a noisy 40 Hz tracker, its target coil at TARGET, and 100 Hz joint states of a
+    needle following model (1)."""
 
     def __init__(self, node):
         self.node = node
         self.samples = node.create_publisher(TrackerSample, topics.TRACKER_SAMPLE, 10)
         self.joints = node.create_publisher(JointState, topics.JOINT_STATES, 10)
+        self.targets = node.create_publisher(PointStamped, topics.TRACKER_TARGET, 10)
+        self.target_stamps = set()
         self.rng = np.random.default_rng(0)
         self.silent = threading.Event()
         self.stop = threading.Event()
@@ -48,18 +54,23 @@ class FakeRig:
                                     tangent=vector3(r[:, 2]), visible=True, frame_number=n // 4)
                 msg.header.stamp = sec_to_stamp(now)
                 self.samples.publish(msg)
+                target = PointStamped(point=point(TARGET + self.rng.normal(scale=2.5e-4, size=3)))
+                target.header.stamp, target.header.frame_id = msg.header.stamp, topics.BASE_FRAME
+                self.target_stamps.add(stamp_to_sec(target.header.stamp))
+                self.targets.publish(target)
             n += 1
             time.sleep(0.01)
 
 
 def test_estimator_tracks_and_marks_silence(test_node, domain_id, tmp_path):
-    states, diags = [], []
+    states, diags, targets = [], [], []
     test_node.node.create_subscription(TipState, topics.TIP_STATE, states.append, 100)
+    test_node.node.create_subscription(PointStamped, topics.CONTROLLER_TARGET, targets.append, 100)
     test_node.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, diags.append, 10)
     est = NodeProcess('needle_estimator', 'estimator_node', domain_id, log_path=tmp_path / 'est.log')
     rig = FakeRig(test_node.node)
     try:
-        wait_for(lambda: rig.samples.get_subscription_count() > 0 and rig.joints.get_subscription_count() > 0,
+        wait_for(lambda: all(p.get_subscription_count() > 0 for p in (rig.samples, rig.joints, rig.targets)),
                  20, what='estimator subscriptions')
         rig.t0 = time.time()
         rig.thread.start()
@@ -74,6 +85,14 @@ def test_estimator_tracks_and_marks_silence(test_node, domain_id, tmp_path):
         last = recent[-1]
         assert abs(last.insertion_depth - U1 * 4.0) < 2e-3 and abs(last.theta - U2 * 4.0) < 0.3
         assert np.trace(np.reshape(last.covariance, (6, 6))) > 0
+
+        assert len(targets) > 0.9 * len(rig.target_stamps) > 50     # each coil sample filtered
+        assert all(t.header.frame_id == topics.BASE_FRAME and stamp_to_sec(t.header.stamp) in rig.target_stamps
+                   for t in targets)
+        target_rms = np.sqrt(np.mean([np.sum((xyz(t.point) - TARGET) ** 2) for t in targets[-40:]]))
+        print(f'filtered target RMS error over the last 1 s: {target_rms * 1e3:.3f} mm '
+              f'(coil samples: 0.433 mm 3-D RMS)')
+        assert target_rms < 0.2e-3
 
         rig.silent.set()                       # tracker silent: predictions go on, marked invalid
         t_silent = time.time()

@@ -1,6 +1,7 @@
 # Table III: target hitting while the tissue deforms and the target moves (Sec. IX-D).
 # The simulated target coil moves by `displacement` [m] during the insertion and the
-# controller follows it (/controller/target). SI units.
+# estimator filters its coil samples (/tracker/target) into the target the controller
+# follows (/controller/target). SI units.
 name: table3_deformation
 title: "Table III: tip errors with deformation"
 plant:

@@ -1,5 +1,6 @@
 """Topic, action and frame names of the graph (docs/architecture.md)."""
 TRACKER_SAMPLE = '/tracker/tip_sample'
+TRACKER_TARGET = '/tracker/target'
 JOINT_STATES = '/robot/joint_states'
 TIP_STATE = '/estimator/tip_state'
 NEEDLE_COMMAND = '/needle/command'

@@ -5,17 +5,19 @@ tip state with its covariance at once after each tracker sample (the latency
 path to the controller) and at ``rate`` between samples, predicting to the
 present on a copy of the filter (the filter's own time only advances with
 samples, so late samples are not dropped); diagnostics at 1 Hz; a reset
-service.
+service.  Target coil samples (``/tracker/target``) go through TargetFilter;
+each fused one publishes the filtered target on ``/controller/target``.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PointStamped
 from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from needle_common import topics
-from needle_common.conversions import pose, sec_to_stamp, stamp_to_sec, xyz
+from needle_common.conversions import point, pose, sec_to_stamp, stamp_to_sec, xyz
 from needle_common.node_main import EVENTS, main_for
 from needle_common.qos import STREAM
 from needle_common.ros_params import declare
@@ -24,6 +26,7 @@ from needle_model.so3 import rot_z
 from . import measurement
 from .noise import ProcessNoise, TrackerNoise
 from .parameters import SPEC
+from .target_filter import TargetFilter
 from .tip_filter import SampleOutcome, TipFilter
 
 
@@ -40,13 +43,19 @@ class EstimatorNode(Node):
             tracker_noise=TrackerNoise(p['position_noise'], p['tangent_noise']),
             gate_probability=p['gate_probability'], feedback_timeout=p['feedback_timeout'],
             initial_rotation=rot_z(p['initial_roll']), initial_roll_sigma=p['initial_roll_sigma'])
+        self.target = TargetFilter(p['position_noise'], p['target_acceleration_noise'],
+                                   gate_probability=p['gate_probability'],
+                                   max_consecutive_rejections=p['max_consecutive_rejections'],
+                                   timeout=p['target_timeout'])
         self.travelled_before = [0.0, 0.0]   # depth, theta accumulated before a re-initialisation
         self.reinitialisations = 0
         self.pub = self.create_publisher(TipState, topics.TIP_STATE, STREAM)
+        self.target_pub = self.create_publisher(PointStamped, topics.CONTROLLER_TARGET, STREAM)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STREAM)
         self.create_subscription(TrackerSample, topics.TRACKER_SAMPLE, self.on_sample, STREAM)
         self.create_subscription(JointState, topics.JOINT_STATES, self.on_joints, STREAM)
         self.create_subscription(NeedleCommand, topics.NEEDLE_COMMAND, self.on_command, STREAM)
+        self.create_subscription(PointStamped, topics.TRACKER_TARGET, self.on_target, STREAM)
         self.create_service(Trigger, '~/reset', self.on_reset)
         self.create_timer(1.0 / p['rate'], self.publish_prediction)
         self.create_timer(1.0, self.publish_diagnostics)
@@ -77,6 +86,13 @@ class EstimatorNode(Node):
             self.reinitialise('%d samples rejected in a row' % self.filter.diagnostics.consecutive_rejections)
         if outcome in (SampleOutcome.FUSED, SampleOutcome.INITIALISED):
             self.publish_prediction()
+
+    def on_target(self, msg: PointStamped):
+        outcome = self.target.update(stamp_to_sec(msg.header.stamp), xyz(msg.point))
+        if outcome in (SampleOutcome.FUSED, SampleOutcome.INITIALISED):
+            out = PointStamped(point=point(self.target.position))
+            out.header = msg.header
+            self.target_pub.publish(out)
 
     def reinitialise(self, why):
         """Restart from the next sample, keeping the orientation as the roll guess and the travel."""
@@ -114,7 +130,8 @@ class EstimatorNode(Node):
         else:
             status.level, status.message = DiagnosticStatus.OK, 'tracking'
         values = {'fused': d.fused, 'rejected': d.rejected, 'skipped': d.skipped, 'dropped': d.dropped,
-                  'reinitialisations': self.reinitialisations, 'nis': d.nis,
+                  'reinitialisations': self.reinitialisations, 'target_restarts': self.target.restarts,
+                  'nis': d.nis,
                   'innovation': ' '.join(f'{v:.3e}' for v in d.innovation), 'time_since_sample': age}
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         arr = DiagnosticArray(status=[status])

@@ -35,5 +35,9 @@ SPEC = [
           min=0.0, min_exclusive=True),
     Param('max_consecutive_rejections', 20, 're-initialise from the samples after this many rejections in a row',
           min=1),
+    Param('target_acceleration_noise', 1e-4, 'target coil filter: white acceleration density of the target',
+          'm/s^1.5', min=0.0, min_exclusive=True),
+    Param('target_timeout', 1.0, 'target coil filter: restart after a gap in the coil samples longer than this',
+          's', min=0.0, min_exclusive=True),
     Param('rate', 100.0, 'tip state publishing rate (predicting between samples)', 'Hz', min=1.0, max=1000.0),
 ]

@@ -64,7 +64,7 @@ SPEC = [
     Param('disturbance.curvature_slope', 0.0, 'relative curvature change per metre of depth', '1/m'),
     Param('disturbance.buckle_start', -1.0, 'carriage travel at which the shaft buckles (< 0: never)', 'm'),
     Param('disturbance.buckle_length', 0.0, 'carriage travel lost to buckling', 'm', min=0.0),
-    Param('target.enabled', False, 'simulate a target coil and publish it on /controller/target'),
+    Param('target.enabled', False, 'simulate a target coil and publish its samples on /tracker/target'),
     Param('target.position', [0.0, 0.0, 0.085], 'initial target position in needle_base', 'm', check=_vector3),
     Param('target.displacement', [0.0, 0.0, 0.0], 'target displacement by tissue deformation', 'm',
           check=_vector3),

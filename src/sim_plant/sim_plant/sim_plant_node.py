@@ -5,7 +5,9 @@ on which two simulated CiA 402 drives sit; the driver process connects to it
 exactly as it would open socketcan on the rig. A runner thread advances the
 drives in real time; their shaft motion drives the true tip (model (1), true
 curvature unknown to the graph); tracker samples are measured on the true
-pose and published after the tracker's latency. Ground truth goes to
+pose and published after the tracker's latency, with the target coil's
+sample of the same frame on /tracker/target when it is enabled (the
+estimator filters it for the controller). Ground truth goes to
 /sim_plant/ground_truth (evaluation only: no node of the graph subscribes).
 With ``can.trace`` set, every frame on the bus goes to that file with the time
 it was sent (python-can's Logger; ``.log`` is candump's format), as
@@ -65,7 +67,7 @@ class SimPlantNode(Node):
             target, silence=(p['tracker.silent_from'], p['tracker.silent_for']))
         self.sample_pub = self.create_publisher(TrackerSample, topics.TRACKER_SAMPLE, STREAM)
         self.truth_pub = self.create_publisher(TipState, topics.GROUND_TRUTH, STREAM)
-        self.target_pub = self.create_publisher(PointStamped, topics.CONTROLLER_TARGET, STREAM)
+        self.target_pub = self.create_publisher(PointStamped, topics.TRACKER_TARGET, STREAM)
         self.target_truth_pub = self.create_publisher(PointStamped, TARGET_TRUTH, STREAM)
         self.lock = threading.Lock()
         self.fault_done = False
