@@ -130,6 +130,7 @@ class EstimatorNode(Node):
         else:
             status.level, status.message = DiagnosticStatus.OK, 'tracking'
         values = {'fused': d.fused, 'rejected': d.rejected, 'skipped': d.skipped, 'dropped': d.dropped,
+                  'replays': d.replays,
                   'reinitialisations': self.reinitialisations, 'target_restarts': self.target.restarts,
                   'nis': d.nis,
                   'innovation': ' '.join(f'{v:.3e}' for v in d.innovation), 'time_since_sample': age}

@@ -19,9 +19,18 @@ the steps are small.
 
 Each sample is gated: a Mahalanobis distance (NIS) above the chi-square
 quantile of ``gate_probability`` (5 DOF) rejects it unfused.
+
+Late joint feedback: a sample whose step finds the joint feedback stale is
+predicted with the commanded rates, which the drives may not have followed
+(a stalled driver forwards none of them).  The filter keeps its state from
+before the first such step and the samples since; when joint states covering
+them arrive, it goes back to that state and fuses the samples again with the
+measured motion, so a delay of the feedback leaves no lasting error in the
+roll, which the samples observe only slowly.  Beyond the JointMotion
+history (1 s) the commanded motion stands.
 """
 import copy
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 
 import numpy as np
@@ -54,10 +63,21 @@ class FilterDiagnostics:
     skipped: int = 0
     dropped: int = 0
     consecutive_rejections: int = 0
+    replays: int = 0                     # times samples were fused again with late joint feedback
     # residual of the last gated sample, and its normalised innovation squared
     innovation: np.ndarray = field(default_factory=lambda: np.full(5, np.nan))
     nis: float = np.nan
     last_fused_stamp: float = np.nan     # s
+
+
+@dataclass(frozen=True)
+class _SavedState:
+    time: float
+    rotation: np.ndarray
+    position: np.ndarray
+    kf: KalmanFilter
+    diagnostics: FilterDiagnostics
+    motion: tuple                     # JointMotion.state()
 
 
 def align_tangent(r_guess, tangent):
@@ -98,6 +118,7 @@ class TipFilter:
         self.position = np.full(3, np.nan)
         self._kf.P = np.full((6, 6), np.nan)
         self.diagnostics = FilterDiagnostics()
+        self._replay = None       # (state before the first step on commands, samples since)
 
     @property
     def initialised(self):
@@ -163,6 +184,36 @@ class TipFilter:
         if sample.stamp < self.time:
             d.dropped += 1
             return SampleOutcome.DROPPED
+        if self._replay is not None and sample.stamp - self._replay[0].time > self.motion.history:
+            self._replay = None                       # too long on commands: they stand
+        if self._replay is not None and self.motion.fresh(sample.stamp):
+            self._fuse_again_with_feedback()
+        elif self._replay is None and self.motion.stale(sample.stamp):
+            self._replay = (self._saved(), [])
+        if self._replay is not None:
+            self._replay[1].append(sample)
+        return self._fuse(sample)
+
+    def _saved(self):
+        """The state, copied shallowly: ``predict`` and ``_fuse`` rebind what they change."""
+        return _SavedState(self.time, self.rotation, self.position, copy.copy(self._kf),
+                           replace(self.diagnostics), self.motion.state())
+
+    def _fuse_again_with_feedback(self):
+        """Back to the state before the steps on commands; fuse their samples with the joint motion."""
+        saved, samples = self._replay
+        self._replay = None
+        if not self.motion.covers(saved.time):
+            return
+        self.time, self.rotation, self.position = saved.time, saved.rotation, saved.position
+        self._kf, self.diagnostics = saved.kf, saved.diagnostics
+        self.motion.restore(saved.motion)
+        self.diagnostics.replays += 1
+        for sample in samples:
+            self._fuse(sample)
+
+    def _fuse(self, sample):
+        d = self.diagnostics
         self.predict(sample.stamp)
         y = residual(self.rotation, self.position, sample)
         s = JACOBIAN @ self._kf.P @ JACOBIAN.T + self._kf.R

@@ -63,3 +63,22 @@ def test_first_feedback_after_start_joins_without_a_jump():
     m.start(0.0)
     m.add_joint_state(0.1, 0.05, 1.0, 0.005, 0.0)
     assert np.allclose(m.advance(0.15), (0.005, 0.0))
+
+
+def test_steps_in_the_past_are_handed_out_again_from_the_kept_joint_states():
+    m = JointMotion(feedback_timeout=0.1, history=0.5)
+    m.start(0.0)
+    for tick in range(31):
+        m.add_joint_state(tick * 0.01, 0.0, 0.0)
+    m.advance(0.3)                                 # on the feedback's scale, standing still
+    saved = m.state()
+    for tick in range(31, 81):                       # 0.8 s of joint states at 100 Hz
+        t = tick * 0.01
+        m.add_joint_state(t, 0.005 * (t - 0.3), 2.0 * (t - 0.3) ** 2)
+    assert not m.covers(0.25) and m.covers(0.35)   # only the last 0.5 s are kept
+    m.advance(0.8)
+    m.restore(saved)
+    m.advance(0.4)                                 # again from the saved state, to a kept state
+    assert np.allclose(m.travelled, [0.0005, 0.02])
+    m.advance(0.555)                               # between two kept states: interpolated
+    assert np.allclose(m.travelled, [0.005 * 0.255, 2.0 * (0.25 ** 2 + 0.26 ** 2) / 2], atol=1e-12)

@@ -142,3 +142,33 @@ def test_covariance_is_equivariant_under_a_change_of_needle_base():
     pa, pb = a.covariance(), b.covariance()
     assert np.allclose(g @ pa[:3, :3] @ g.T, pb[:3, :3], rtol=1e-9, atol=1e-20)
     assert np.allclose(pa[3:, 3:], pb[3:, 3:], rtol=1e-9, atol=1e-20)
+
+
+@pytest.mark.parametrize("delay", [0.25, 0.9, 1.5])
+def test_late_joint_feedback_replaces_the_commanded_motion(delay):
+    """Drives standing still while the commands ask u2 = -3.7 rad/s, their joint states
+    arriving ``delay`` s late: once they come the samples are fused again with the measured
+    motion, so no roll error is left (the liver trajectory's 0.24 s case); only the last
+    1 s (the joint history) is fused again, the commanded motion before it stands."""
+    flt = started(process_noise=QUIET)
+    late = []
+    for tick in range(1, int((1.0 + delay + 0.5) / 0.005)):
+        t = tick * 0.005
+        if t >= 1.0:
+            flt.motion.set_command(0.0, -3.7)
+        if 1.0 <= t < 1.0 + delay:
+            late.append(t)
+        else:
+            for stamp in late:
+                flt.motion.add_joint_state(stamp, 0.0, 0.0, 0.0, 0.0)
+            late.clear()
+            flt.motion.add_joint_state(t, 0.0, 0.0, 0.0, 0.0)
+        if tick % 5 == 0:
+            assert flt.update(TrackerSample(t, np.zeros(3), Z)) is SampleOutcome.FUSED
+    assert flt.motion.travelled[0] == pytest.approx(0.0, abs=1e-12)
+    assert flt.diagnostics.replays == 1
+    if delay < 1.0:
+        assert flt.motion.travelled[1] == pytest.approx(0.0, abs=1e-9)
+    else:
+        assert -3.7 * (delay - 0.1) < flt.motion.travelled[1] < -3.7 * (delay - 0.1 - 1.0)
+    assert np.allclose(rot_z(flt.motion.travelled[1]), flt.rotation, atol=1e-9)   # the roll followed
