@@ -11,7 +11,7 @@ measured joint motion: an extrapolation error shifts motion between steps but
 does not accumulate.  Without fresh feedback (none yet, or older than
 ``feedback_timeout``) the step uses the commanded rates.  Feedback that
 (re)appears is joined without a jump: the first step after it starts from the
-feedback extrapolated back to the step's start.  ``travelled`` sums the
+joint position at the step's start, as below.  ``travelled`` sums the
 motion handed out since ``start``: insertion depth [m] and base rotation theta
 [rad] (eq. 20) of the TipState message.
 
@@ -19,7 +19,9 @@ The joint states of the last ``history`` seconds are kept, so that steps in
 the past can be handed out again from the measured motion (``state`` and
 ``restore`` save and put back what was handed out): the filter replays the
 samples it fused on commands once late feedback covers them (tip_filter.py).
-Between two kept joint states the position is interpolated linearly.
+Between two kept joint states at most ``feedback_timeout`` apart the position
+is interpolated linearly; across a longer gap (and before the oldest) it is
+extrapolated back from the state after it with that state's velocity.
 """
 import bisect
 import collections
@@ -32,8 +34,8 @@ class JointMotion:
         self.feedback_timeout = feedback_timeout   # s
         self.history = history                     # s of joint states kept
         self._joint = None         # (stamp, position (2,), velocity (2,)): latest joint state
-        self._stamps = collections.deque()         # the kept joint states, oldest first
-        self._positions = collections.deque()
+        self._stamps = collections.deque()         # stamps of the kept joint states, oldest first
+        self._states = collections.deque()         # the kept joint states, as _joint
         self._command = np.zeros(2)
         self._handed = None        # (stamp, joint position (2,)) the filter has integrated up to
         self._on_feedback = False  # whether the handed position is on the feedback's scale
@@ -53,10 +55,10 @@ class JointMotion:
             velocity = np.zeros(2)
         self._joint = (stamp, position, velocity)
         self._stamps.append(stamp)
-        self._positions.append(position)
+        self._states.append(self._joint)
         while stamp - self._stamps[0] > self.history:
             self._stamps.popleft()
-            self._positions.popleft()
+            self._states.popleft()
 
     def set_command(self, u1, u2):
         """The commanded rates [m/s, rad/s], used while there is no fresh feedback."""
@@ -97,7 +99,7 @@ class JointMotion:
         fresh = self.fresh(stamp)
         if fresh:
             if not self._on_feedback:
-                s0 = self._extrapolate(t0)
+                s0 = self._position(t0)
             target = self._position(stamp)
         else:
             target = s0 + self._command * dt
@@ -106,15 +108,14 @@ class JointMotion:
         self.travelled = self.travelled + (target - s0)
         return tuple((target - s0) / dt)
 
-    def _extrapolate(self, stamp):
-        t, position, velocity = self._joint
-        return position + velocity * (stamp - t)
-
     def _position(self, stamp):
-        """Joint position at ``stamp``: past the latest state extrapolated, before it interpolated."""
-        if stamp >= self._joint[0] or len(self._stamps) < 2:
-            return self._extrapolate(stamp)
-        i = min(max(bisect.bisect_right(self._stamps, stamp), 1), len(self._stamps) - 1)
-        ta, tb = self._stamps[i - 1], self._stamps[i]
-        w = (stamp - ta) / (tb - ta)
-        return (1.0 - w) * self._positions[i - 1] + w * self._positions[i]
+        """Joint position at ``stamp`` from the kept joint states (see the module's docstring)."""
+        i = bisect.bisect_right(self._stamps, stamp)
+        if i > 0 and self._stamps[i - 1] == stamp:
+            return self._states[i - 1][1]
+        if 0 < i < len(self._stamps):
+            (ta, pa, _), (tb, pb, _) = self._states[i - 1], self._states[i]
+            if tb - ta <= self.feedback_timeout:
+                return pa + (pb - pa) * ((stamp - ta) / (tb - ta))
+        t, position, velocity = self._states[min(i, len(self._states) - 1)]
+        return position + velocity * (stamp - t)

@@ -22,13 +22,15 @@ quantile of ``gate_probability`` (5 DOF) rejects it unfused.
 
 Late joint feedback: a sample whose step finds the joint feedback stale is
 predicted with the commanded rates, which the drives may not have followed
-(a stalled driver forwards none of them).  The filter keeps its state from
-before the first such step and the samples since; when joint states covering
-them arrive, it goes back to that state and fuses the samples again with the
+(a stalled driver forwards none of them).  The filter keeps, for each such
+sample of the last ``motion.history`` (1 s), its state before the sample's
+step; when joint states arrive again, it goes back to the oldest of those
+states the joint history covers and fuses the samples since with the
 measured motion, so a delay of the feedback leaves no lasting error in the
-roll, which the samples observe only slowly.  Beyond the JointMotion
-history (1 s) the commanded motion stands.
+roll, which the samples observe only slowly.  Commanded motion older than
+that window stands.
 """
+import collections
 import copy
 from dataclasses import dataclass, field, replace
 from enum import Enum
@@ -118,7 +120,7 @@ class TipFilter:
         self.position = np.full(3, np.nan)
         self._kf.P = np.full((6, 6), np.nan)
         self.diagnostics = FilterDiagnostics()
-        self._replay = None       # (state before the first step on commands, samples since)
+        self._replay = collections.deque()   # (state before its step, sample) fused on commands
 
     @property
     def initialised(self):
@@ -143,6 +145,7 @@ class TipFilter:
         self._kf.P = np.diag([sigma_p ** 2] * 3 + [sigma_t ** 2] * 2
                              + [self.initial_roll_sigma ** 2])
         self.motion.start(sample.stamp)
+        self._replay = collections.deque()
         self.diagnostics.last_fused_stamp = sample.stamp
 
     def predict(self, stamp):
@@ -184,14 +187,12 @@ class TipFilter:
         if sample.stamp < self.time:
             d.dropped += 1
             return SampleOutcome.DROPPED
-        if self._replay is not None and sample.stamp - self._replay[0].time > self.motion.history:
-            self._replay = None                       # too long on commands: they stand
-        if self._replay is not None and self.motion.fresh(sample.stamp):
+        if self._replay and self.motion.fresh(sample.stamp):
             self._fuse_again_with_feedback()
-        elif self._replay is None and self.motion.stale(sample.stamp):
-            self._replay = (self._saved(), [])
-        if self._replay is not None:
-            self._replay[1].append(sample)
+        elif self.motion.stale(sample.stamp):
+            while self._replay and sample.stamp - self._replay[0][0].time > self.motion.history:
+                self._replay.popleft()                # older commanded motion stands
+            self._replay.append((self._saved(), sample))
         return self._fuse(sample)
 
     def _saved(self):
@@ -200,16 +201,19 @@ class TipFilter:
                            replace(self.diagnostics), self.motion.state())
 
     def _fuse_again_with_feedback(self):
-        """Back to the state before the steps on commands; fuse their samples with the joint motion."""
-        saved, samples = self._replay
-        self._replay = None
-        if not self.motion.covers(saved.time):
+        """Back to the oldest saved state the joint history covers; fuse the samples since again."""
+        entries, self._replay = self._replay, collections.deque()
+        while entries and not self.motion.covers(entries[0][0].time):
+            entries.popleft()
+        if not entries:
             return
+        saved, d = entries[0][0], self.diagnostics
         self.time, self.rotation, self.position = saved.time, saved.rotation, saved.position
-        self._kf, self.diagnostics = saved.kf, saved.diagnostics
+        self._kf = saved.kf
+        self.diagnostics = replace(saved.diagnostics, skipped=d.skipped, dropped=d.dropped,
+                                   replays=d.replays + 1)
         self.motion.restore(saved.motion)
-        self.diagnostics.replays += 1
-        for sample in samples:
+        for _, sample in entries:
             self._fuse(sample)
 
     def _fuse(self, sample):

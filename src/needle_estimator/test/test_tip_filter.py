@@ -144,14 +144,22 @@ def test_covariance_is_equivariant_under_a_change_of_needle_base():
     assert np.allclose(pa[3:, 3:], pb[3:, 3:], rtol=1e-9, atol=1e-20)
 
 
+@pytest.mark.parametrize("drive_rate", [0.0, 2.0])
 @pytest.mark.parametrize("delay", [0.25, 0.9, 1.5])
-def test_late_joint_feedback_replaces_the_commanded_motion(delay):
-    """Drives standing still while the commands ask u2 = -3.7 rad/s, their joint states
-    arriving ``delay`` s late: once they come the samples are fused again with the measured
-    motion, so no roll error is left (the liver trajectory's 0.24 s case); only the last
-    1 s (the joint history) is fused again, the commanded motion before it stands."""
+def test_late_joint_feedback_replaces_the_commanded_motion(delay, drive_rate):
+    """From t = 1 s the commands ask u2 = -3.7 rad/s while the drives stand still but for 0.2 s
+    at ``drive_rate`` late in the delay (0: the liver trajectory's 0.24 s case); their joint
+    states arrive ``delay`` s late. Once they come the samples are fused again with the measured
+    motion, so no roll error is left; only the last 1 s (the joint history) is fused again, the
+    commanded motion before it stands."""
     flt = started(process_noise=QUIET)
     late = []
+    turn_from, turn_to = max(1.0 + delay - 0.3, 1.0), max(1.0 + delay - 0.1, 1.2)
+
+    def joint(stamp):
+        rate = drive_rate if turn_from <= stamp < turn_to else 0.0
+        return drive_rate * min(max(stamp - turn_from, 0.0), turn_to - turn_from), rate
+
     for tick in range(1, int((1.0 + delay + 0.5) / 0.005)):
         t = tick * 0.005
         if t >= 1.0:
@@ -159,16 +167,22 @@ def test_late_joint_feedback_replaces_the_commanded_motion(delay):
         if 1.0 <= t < 1.0 + delay:
             late.append(t)
         else:
-            for stamp in late:
-                flt.motion.add_joint_state(stamp, 0.0, 0.0, 0.0, 0.0)
+            for stamp in late + [t]:
+                rotation, rate = joint(stamp)
+                flt.motion.add_joint_state(stamp, 0.0, rotation, 0.0, rate)
             late.clear()
-            flt.motion.add_joint_state(t, 0.0, 0.0, 0.0, 0.0)
         if tick % 5 == 0:
             assert flt.update(TrackerSample(t, np.zeros(3), Z)) is SampleOutcome.FUSED
+        if tick == 221:                           # while on commands: counted, and still after
+            assert flt.update(TrackerSample(t, np.zeros(3), Z, False)) is SampleOutcome.SKIPPED
     assert flt.motion.travelled[0] == pytest.approx(0.0, abs=1e-12)
-    assert flt.diagnostics.replays == 1
+    d = flt.diagnostics
+    assert d.replays == 1 and d.fused == int(flt.time / 0.025) and d.skipped == 1
+    measured = joint(flt.time)[0]
     if delay < 1.0:
-        assert flt.motion.travelled[1] == pytest.approx(0.0, abs=1e-9)
-    else:
-        assert -3.7 * (delay - 0.1) < flt.motion.travelled[1] < -3.7 * (delay - 0.1 - 1.0)
+        assert flt.motion.travelled[1] == pytest.approx(measured, abs=1e-9)
+    else:   # on commands from the first stale step (1.075 s) until the window's start (delay)
+        window = delay
+        expected = -3.7 * (window - 1.075) + measured - joint(window)[0]
+        assert flt.motion.travelled[1] == pytest.approx(expected, abs=1e-9)
     assert np.allclose(rot_z(flt.motion.travelled[1]), flt.rotation, atol=1e-9)   # the roll followed
