@@ -32,22 +32,25 @@ class FakeRig:
         self.target_stamps = set()
         self.rng = np.random.default_rng(0)
         self.silent = threading.Event()
+        self.joints_on = threading.Event()
         self.stop = threading.Event()
         self.t0 = time.time()
         self.truth = []
         self.thread = threading.Thread(target=self.run, daemon=True)
 
     def pose(self, t):
-        return propagate(np.eye(3), np.zeros(3), U1, U2, K, t - self.t0)
+        return propagate(np.eye(3), np.zeros(3), U1, U2, K, max(t - self.t0, 0.0))   # still before t0
 
     def run(self):
         n = 0
         while not self.stop.is_set():
             now = time.time()
+            moved = max(now - self.t0, 0.0)
             js = JointState(name=[topics.INSERTION_JOINT, topics.ROTATION_JOINT],
-                            position=[U1 * (now - self.t0), U2 * (now - self.t0)], velocity=[U1, U2])
+                            position=[U1 * moved, U2 * moved], velocity=[U1, U2])
             js.header.stamp = sec_to_stamp(now)
-            self.joints.publish(js)
+            if self.joints_on.is_set():
+                self.joints.publish(js)
             if n % 4 == 0 and not self.silent.is_set():   # 40 Hz of 100 Hz
                 r, p = self.pose(now)
                 msg = TrackerSample(position=point(p + self.rng.normal(scale=2.5e-4, size=3)),
@@ -72,8 +75,12 @@ def test_estimator_tracks_and_marks_silence(test_node, domain_id, tmp_path):
     try:
         wait_for(lambda: all(p.get_subscription_count() > 0 for p in (rig.samples, rig.joints, rig.targets)),
                  20, what='estimator subscriptions')
-        rig.t0 = time.time()
+        rig.t0 = float('inf')                            # the needle stands still
         rig.thread.start()
+        wait_for(lambda: len(states) > 50, 5.0, what='tip states')
+        assert not any(s.valid for s in states)          # no joint state yet: nothing to steer on
+        rig.t0 = time.time()
+        rig.joints_on.set()
         time.sleep(4.0)
         recent = [s for s in states[-50:] if s.valid]   # the last 0.5 s
         assert len(recent) > 40, (tmp_path / 'est.log').read_text()

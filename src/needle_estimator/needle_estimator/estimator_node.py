@@ -5,7 +5,8 @@ tip state with its covariance at once after each tracker sample (the latency
 path to the controller) and at ``rate`` between samples, predicting to the
 present on a copy of the filter (the filter's own time only advances with
 samples, so late samples are not dropped); diagnostics at 1 Hz; a reset
-service.  Target coil samples (``/tracker/target``) go through TargetFilter;
+service.  States are invalid until the first joint state has come: a graph
+whose DDS discovery is not complete must not steer on motion it cannot see.  Target coil samples (``/tracker/target``) go through TargetFilter;
 each fused one publishes the filtered target on ``/controller/target``.
 """
 
@@ -116,7 +117,7 @@ class EstimatorNode(Node):
             msg.insertion_depth = float(self.travelled_before[0] + f.motion.travelled[0])
             msg.theta = float(self.travelled_before[1] + f.motion.travelled[1])
             msg.measurement_age = float(now - f.diagnostics.last_fused_stamp)
-            msg.valid = msg.measurement_age <= self.params['max_prediction_time']
+            msg.valid = msg.measurement_age <= self.params['max_prediction_time'] and f.motion.has_feedback
         self.pub.publish(msg)
 
     def publish_diagnostics(self):
@@ -125,6 +126,8 @@ class EstimatorNode(Node):
         age = self.now() - d.last_fused_stamp if f.initialised else float('inf')
         if not f.initialised:
             status.level, status.message = DiagnosticStatus.WARN, 'waiting for a usable tracker sample'
+        elif not f.motion.has_feedback:
+            status.level, status.message = DiagnosticStatus.WARN, 'waiting for joint states'
         elif age > self.params['max_prediction_time']:
             status.level, status.message = DiagnosticStatus.WARN, f'no sample fused for {age:.3f} s'
         else:

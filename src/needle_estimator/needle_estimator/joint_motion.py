@@ -70,6 +70,11 @@ class JointMotion:
         self._on_feedback = False
         self.travelled = np.zeros(2)
 
+    @property
+    def has_feedback(self):
+        """Whether any joint state has come."""
+        return self._joint is not None
+
     def fresh(self, stamp):
         """Whether joint feedback newer than ``stamp - feedback_timeout`` has come."""
         return self._joint is not None and stamp - self._joint[0] <= self.feedback_timeout
