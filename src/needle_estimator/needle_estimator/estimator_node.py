@@ -6,8 +6,9 @@ path to the controller) and at ``rate`` between samples, predicting to the
 present on a copy of the filter (the filter's own time only advances with
 samples, so late samples are not dropped); diagnostics at 1 Hz; a reset
 service.  States are invalid until the first joint state has come: a graph
-whose DDS discovery is not complete must not steer on motion it cannot see.  Target coil samples (``/tracker/target``) go through TargetFilter;
-each fused one publishes the filtered target on ``/controller/target``.
+whose DDS discovery is not complete must not steer on motion it cannot see.
+Target coil samples (``/tracker/target``) go through TargetFilter; each fused
+one publishes the filtered target on ``/controller/target``.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue

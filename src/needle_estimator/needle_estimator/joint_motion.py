@@ -33,9 +33,7 @@ class JointMotion:
     def __init__(self, feedback_timeout=0.1, history=1.0):
         self.feedback_timeout = feedback_timeout   # s
         self.history = history                     # s of joint states kept
-        self._joint = None         # (stamp, position (2,), velocity (2,)): latest joint state
-        self._stamps = collections.deque()         # stamps of the kept joint states, oldest first
-        self._states = collections.deque()         # the kept joint states, as _joint
+        self._states = collections.deque()   # kept joint states (stamp, position (2,), velocity (2,))
         self._command = np.zeros(2)
         self._handed = None        # (stamp, joint position (2,)) the filter has integrated up to
         self._on_feedback = False  # whether the handed position is on the feedback's scale
@@ -53,11 +51,8 @@ class JointMotion:
             velocity = (position - self._joint[1]) / (stamp - self._joint[0])
         else:
             velocity = np.zeros(2)
-        self._joint = (stamp, position, velocity)
-        self._stamps.append(stamp)
-        self._states.append(self._joint)
-        while stamp - self._stamps[0] > self.history:
-            self._stamps.popleft()
+        self._states.append((stamp, position, velocity))
+        while stamp - self._states[0][0] > self.history:
             self._states.popleft()
 
     def set_command(self, u1, u2):
@@ -69,6 +64,11 @@ class JointMotion:
         self._handed = (stamp, np.zeros(2))
         self._on_feedback = False
         self.travelled = np.zeros(2)
+
+    @property
+    def _joint(self):
+        """The latest joint state, or None."""
+        return self._states[-1] if self._states else None
 
     @property
     def has_feedback(self):
@@ -85,7 +85,7 @@ class JointMotion:
 
     def covers(self, stamp):
         """Whether the kept joint states reach back to ``stamp``."""
-        return bool(self._stamps) and self._stamps[0] <= stamp
+        return bool(self._states) and self._states[0][0] <= stamp
 
     def state(self):
         """What has been handed out (for ``restore``)."""
@@ -115,12 +115,13 @@ class JointMotion:
 
     def _position(self, stamp):
         """Joint position at ``stamp`` from the kept joint states (see the module's docstring)."""
-        i = bisect.bisect_right(self._stamps, stamp)
-        if i > 0 and self._stamps[i - 1] == stamp:
-            return self._states[i - 1][1]
-        if 0 < i < len(self._stamps):
-            (ta, pa, _), (tb, pb, _) = self._states[i - 1], self._states[i]
+        states = self._states
+        i = len(states) if stamp >= states[-1][0] else bisect.bisect_right(states, stamp, key=lambda j: j[0])
+        if i > 0 and states[i - 1][0] == stamp:
+            return states[i - 1][1]
+        if 0 < i < len(states):
+            (ta, pa, _), (tb, pb, _) = states[i - 1], states[i]
             if tb - ta <= self.feedback_timeout:
                 return pa + (pb - pa) * ((stamp - ta) / (tb - ta))
-        t, position, velocity = self._states[min(i, len(self._states) - 1)]
+        t, position, velocity = states[min(i, len(states) - 1)]
         return position + velocity * (stamp - t)

@@ -58,10 +58,6 @@ class TargetFilter:
     def position(self):
         return self._kf.x[:3, 0].copy()
 
-    @property
-    def velocity(self):
-        return self._kf.x[3:, 0].copy()
-
     def update(self, stamp, position) -> SampleOutcome:
         """Fuse one coil sample taken at ``stamp`` [s]."""
         z = np.asarray(position, dtype=float).reshape(3, 1)
