@@ -3,7 +3,14 @@
 All functions broadcast over leading dimensions: vectors are ``(..., 3)``,
 matrices ``(..., 3, 3)``. Quaternions are ``(x, y, z, w)``, the order of
 ``geometry_msgs/Quaternion``.
+
+A single vector, matrix or quaternion (the nodes' latency path) takes the same
+formula on Python floats: two or three numpy calls instead of twenty to forty,
+which cost 3-4x more each after the process slept (its caches cold), as the
+nodes do between messages. The tests check both paths against each other.
 """
+import math
+
 import numpy as np
 
 _SMALL = 1e-6
@@ -12,6 +19,9 @@ _SMALL = 1e-6
 def hat(w):
     """Skew-symmetric matrix of ``w``: ``hat(w) @ v == cross(w, v)``."""
     w = np.asarray(w, dtype=float)
+    if w.shape == (3,):
+        x, y, z = w.tolist()
+        return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
     out = np.zeros(w.shape[:-1] + (3, 3))
     out[..., 0, 1] = -w[..., 2]
     out[..., 0, 2] = w[..., 1]
@@ -46,9 +56,29 @@ def exp_coefficients(theta):
     return a, b, c
 
 
+def exp_coefficients_of(theta: float):
+    """:func:`exp_coefficients` of one angle, as floats."""
+    if abs(theta) < _SMALL:
+        t2 = theta * theta
+        return 1.0 - t2 / 6.0, 0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0
+    s = math.sin(theta)
+    return s / theta, (1.0 - math.cos(theta)) / (theta * theta), (theta - s) / (theta * theta * theta)
+
+
+def rodrigues(x: float, y: float, z: float, a: float, b: float):
+    """``I + a hat(phi) + b hat(phi)^2`` for ``phi = (x, y, z)``, as nested lists (one rotation)."""
+    return [[1.0 - b * (y * y + z * z), b * x * y - a * z, b * x * z + a * y],
+            [b * x * y + a * z, 1.0 - b * (x * x + z * z), b * y * z - a * x],
+            [b * x * z - a * y, b * y * z + a * x, 1.0 - b * (x * x + y * y)]]
+
+
 def exp_so3(phi):
     """Rodrigues' formula: rotation matrix of the rotation vector ``phi``."""
     phi = np.asarray(phi, dtype=float)
+    if phi.shape == (3,):
+        x, y, z = phi.tolist()
+        a, b, _ = exp_coefficients_of(math.sqrt(x * x + y * y + z * z))
+        return np.array(rodrigues(x, y, z, a, b))
     theta = np.linalg.norm(phi, axis=-1)
     a, b, _ = exp_coefficients(theta)
     k = hat(phi)
@@ -59,6 +89,8 @@ def exp_so3(phi):
 def quat_from_matrix(r):
     """Unit quaternion (x, y, z, w), w >= 0, of ``r`` (Shepperd's method)."""
     r = np.asarray(r, dtype=float)
+    if r.shape == (3, 3):
+        return _quat_of(r.tolist())
     rt = np.swapaxes(r, -1, -2)
     sym, skew = r + rt, r - rt
     tr = np.trace(r, axis1=-2, axis2=-1)
@@ -76,6 +108,21 @@ def quat_from_matrix(r):
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
+def _quat_of(r):
+    """:func:`quat_from_matrix` of one rotation given as nested lists (the same rows k[i])."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = r
+    tr = r00 + r11 + r22
+    rows = ((1.0 + 2.0 * r00 - tr, r01 + r10, r02 + r20, r21 - r12),
+            (r01 + r10, 1.0 + 2.0 * r11 - tr, r12 + r21, r02 - r20),
+            (r02 + r20, r12 + r21, 1.0 + 2.0 * r22 - tr, r10 - r01),
+            (r21 - r12, r02 - r20, r10 - r01, 1.0 + tr))
+    q = rows[max(range(4), key=lambda i: rows[i][i])]
+    scale = 1.0 / math.sqrt(sum(v * v for v in q))
+    if q[3] < 0:
+        scale = -scale                      # w >= 0
+    return np.array([v * scale for v in q])
+
+
 def log_so3(r):
     """Rotation vector of the rotation matrix ``r`` (angle in [0, pi])."""
     q = quat_from_matrix(r)
@@ -88,6 +135,10 @@ def log_so3(r):
 def matrix_from_quat(q):
     """Rotation matrix of the quaternion (x, y, z, w); normalises ``q``."""
     q = np.asarray(q, dtype=float)
+    if q.shape == (4,):
+        x, y, z, w = q.tolist()
+        n2 = x * x + y * y + z * z + w * w
+        return np.array(rodrigues(x, y, z, 2.0 * w / n2, 2.0 / n2))
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     return np.stack([

@@ -8,11 +8,14 @@ motion is the SE(3) exponential of that twist, which is the paper's closed
 form (7)-(9) written without its 1/q singularity at q = 0.
 
 Every function broadcasts over leading dimensions, so a batch of needles
-(the Section VI study) propagates in one call.
+(the Section VI study) propagates in one call; one needle with scalar inputs
+(the estimator's latency path) takes the same formula on floats (so3.py).
 """
+import math
+
 import numpy as np
 
-from .so3 import exp_coefficients, hat
+from .so3 import exp_coefficients, exp_coefficients_of, hat, rodrigues
 
 
 def body_twist(u1, u2, k):
@@ -26,6 +29,8 @@ def body_twist(u1, u2, k):
 
 def relative_motion(u1, u2, k, t):
     """``(R*, p*)`` of eq. (8): the motion from g = I over ``t`` seconds."""
+    if np.ndim(u1) == np.ndim(u2) == np.ndim(k) == np.ndim(t) == 0:
+        return _relative_motion_of(float(u1), float(u2), float(k), float(t))
     w, v = body_twist(u1, u2, k)
     t = np.asarray(t, dtype=float)
     phi = w * t[..., None]
@@ -41,6 +46,14 @@ def relative_motion(u1, u2, k, t):
     return r_star, p_star
 
 
+def _relative_motion_of(u1, u2, k, t):
+    """:func:`relative_motion` of one needle, on floats: ``phi = (k u1 t, 0, u2 t)``,
+    ``rho = (0, 0, u1 t)``, and ``p* = rho + b hat(phi) rho + c hat(phi)^2 rho``."""
+    x, z, s = k * u1 * t, u2 * t, u1 * t
+    a, b, c = exp_coefficients_of(math.sqrt(x * x + z * z))
+    return np.array(rodrigues(x, 0.0, z, a, b)), np.array([c * x * z * s, -b * x * s, s - c * x * x * s])
+
+
 def propagate(r, p, u1, u2, k, t):
     """Tip frame after ``t`` seconds of constant inputs, eq. (7).
 
@@ -48,6 +61,8 @@ def propagate(r, p, u1, u2, k, t):
     """
     r_star, p_star = relative_motion(u1, u2, k, t)
     r = np.asarray(r, dtype=float)
+    if r.ndim == p_star.ndim + 1 == 2:
+        return r @ r_star, r @ p_star + p
     return r @ r_star, (r @ p_star[..., None])[..., 0] + p
 
 

@@ -105,15 +105,36 @@ def test_so3_round_trips(angle):
 
 
 def test_batched():
+    """A batch and each of its needles alone (the float path) give the same motion."""
     rng = np.random.default_rng(5)
     n = 7
     r0 = exp_so3(rng.normal(size=(n, 3)))
     p0 = rng.normal(size=(n, 3))
     u1, u2, k = rng.uniform(0, 0.01, n), rng.uniform(-6, 6, n), rng.uniform(1, 20, n)
+    u1[0], u2[1] = 0.0, 0.0                     # pure rotation, pure insertion
+    u1[2], u2[2] = 1e-9, 1e-7                   # an angle below the Taylor switch (1e-6)
     rb, pb = propagate(r0, p0, u1, u2, k, 0.3)
     for i in range(n):
         ri, pi = propagate(r0[i], p0[i], u1[i], u2[i], k[i], 0.3)
-        assert np.allclose(rb[i], ri) and np.allclose(pb[i], pi)
+        assert np.allclose(rb[i], ri, rtol=0, atol=1e-15) and np.allclose(pb[i], pi, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-9, 5e-7, 2e-6, 0.3, 2.0, np.pi - 1e-7, np.pi])
+def test_one_rotation_and_a_batch_agree(angle):
+    """exp, log, hat and the quaternions of one rotation (floats) equal the batched results."""
+    rng = np.random.default_rng(6)
+    axes = rng.normal(size=(20, 3))
+    phis = axes / np.linalg.norm(axes, axis=-1, keepdims=True) * angle
+    rs = exp_so3(phis)
+    quats = quat_from_matrix(rs)
+    scaled = quats * rng.uniform(0.5, 2.0, (20, 1))        # matrix_from_quat normalises
+    for phi, r, q, s, rb, mb, hb, lb in zip(phis, rs, quats, scaled, exp_so3(phis), matrix_from_quat(scaled),
+                                           hat(phis), log_so3(rs)):
+        assert np.allclose(exp_so3(phi), rb, rtol=0, atol=1e-15)
+        assert np.allclose(quat_from_matrix(r), q, rtol=0, atol=1e-15) and q[3] >= 0
+        assert np.allclose(matrix_from_quat(s), mb, rtol=0, atol=1e-15)
+        assert np.array_equal(hat(phi), hb)
+        assert np.allclose(log_so3(r), lb, rtol=0, atol=1e-12)
 
 
 def test_error_coefficients_match_propagation():
