@@ -338,7 +338,13 @@ def test_nan_and_invalid_states_command_zero_and_abort_after_hold_timeout(contro
     t_end = time.time()
     assert res.status == GoalStatus.STATUS_ABORTED and res.result.reason_code == R.REASON_ABORTED
     assert 'hold_timeout' in res.result.reason, res.result.reason
-    assert 0.95 < t_end - t_nan < 1.3
+    # the hold began with the first zero command after the last moving one: on the NaN state, or
+    # earlier when this test's own publishing stalled past the state timeout before it (seen once:
+    # "holding: tip state stale" 0.2 s before the NaN, abort 0.82 s after it, held 1.00 s)
+    cmds = h.commands_between(0.0)
+    last_moving = max(c[3] for c in nonzero(cmds))
+    hold_start = min(c[3] for c in cmds if c[3] > last_moving)
+    assert 0.95 < t_end - hold_start < 1.3
     assert not nonzero(h.commands_between(zero[0]))
 
 
