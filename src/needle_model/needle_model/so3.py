@@ -57,7 +57,9 @@ def exp_coefficients(theta):
 
 
 def exp_coefficients_of(theta: float):
-    """:func:`exp_coefficients` of one angle, as floats."""
+    """:func:`exp_coefficients` of one angle, as floats (NaN for a non-finite one, as there)."""
+    if not math.isfinite(theta):
+        return math.nan, math.nan, math.nan
     if abs(theta) < _SMALL:
         t2 = theta * theta
         return 1.0 - t2 / 6.0, 0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0
@@ -138,6 +140,8 @@ def matrix_from_quat(q):
     if q.shape == (4,):
         x, y, z, w = q.tolist()
         n2 = x * x + y * y + z * z + w * w
+        if not n2 > 0.0:
+            return np.full((3, 3), np.nan)      # zero or NaN: no rotation, as the batched path
         return np.array(rodrigues(x, y, z, 2.0 * w / n2, 2.0 / n2))
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]

@@ -151,3 +151,16 @@ def test_error_coefficients_match_propagation():
     closed = a[:, None] * np.sin(qt) + b[:, None] * np.cos(qt) + c[:, None] * t[..., None] + d[:, None]
     exact = propagate_error(e0[:, None], u1[:, None], u2[:, None], k[:, None], t)
     assert np.allclose(closed, exact, atol=1e-12)
+
+
+@pytest.mark.parametrize("bad", [np.inf, -np.inf, np.nan])
+def test_non_finite_input_gives_nan_on_both_paths(bad):
+    """No exception on the float path (math.sin(inf) would raise): the batch's NaNs."""
+    with np.errstate(all='ignore'):
+        for one, batch in [(exp_so3([bad, 0.0, 0.0]), exp_so3([[bad, 0.0, 0.0]])[0]),
+                           (matrix_from_quat([0.0, 0.0, 0.0, 0.0]), matrix_from_quat([[0.0, 0.0, 0.0, 0.0]])[0]),
+                           (matrix_from_quat([bad, 0.0, 0.0, 1.0]), matrix_from_quat([[bad, 0.0, 0.0, 1.0]])[0]),
+                           (propagate(np.eye(3), np.zeros(3), bad, 0.0, 7.8, 0.01)[1],
+                            propagate(np.eye(3)[None], np.zeros((1, 3)), [bad], [0.0], [7.8], 0.01)[1][0])]:
+            assert np.isnan(one).any()
+            np.testing.assert_array_equal(one, batch)       # NaN where the batch has NaN
