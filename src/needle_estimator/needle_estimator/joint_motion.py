@@ -25,6 +25,7 @@ extrapolated back from the state after it with that state's velocity.
 """
 import bisect
 import collections
+import math
 
 import numpy as np
 
@@ -56,8 +57,10 @@ class JointMotion:
             self._states.popleft()
 
     def set_command(self, u1, u2):
-        """The commanded rates [m/s, rad/s], used while there is no fresh feedback."""
-        self._command = np.array([u1, u2], dtype=float)
+        """The commanded rates [m/s, rad/s], used while there is no fresh feedback; a non-finite
+        command counts as zero, as the driver refuses it and stops the drives."""
+        finite = math.isfinite(u1) and math.isfinite(u2)
+        self._command = np.array([u1, u2], dtype=float) if finite else np.zeros(2)
 
     def start(self, stamp):
         """Begin handing out motion at ``stamp`` (the filter's initial time)."""

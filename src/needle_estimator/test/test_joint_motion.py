@@ -1,5 +1,8 @@
 """Inputs from joint feedback (adding up to the measured motion) or from commands."""
+import math
+
 import numpy as np
+import pytest
 
 from needle_estimator.joint_motion import JointMotion
 
@@ -82,3 +85,15 @@ def test_steps_in_the_past_are_handed_out_again_from_the_kept_joint_states():
     assert np.allclose(m.travelled, [0.0005, 0.02])
     m.advance(0.555)                               # between two kept states: interpolated
     assert np.allclose(m.travelled, [0.005 * 0.255, 2.0 * (0.25 ** 2 + 0.26 ** 2) / 2], atol=1e-12)
+
+
+def test_a_non_finite_command_moves_nothing_as_the_driver_stops():
+    m = JointMotion()
+    m.start(0.0)
+    m.set_command(0.005, 1.0)
+    assert m.advance(0.1) == pytest.approx((0.005, 1.0))
+    for bad in [(math.nan, 1.0), (0.005, math.inf)]:
+        m.set_command(*bad)
+        assert m.advance(m.state()[0][0] + 0.1) == (0.0, 0.0)
+    assert m.travelled == pytest.approx([0.0005, 0.1])
+
