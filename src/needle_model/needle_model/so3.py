@@ -4,10 +4,12 @@ All functions broadcast over leading dimensions: vectors are ``(..., 3)``,
 matrices ``(..., 3, 3)``. Quaternions are ``(x, y, z, w)``, the order of
 ``geometry_msgs/Quaternion``.
 
-A single vector, matrix or quaternion (the nodes' latency path) takes the same
-formula on Python floats: two or three numpy calls instead of twenty to forty,
-which cost 3-4x more each after the process slept (its caches cold), as the
-nodes do between messages. The tests check both paths against each other.
+Each formula is written once on components (:func:`rodrigues`, Shepperd's rows):
+a single vector, matrix or quaternion (the nodes' latency path) evaluates it on
+Python floats, two or three numpy calls instead of twenty to forty, which cost
+3-4x more each after the process slept (its caches cold), as the nodes do
+between messages; a batch evaluates it on arrays (:func:`components`,
+:func:`stacked`). The tests check both against each other.
 """
 import math
 
@@ -67,8 +69,24 @@ def exp_coefficients_of(theta: float):
     return s / theta, (1.0 - math.cos(theta)) / (theta * theta), (theta - s) / (theta * theta * theta)
 
 
-def rodrigues(x: float, y: float, z: float, a: float, b: float):
-    """``I + a hat(phi) + b hat(phi)^2`` for ``phi = (x, y, z)``, as nested lists (one rotation)."""
+def components(v, depth: int):
+    """The entries of ``v`` over its last ``depth`` axes as nested lists: floats for one vector
+    (``depth`` 1) or matrix (2), arrays over the batch when ``v`` has more dimensions."""
+    if v.ndim == depth:
+        return v.tolist()
+    moved = np.moveaxis(v, tuple(range(-depth, 0)), tuple(range(depth)))
+    return [list(row) for row in moved] if depth == 2 else list(moved)
+
+
+def stacked(nested, depth: int):
+    """Nested lists (``depth`` levels) of floats or of arrays as one array, the lists' axes last:
+    the inverse of :func:`components`."""
+    m = np.array(nested)
+    return m if m.ndim == depth else np.moveaxis(m, tuple(range(depth)), tuple(range(-depth, 0)))
+
+
+def rodrigues(x, y, z, a, b):
+    """``I + a hat(phi) + b hat(phi)^2`` for ``phi = (x, y, z)``, as nested lists."""
     return [[1.0 - b * (y * y + z * z), b * x * y - a * z, b * x * z + a * y],
             [b * x * y + a * z, 1.0 - b * (x * x + z * z), b * y * z - a * x],
             [b * x * z - a * y, b * y * z + a * x, 1.0 - b * (x * x + y * y)]]
@@ -77,52 +95,34 @@ def rodrigues(x: float, y: float, z: float, a: float, b: float):
 def exp_so3(phi):
     """Rodrigues' formula: rotation matrix of the rotation vector ``phi``."""
     phi = np.asarray(phi, dtype=float)
-    if phi.shape == (3,):
-        x, y, z = phi.tolist()
+    x, y, z = components(phi, 1)
+    if phi.ndim == 1:
         a, b, _ = exp_coefficients_of(math.sqrt(x * x + y * y + z * z))
-        return np.array(rodrigues(x, y, z, a, b))
-    theta = np.linalg.norm(phi, axis=-1)
-    a, b, _ = exp_coefficients(theta)
-    k = hat(phi)
-    eye = np.broadcast_to(np.eye(3), k.shape)
-    return eye + a[..., None, None] * k + b[..., None, None] * (k @ k)
+    else:
+        a, b, _ = exp_coefficients(np.sqrt(x * x + y * y + z * z))
+    return stacked(rodrigues(x, y, z, a, b), 2)
 
 
 def quat_from_matrix(r):
     """Unit quaternion (x, y, z, w), w >= 0, of ``r`` (Shepperd's method)."""
     r = np.asarray(r, dtype=float)
-    if r.shape == (3, 3):
-        return _quat_of(r.tolist())
-    rt = np.swapaxes(r, -1, -2)
-    sym, skew = r + rt, r - rt
-    tr = np.trace(r, axis1=-2, axis2=-1)
-    # k[a, b] = 4 q_a q_b for (x, y, z, w), from the entries of r
-    k = np.empty(r.shape[:-2] + (4, 4))
-    k[..., :3, :3] = sym
-    idx = np.arange(3)
-    k[..., idx, idx] = 1.0 + 2.0 * np.diagonal(r, axis1=-2, axis2=-1) - tr[..., None]
-    k[..., :3, 3] = k[..., 3, :3] = np.stack([skew[..., 2, 1], skew[..., 0, 2], skew[..., 1, 0]], -1)
-    k[..., 3, 3] = 1.0 + tr
-    # the row of the largest 4 q_i^2 is the best conditioned: q = k[i] / (4 |q_i|) up to sign
-    i = np.argmax(np.diagonal(k, axis1=-2, axis2=-1), axis=-1)
-    q = np.take_along_axis(k, i[..., None, None], -2)[..., 0, :]
-    q = q * np.where(q[..., 3] < 0, -1.0, 1.0)[..., None]
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
-
-
-def _quat_of(r):
-    """:func:`quat_from_matrix` of one rotation given as nested lists (the same rows k[i])."""
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = r
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = components(r, 2)
     tr = r00 + r11 + r22
+    # rows[i][j] = 4 q_i q_j for (x, y, z, w), from the entries of r
     rows = ((1.0 + 2.0 * r00 - tr, r01 + r10, r02 + r20, r21 - r12),
             (r01 + r10, 1.0 + 2.0 * r11 - tr, r12 + r21, r02 - r20),
             (r02 + r20, r12 + r21, 1.0 + 2.0 * r22 - tr, r10 - r01),
             (r21 - r12, r02 - r20, r10 - r01, 1.0 + tr))
-    q = rows[max(range(4), key=lambda i: rows[i][i])]
-    scale = 1.0 / math.sqrt(sum(v * v for v in q))
-    if q[3] < 0:
-        scale = -scale                      # w >= 0
-    return np.array([v * scale for v in q])
+    # the row of the largest 4 q_i^2 is the best conditioned: q = rows[i] / (4 |q_i|) up to sign
+    if r.ndim == 2:
+        q = rows[max(range(4), key=lambda i: rows[i][i])]
+        scale = 1.0 / math.sqrt(sum(v * v for v in q))
+        return np.array([v * (-scale if q[3] < 0 else scale) for v in q])
+    k = stacked(rows, 2)
+    i = np.argmax(np.diagonal(k, axis1=-2, axis2=-1), axis=-1)
+    q = np.take_along_axis(k, i[..., None, None], -2)[..., 0, :]
+    q = q * np.where(q[..., 3] < 0, -1.0, 1.0)[..., None]
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
 def log_so3(r):
@@ -137,19 +137,11 @@ def log_so3(r):
 def matrix_from_quat(q):
     """Rotation matrix of the quaternion (x, y, z, w); normalises ``q``."""
     q = np.asarray(q, dtype=float)
-    if q.shape == (4,):
-        x, y, z, w = q.tolist()
-        n2 = x * x + y * y + z * z + w * w
-        if not n2 > 0.0:
-            return np.full((3, 3), np.nan)      # zero or NaN: no rotation, as the batched path
-        return np.array(rodrigues(x, y, z, 2.0 * w / n2, 2.0 / n2))
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
+    x, y, z, w = components(q, 1)
+    n2 = x * x + y * y + z * z + w * w
+    if q.ndim == 1 and not n2 > 0.0:
+        return np.full((3, 3), np.nan)      # zero or NaN: no rotation, as a batch gives (0 / 0)
+    return stacked(rodrigues(x, y, z, 2.0 * w / n2, 2.0 / n2), 2)
 
 
 def rot_z(angle):

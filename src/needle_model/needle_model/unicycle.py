@@ -9,13 +9,13 @@ form (7)-(9) written without its 1/q singularity at q = 0.
 
 Every function broadcasts over leading dimensions, so a batch of needles
 (the Section VI study) propagates in one call; one needle with scalar inputs
-(the estimator's latency path) takes the same formula on floats (so3.py).
+(the estimator's latency path) evaluates the same formula on floats (so3.py).
 """
 import math
 
 import numpy as np
 
-from .so3 import exp_coefficients, exp_coefficients_of, hat, rodrigues
+from .so3 import exp_coefficients, exp_coefficients_of, rodrigues, stacked
 
 
 def body_twist(u1, u2, k):
@@ -28,30 +28,20 @@ def body_twist(u1, u2, k):
 
 
 def relative_motion(u1, u2, k, t):
-    """``(R*, p*)`` of eq. (8): the motion from g = I over ``t`` seconds."""
+    """``(R*, p*)`` of eq. (8): the motion from g = I over ``t`` seconds.
+
+    With ``phi = (k u1 t, 0, u2 t)`` and ``rho = (0, 0, u1 t)``: ``R* = exp(hat(phi))`` and
+    ``p* = rho + b hat(phi) rho + c hat(phi)^2 rho``; on floats for one needle (scalar inputs).
+    """
     if np.ndim(u1) == np.ndim(u2) == np.ndim(k) == np.ndim(t) == 0:
-        return _relative_motion_of(float(u1), float(u2), float(k), float(t))
-    w, v = body_twist(u1, u2, k)
-    t = np.asarray(t, dtype=float)
-    phi = w * t[..., None]
-    rho = v * t[..., None]
-    theta = np.linalg.norm(phi, axis=-1)
-    a, b, c = exp_coefficients(theta)
-    kk = hat(phi)
-    kk2 = kk @ kk
-    eye = np.eye(3)
-    r_star = eye + a[..., None, None] * kk + b[..., None, None] * kk2
-    left_jacobian = eye + b[..., None, None] * kk + c[..., None, None] * kk2
-    p_star = (left_jacobian @ rho[..., None])[..., 0]
-    return r_star, p_star
-
-
-def _relative_motion_of(u1, u2, k, t):
-    """:func:`relative_motion` of one needle, on floats: ``phi = (k u1 t, 0, u2 t)``,
-    ``rho = (0, 0, u1 t)``, and ``p* = rho + b hat(phi) rho + c hat(phi)^2 rho``."""
-    x, z, s = k * u1 * t, u2 * t, u1 * t
-    a, b, c = exp_coefficients_of(math.sqrt(x * x + z * z))
-    return np.array(rodrigues(x, 0.0, z, a, b)), np.array([c * x * z * s, -b * x * s, s - c * x * x * s])
+        u1, u2, k, t = float(u1), float(u2), float(k), float(t)
+        x, z, s = k * u1 * t, u2 * t, u1 * t
+        a, b, c = exp_coefficients_of(math.sqrt(x * x + z * z))
+    else:
+        u1, u2, k, t = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (u1, u2, k, t)))
+        x, z, s = k * u1 * t, u2 * t, u1 * t
+        a, b, c = exp_coefficients(np.sqrt(x * x + z * z))
+    return stacked(rodrigues(x, 0.0, z, a, b), 2), stacked([c * x * z * s, -b * x * s, s - c * x * x * s], 1)
 
 
 def propagate(r, p, u1, u2, k, t):
