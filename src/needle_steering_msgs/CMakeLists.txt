@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/TipState.msg"
   "msg/NeedleCommand.msg"
   "msg/ControllerStatus.msg"
+  "msg/DriverStatus.msg"
   "msg/TrajectoryPoint.msg"
   "action/Steer.action"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs

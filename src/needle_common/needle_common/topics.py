@@ -2,6 +2,7 @@
 TRACKER_SAMPLE = '/tracker/tip_sample'
 TRACKER_TARGET = '/tracker/target'
 JOINT_STATES = '/robot/joint_states'
+DRIVER_STATUS = '/robot/driver_status'
 TIP_STATE = '/estimator/tip_state'
 NEEDLE_COMMAND = '/needle/command'
 CONTROLLER_STATUS = '/controller/status'

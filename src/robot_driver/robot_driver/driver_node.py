@@ -51,7 +51,7 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from needle_steering_msgs.msg import NeedleCommand
+from needle_steering_msgs.msg import DriverStatus, NeedleCommand
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -74,6 +74,7 @@ ERROR = TransitionCallbackReturn.ERROR
 
 AUTOSTART_RETRY = 1.0          # [s]
 DIAGNOSTICS_PERIOD = 1.0       # [s]
+STATUS_PERIOD = 0.1            # [s] of DriverStatus
 LOG_THROTTLE = 1.0             # [s] between repeated warnings of one kind
 JOINTS = {'insertion': topics.INSERTION_JOINT, 'rotation': topics.ROTATION_JOINT}
 FAULT_STATE_NAMES = {s.name for s in FAULT_STATES}
@@ -223,17 +224,21 @@ class DriverNode(LifecycleNode):
         self.cfg = None
         self.master = None
         self._joints = None
+        self._status_pub = None
         self._lifecycle = 'unconfigured'
         self._stats = _CommandStats()
         self._fault_logged = ''
 
         self._joint_pub = self.create_publisher(JointState, topics.JOINT_STATES, STREAM)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STREAM)
+        self._status_pub = self.create_publisher(DriverStatus, topics.DRIVER_STATUS, STREAM)
+        self._publish_status()
         self.create_subscription(NeedleCommand, topics.NEEDLE_COMMAND, self._on_command, STREAM)
         self.create_service(Trigger, '~/enable', self._on_enable)
         self.create_service(Trigger, '~/halt', self._on_halt)
         self.create_service(Trigger, '~/recover', self._on_recover)
         self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics)
+        self.create_timer(STATUS_PERIOD, self._publish_status)
 
         self._autostart_timer = None
         if self._node_params['autostart']:
@@ -245,6 +250,17 @@ class DriverNode(LifecycleNode):
         self._constructing = False
 
     # --- lifecycle ----------------------------------------------------------
+    @property
+    def _lifecycle(self) -> str:
+        return self._lifecycle_label
+
+    @_lifecycle.setter
+    def _lifecycle(self, label: str) -> None:
+        """The lifecycle state; each change is published at once on DriverStatus."""
+        self._lifecycle_label = label
+        if self._status_pub is not None:
+            self._publish_status()
+
     def _autostart(self) -> None:
         """Configure and activate; called again every AUTOSTART_RETRY s until ACTIVE."""
         if self._lifecycle == 'unconfigured':
@@ -453,6 +469,24 @@ class DriverNode(LifecycleNode):
         return response
 
     # --- publishing ------------------------------------------------------------
+    def _publish_status(self) -> None:
+        """DriverStatus: whether commands move the drives now, and why not."""
+        if self._status_pub is None:
+            return
+        msg = DriverStatus(lifecycle=self._lifecycle)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        master = self.master
+        js = master.joint_state() if master is not None else None
+        if self._lifecycle != 'active' or js is None:
+            msg.reason = f'node {self._lifecycle}'
+        elif js.enabled:
+            msg.motion_enabled = True
+        else:
+            states = [f'{name}: {s.fault or s.state}' for name, s in js.drives.items()
+                      if s.fault or s.state != 'OPERATION_ENABLED']
+            msg.reason = ('; '.join(states) if states else 'halted') + ' (~/enable or ~/recover)'
+        self._status_pub.publish(msg)
+
     def _publish_joint_state(self, stamp: float, position, velocity) -> None:
         if math.isnan(stamp):
             return
