@@ -13,8 +13,12 @@ needle_estimator:
     feedback_timeout: 0.1        # joint states older than this: use the commands [s]
     initial_roll: 0.0            # roll guess [rad]; the needle starts in needle_base
     initial_roll_sigma: 0.05     # [rad]; 1.8138 = roll unknown
-    max_prediction_time: 0.1     # no fused sample for longer: state invalid [s]
-    max_consecutive_rejections: 20
+    max_prediction_time: 0.1     # no fused sample (or joint state) for longer: state invalid [s]
+    future_tolerance: 0.05       # samples stamped further ahead of the clock are dropped [s]
+    max_sample_age: 1.0          # samples older than this at the clock are dropped [s]
+    max_consecutive_rejections: 20  # then reacquiring: state invalid until a sample gates again
+    reinit_samples: 8            # ... or this many agreeing samples
+    reinit_span: 0.15            # ... spanning at least this long [s] re-initialise the filter
     target_acceleration_noise: 0.0001  # target coil filter [m/s^1.5] (tissue deformation, Sec. IX-D)
     target_timeout: 1.0          # target coil filter: restart after a longer gap [s]
     rate: 100.0                  # tip state rate [Hz]

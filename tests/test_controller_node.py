@@ -1,9 +1,10 @@
 """The controller node as its own process: steering in closed loop, refusals, stale/NaN states, cancel.
 
-The test process plays estimator and experiment runner: an ideal plant (model
-(1) stepped at 100 Hz with ``needle_model.unicycle.propagate`` and the latest
-received command) publishes TipState on /estimator/tip_state, and an
-ActionClient sends Steer goals. Every test waits for discovery before acting.
+The test process plays estimator, driver and experiment runner: an ideal plant
+(model (1) stepped at 100 Hz with ``needle_model.unicycle.propagate`` and the
+latest received command) publishes TipState on /estimator/tip_state, a fake
+driver publishes its joints and DriverStatus, and an ActionClient sends Steer
+goals. Every test waits for discovery before acting.
 """
 import math
 import threading
@@ -24,7 +25,8 @@ from needle_controller.reachability import check_target
 from needle_experiments.node_processes import REPO, NodeProcess, wait_for
 from needle_model.unicycle import propagate, tip_error
 from needle_steering_msgs.action import Steer
-from needle_steering_msgs.msg import ControllerStatus, NeedleCommand, TipState, TrajectoryPoint
+from needle_steering_msgs.msg import ControllerStatus, DriverStatus, NeedleCommand, TipState, TrajectoryPoint
+from sensor_msgs.msg import JointState
 
 K = 1 / 0.128                                   # phantom curvature [1/m]
 TABLE_I_TARGET = [0.020, -0.020, 0.085]         # Table I, trial 3 [m]
@@ -48,8 +50,8 @@ class Plant:
 
     REPLY_WAIT = 0.05
 
-    def __init__(self, harness, rate=100.0):
-        self.h, self.dt = harness, 1.0 / rate
+    def __init__(self, harness, rate=100.0, curvature=K):
+        self.h, self.dt, self.k = harness, 1.0 / rate, curvature
         self.r, self.p = np.eye(3), np.zeros(3)
         self.depth = self.theta = 0.0
         self.running = threading.Event()
@@ -88,7 +90,7 @@ class Plant:
                 next_t = max(next_t, time.monotonic())
             u1, u2 = self.h.latest_command()
             dt = min(time.time() - self.sent[-1][0], 0.1) if self.real_time and self.sent else self.dt
-            self.r, self.p = propagate(self.r, self.p, u1, u2, K, dt)
+            self.r, self.p = propagate(self.r, self.p, u1, u2, self.k, dt)
             self.depth += u1 * dt
             self.theta += u2 * dt
             self.publish()
@@ -108,10 +110,45 @@ class Plant:
         return tip_error(self.r, self.p, target)
 
 
+class FakeDriver:
+    """The driver's side the controller watches: the plant's joints at 100 Hz, DriverStatus at
+    10 Hz; ``enabled`` and ``silent`` change what it says."""
+
+    def __init__(self, harness):
+        self.h = harness
+        self.enabled = True
+        self.silent = threading.Event()
+        self._stop = False
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self):
+        n = 0
+        while not self._stop:
+            time.sleep(0.01)
+            if self.silent.is_set():
+                continue
+            plant = self.h.plant
+            js = JointState(name=[topics.INSERTION_JOINT, topics.ROTATION_JOINT],
+                            position=[plant.depth, plant.theta])
+            js.header.stamp = sec_to_stamp(time.time())
+            self.h.joint_pub.publish(js)
+            if n % 10 == 0:
+                status = DriverStatus(motion_enabled=self.enabled, lifecycle='active',
+                                      reason='' if self.enabled else 'insertion: FAULT')
+                status.header.stamp = js.header.stamp
+                self.h.driver_pub.publish(status)
+            n += 1
+
+    def close(self):
+        self._stop = True
+        self._thread.join(1.0)
+
+
 class Harness:
     """The controller node process plus the test's publishers, subscribers and action client."""
 
-    def __init__(self, test_node, domain_id, tmp_path, **params):
+    def __init__(self, test_node, domain_id, tmp_path, plant_curvature=K, **params):
         values = yaml.safe_load((REPO / 'config' / 'needle_controller.yaml').read_text())
         values['needle_controller']['ros__parameters'].update(params)
         path = tmp_path / 'controller.yaml'
@@ -125,16 +162,20 @@ class Harness:
         self.feedback = []
         self.tip_pub = node.create_publisher(TipState, topics.TIP_STATE, STREAM)
         self.target_pub = node.create_publisher(PointStamped, topics.CONTROLLER_TARGET, STREAM)
+        self.joint_pub = node.create_publisher(JointState, topics.JOINT_STATES, STREAM)
+        self.driver_pub = node.create_publisher(DriverStatus, topics.DRIVER_STATUS, STREAM)
         node.create_subscription(NeedleCommand, topics.NEEDLE_COMMAND,
                                  lambda m: self.commands.append(
                                      (time.time(), m.u1, m.u2, stamp_to_sec(m.header.stamp))), STREAM)
         node.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS,
                                  lambda m: self.statuses.append((time.time(), m)), STREAM)
         self.client = ActionClient(node, Steer, topics.STEER_ACTION)
-        self.plant = Plant(self)
+        self.plant = Plant(self, curvature=plant_curvature)
+        self.driver = FakeDriver(self)
         try:
-            wait_for(lambda: self.tip_pub.get_subscription_count() > 0, 20, what='controller tip-state subscription')
-            wait_for(lambda: self.target_pub.get_subscription_count() > 0, 20, what='controller target subscription')
+            for pub in (self.tip_pub, self.target_pub, self.joint_pub, self.driver_pub):
+                wait_for(lambda: pub.get_subscription_count() > 0, 20,
+                         what=f'controller subscription to {pub.topic_name}')
             wait_for(lambda: len(self.commands) > 5 and len(self.statuses) > 5, 20,
                      what='controller commands and status')
             assert self.client.wait_for_server(timeout_sec=20), 'action server not available'
@@ -174,6 +215,7 @@ class Harness:
 
     def close(self):
         self.plant.close()
+        self.driver.close()
         code = self.proc.stop()
         return code
 
@@ -260,7 +302,7 @@ def test_unreachable_goals_are_refused_and_nothing_moves(controller):
     t_start = time.time()
     # no tip state at all yet
     res = h.result(h.send(target=TABLE_I_TARGET))
-    assert res.status == GoalStatus.STATUS_ABORTED and res.result.reason_code == R.REASON_REFUSED
+    assert res.status == GoalStatus.STATUS_ABORTED and res.result.reason_code == R.REASON_NOT_READY
     assert 'no valid fresh tip state' in res.result.reason, res.result.reason
     h.plant.start()                 # fixed states: the plant only moves if a non-zero command comes
     time.sleep(0.2)
@@ -424,6 +466,82 @@ def test_moving_target_and_trajectory(controller):
     assert 2.0 <= r.duration < 2.2 and r.final_error_norm < 0.5e-3
     assert r.insertion_depth == pytest.approx(0.006, abs=0.0015)
 
+
+
+def test_passing_the_target_far_off_ends_missed_not_succeeded(controller):
+    """e_z <= 0 alone is no success: a needle that curves less than the controller expects
+    passes the target millimetres off."""
+    h = controller(plant_curvature=3.0, **FAST)
+    h.plant.start()
+    time.sleep(0.2)
+    res = h.result(h.send(target=TABLE_I_TARGET))
+    r = res.result
+    print(f'\n{r.reason}')
+    assert res.status == GoalStatus.STATUS_ABORTED and r.reason_code == R.REASON_MISSED, r.reason
+    assert r.final_error_norm > 1e-3 and np.linalg.norm(h.plant.error(TABLE_I_TARGET)) > 1e-3
+    assert 'missed: e_z <= 0' in r.reason and '1.000 mm' in r.reason
+
+
+def test_driver_reporting_motion_disabled_ends_the_goal_at_once(controller):
+    h, handle = steering(controller, 0.5)
+    t_off = time.time()
+    h.driver.enabled = False
+    res = h.result(handle, timeout=5)
+    t_end = time.time()
+    print(f'\n{res.result.reason}: {(t_end - t_off) * 1e3:.0f} ms after the driver said so')
+    assert res.status == GoalStatus.STATUS_ABORTED and res.result.reason_code == R.REASON_DRIVER_LOST
+    assert 'motion disabled (insertion: FAULT)' in res.result.reason
+    assert t_end - t_off < 0.3                             # DriverStatus comes at 10 Hz
+    h.driver.enabled = True                                # the driver recovered: the goal stays ended
+    time.sleep(0.5)
+    assert not nonzero(h.commands_between(t_end))
+
+
+def test_a_driver_that_comes_and_goes_ends_the_goal_by_its_time_lost_in_all(controller):
+    h, handle = steering(controller, 0.5, hold_timeout=1.0)
+    t_first = time.time()
+    result = handle.get_result_async()
+    while not result.done() and time.time() - t_first < 6.0:
+        h.driver.silent.set()                              # 0.3 s silent: stale after 0.1 s
+        time.sleep(0.3)
+        h.driver.silent.clear()
+        time.sleep(0.2)
+    res = h.result(handle, timeout=5)
+    took = time.time() - t_first
+    print(f'\n{res.result.reason} ({took:.2f} s after the first silence)')
+    assert res.result.reason_code == R.REASON_DRIVER_LOST and 'in all >= hold_timeout' in res.result.reason
+    assert 1.5 < took < 4.5                                # ~0.2 s stale in each 0.5 s cycle
+
+
+def test_a_jump_of_the_tip_estimate_no_motion_explains_ends_the_goal(controller):
+    h, handle = steering(controller, 0.5)
+    h.plant.p = h.plant.p + [0.01, 0.0, 0.0]
+    res = h.result(handle, timeout=5)
+    print(f'\n{res.result.reason}')
+    assert res.status == GoalStatus.STATUS_ABORTED
+    assert res.result.reason_code == R.REASON_ESTIMATE_UNRELIABLE and 'moved 10.' in res.result.reason
+
+
+def test_a_goal_is_not_started_while_the_drives_are_disabled(controller):
+    h = controller()
+    h.driver.enabled = False
+    h.plant.start()
+    time.sleep(0.3)
+    t_send = time.time()
+    res = h.result(h.send(target=TABLE_I_TARGET))
+    assert res.result.reason_code == R.REASON_NOT_READY and 'drives not ready' in res.result.reason
+    assert not nonzero(h.commands_between(t_send))
+
+
+def test_a_hold_within_the_settle_time_makes_the_result_unreliable(controller):
+    h, handle = steering(controller, 1.0, settle_time=5.0)
+    h.plant.pause()
+    time.sleep(STATE_TIMEOUT + 0.2)
+    h.plant.start()
+    res = h.result(handle)
+    print(f'\n{res.result.reason}')
+    assert res.result.reason_code == R.REASON_ESTIMATE_UNRELIABLE and 'settle_time 5 s' in res.result.reason
+    assert res.status == GoalStatus.STATUS_ABORTED
 
 
 @pytest.mark.parametrize('params, words', [

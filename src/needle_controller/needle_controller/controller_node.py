@@ -18,12 +18,25 @@ Data flow (docs/architecture.md):
   past the depth limit, or when there is no valid fresh tip state: the client
   gets the reason and nothing moves.
 - ``/controller/target`` (PointStamped): new target of a MODE_MOVING_POINT goal.
+- ``/robot/driver_status`` (DriverStatus) and ``/robot/joint_states``: whether
+  the drives follow the commands (driver_watch.py).
 
 A goal whose tip state is stale, not finite or invalid holds (zero command,
 STATE_HOLDING) and resumes with the next fresh state; it aborts after
-``hold_timeout`` of continuous holding. Goal outcomes: PASSED_TARGET,
-WITHIN_TOLERANCE, TRAJECTORY_END succeed; DEPTH_LIMIT, REFUSED, ABORTED and
-preemption abort; a client's cancel ends CANCELED.
+``hold_timeout`` of continuous holding. It holds too while the driver's status
+or joint states are stale, and ends DRIVER_LOST once that has lasted
+``hold_timeout`` summed over the goal, or at once when the driver reports
+motion disabled (so a later ``~/recover`` of the driver moves nothing). A tip
+estimate that jumps further than the insertion explains ends the goal
+ESTIMATE_UNRELIABLE. Goals are refused NOT_READY while there is no valid fresh
+tip state or the drives do not follow commands.
+
+Goal outcomes: PASSED_TARGET (within the goal's tolerance, else the
+``success_tolerance`` or the bound (14) if larger: otherwise MISSED),
+WITHIN_TOLERANCE and TRAJECTORY_END succeed if the tip states were valid
+without a hold over ``settle_time`` before the end (otherwise
+ESTIMATE_UNRELIABLE); DEPTH_LIMIT, REFUSED, NOT_READY, ABORTED, DRIVER_LOST
+and preemption abort; a client's cancel ends CANCELED.
 
 Executors: the node's callbacks (tip state, target, timer) run on the
 EventsExecutor (``needle_common.node_main``: the least CPU per callback). The
@@ -53,9 +66,11 @@ from needle_common.qos import STREAM
 from needle_common.ros_params import declare
 from needle_model.unicycle import tip_error
 from needle_steering_msgs.action import Steer
-from needle_steering_msgs.msg import ControllerStatus, NeedleCommand, TipState
+from needle_steering_msgs.msg import ControllerStatus, DriverStatus, NeedleCommand, TipState
+from sensor_msgs.msg import JointState
 
 from .controller import Controller
+from .driver_watch import DriverWatch, LossTimer
 from .error_bound import error_bound
 from .laws import RotationLimitedLaw, SlidingModeLaw, TrackingLaw
 from .parameters import SPEC, bound_warning, check_rules
@@ -120,7 +135,11 @@ class _Goal:
         self.target = None              # p_d of point goals [m]
         self.trajectory = None
         self.depth0 = self.theta0 = 0.0
+        self.radius = math.nan          # ||e|| [m] within which stopping at e_z <= 0 succeeds
         self.e = np.full(3, np.nan)     # last error (2) from an estimated state [m]
+        self.previous = None            # (p [m], insertion joint [m]) of the last state steered on
+        self.settled_since = t0         # node time of the goal's start or its last hold [s]
+        self.driver_lost = LossTimer()  # time the drives did not follow commands, summed [s]
         self.holding_since = None       # node time the current hold began [s]
         self.hold_reason = ''
         self.last_feedback = -math.inf
@@ -155,12 +174,18 @@ class ControllerNode(Node):
         self._last_cmd = NeedleCommand()
         self._last_cmd_time = -math.inf
         self._last_diag = -math.inf
+        # written by their callbacks without the lock: each replaces one reference
+        self._driver = DriverWatch(p['driver_timeout'], p['state_timeout'])
 
         self._cmd_pub = self.create_publisher(NeedleCommand, topics.NEEDLE_COMMAND, STREAM)
         self._status_pub = self.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS, STREAM)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STREAM)
         self.create_subscription(TipState, topics.TIP_STATE, self._on_tip_state, STREAM)
         self.create_subscription(PointStamped, topics.CONTROLLER_TARGET, self._on_target, STREAM)
+        self.create_subscription(JointState, topics.JOINT_STATES,
+                                 lambda m: self._driver.on_joints(stamp_to_sec(m.header.stamp)), STREAM)
+        self.create_subscription(DriverStatus, topics.DRIVER_STATUS, lambda m: self._driver.on_status(
+            self._now(), m.motion_enabled, m.reason or m.lifecycle), STREAM)
         self.create_timer(self._period, self._on_timer)
         self._goal_node = Node('needle_controller_goals', context=self.context, start_parameter_services=False)
         self._action = ActionServer(
@@ -239,8 +264,26 @@ class ControllerNode(Node):
         g.ended.set_result(code)
         self._goal_executor.wake()      # resume the execute callback now
 
+    def _drives_follow(self, g, now):
+        """Whether goal ``g`` may steer now as far as the driver goes; holds or ends it if not."""
+        problem = self._driver.problem(now)
+        lost = g.driver_lost.update(now, problem is not None)
+        if problem is None:
+            return True
+        disabled, why = problem
+        timeout = self.params['hold_timeout']
+        if disabled:
+            self._finish(g, R.REASON_DRIVER_LOST, f'driver lost: {why}', now)
+        elif lost >= timeout:
+            self._finish(g, R.REASON_DRIVER_LOST,
+                         f'driver lost: {why}; {lost:.2f} s in all >= hold_timeout {timeout:g} s', now)
+        else:
+            self._hold(g, now, why)
+        return False
+
     def _hold(self, g, now, problem):
         """Zero command while the state is unusable; abort after hold_timeout of it."""
+        g.settled_since = now
         if g.holding_since is None:
             g.holding_since = now
             self.get_logger().warning(f'goal {g.id} holding: {problem}', throttle_duration_sec=1.0)
@@ -273,6 +316,8 @@ class ControllerNode(Node):
                 if g is None or not g.active:
                     return
                 now = self._now()
+                if not self._drives_follow(g, now):
+                    return
                 problem = self._problem(tip, now)
                 if problem:
                     self._hold(g, now, problem)
@@ -288,6 +333,15 @@ class ControllerNode(Node):
             speed = float(np.linalg.norm(v_d))
         else:
             p_d, speed = g.target, 0.0
+        previous_p, previous_depth = g.previous
+        moved, inserted = np.linalg.norm(tip.p - previous_p), abs(tip.depth - previous_depth)
+        g.previous = (tip.p, tip.depth)
+        if moved - inserted > self.params['max_unexplained_jump']:
+            self._finish(g, R.REASON_ESTIMATE_UNRELIABLE,
+                         f'estimate unreliable: the tip estimate moved {moved * 1e3:.3f} mm with '
+                         f'{inserted * 1e3:.3f} mm of insertion (max_unexplained_jump '
+                         f"{self.params['max_unexplained_jump'] * 1e3:g} mm)", now)
+            return
         e = tip_error(tip.r, tip.p, p_d)
         g.controller.set_measured(tip.depth - g.depth0, tip.theta - g.theta0)
         u1, u2 = g.controller.update(t, e, speed)
@@ -297,16 +351,34 @@ class ControllerNode(Node):
             code, why = STOP_TO_RESULT[stop]
             criteria = g.controller.criteria
             why = why.format(tolerance=criteria.tolerance * 1e3, depth_limit=criteria.depth_limit * 1e3)
-            self._finish(g, code, f'{why}; ||e|| = {np.linalg.norm(e) * 1e3:.3f} mm', now)
+            self._finish(g, *self._judged(g, code, f'{why}; ||e|| = {np.linalg.norm(e) * 1e3:.3f} mm', now),
+                         now)
         elif g.trajectory is not None and t >= g.trajectory.end:
-            self._finish(g, R.REASON_TRAJECTORY_END,
-                         f'trajectory end at t = {g.trajectory.end:.3f} s', now)
+            self._finish(g, *self._judged(g, R.REASON_TRAJECTORY_END,
+                                          f'trajectory end at t = {g.trajectory.end:.3f} s', now), now)
         else:
             self._publish_command(u1, u2, now)
             if g.holding_since is not None:
                 self.get_logger().info(f'goal {g.id} resumed after {now - g.holding_since:.3f} s',
                                        throttle_duration_sec=1.0)
             g.holding_since, g.hold_reason = None, ''
+
+    def _judged(self, g, code, why, now):
+        """(code, reason) of a goal that stopped with ``code``: success needs a settled estimate
+        and, for e_z <= 0, an error within the goal's radius."""
+        settled, settle_time = now - g.settled_since, self.params['settle_time']
+        if code not in SUCCEEDED:
+            return code, why
+        if settled < settle_time:
+            return (R.REASON_ESTIMATE_UNRELIABLE,
+                    f'estimate unreliable: {why}, but the tip state was held {settled:.3f} s before '
+                    f'the end (settle_time {settle_time:g} s)')
+        norm = float(np.linalg.norm(g.e))
+        if code == R.REASON_PASSED_TARGET and not norm <= g.radius:
+            return (R.REASON_MISSED,
+                    f'missed: {why}, outside {g.radius * 1e3:.3f} mm (the goal tolerance, or '
+                    'success_tolerance or the bound (14))')
+        return code, why
 
     def _on_target(self, msg):
         p_d = xyz(msg.point)
@@ -328,12 +400,13 @@ class ControllerNode(Node):
                 now = self._now()
                 g = self._goal
                 if g is not None and g.active:
-                    problem = self._problem(self._tip, now)
-                    if problem:
-                        self._hold(g, now, problem)
-                    elif now - self._last_cmd_time > 1.5 * self._period:
-                        self._cmd_pub.publish(self._last_cmd)     # zero-order hold, original stamp
-                        self._last_cmd_time = now
+                    if self._drives_follow(g, now):
+                        problem = self._problem(self._tip, now)
+                        if problem:
+                            self._hold(g, now, problem)
+                        elif now - self._last_cmd_time > 1.5 * self._period:
+                            self._cmd_pub.publish(self._last_cmd)     # zero-order hold, original stamp
+                            self._last_cmd_time = now
                     if g.active and now - g.last_feedback >= FEEDBACK_PERIOD:
                         g.last_feedback = now
                         g.handle.publish_feedback(self._feedback(g))
@@ -356,11 +429,13 @@ class ControllerNode(Node):
         g.law_name = 'trajectory' if req.mode == Steer.Goal.MODE_TRAJECTORY else self._law_name
         tip = self._tip
         problem = self._problem(tip, now)
+        driver = self._driver.problem(now)
         depth_limit = req.max_insertion_depth if req.max_insertion_depth != 0 else p['max_insertion_depth']
         tolerance = req.tolerance if req.tolerance != 0 else p['tolerance']
-        refusal = None
-        if problem:
-            refusal = f'no valid fresh tip state: {problem}'
+        refusal, code = None, R.REASON_REFUSED
+        if problem or driver:
+            code = R.REASON_NOT_READY
+            refusal = f'no valid fresh tip state: {problem}' if problem else f'drives not ready: {driver[1]}'
         elif not (math.isfinite(depth_limit) and 0 < depth_limit <= p['max_insertion_depth']):
             refusal = (f'max_insertion_depth {req.max_insertion_depth!r} m not in '
                        f"(0, {p['max_insertion_depth']:g}] m (0 = the controller's limit)")
@@ -388,9 +463,13 @@ class ControllerNode(Node):
         else:
             refusal = f'unknown mode {req.mode}'
         if refusal:
-            self._finish(g, R.REASON_REFUSED, f'refused: {refusal}', now)
+            self._finish(g, code, f'refused: {refusal}', now)
         else:
             g.depth0, g.theta0 = tip.depth, tip.theta
+            g.previous = (tip.p, tip.depth)
+            beta = float(error_bound(p['lambda1'], p['lambda2'], p['curvature']))
+            g.radius = tolerance if tolerance > 0 else max(p['success_tolerance'], beta if math.isfinite(beta)
+                                                           else 0.0)
             what = (f'trajectory of {len(req.trajectory)} points, {g.trajectory.end:.2f} s'
                     if g.trajectory is not None else f'target {_mm(g.target)}')
             self.get_logger().info(f'goal {g.id} accepted ({g.law_name}): {what}; '
@@ -493,7 +572,7 @@ class ControllerNode(Node):
                     s.reason = (f'tracking trajectory (22), {g.trajectory.end:.2f} s'
                                 if g.trajectory is not None else f'steering to {_mm(g.target)}')
             else:
-                s.state = (ControllerStatus.STATE_REFUSED if g.code == R.REASON_REFUSED
+                s.state = (ControllerStatus.STATE_REFUSED if g.code in (R.REASON_REFUSED, R.REASON_NOT_READY)
                            else ControllerStatus.STATE_DONE)
                 s.reason = g.reason
             if g.controller is not None:

@@ -28,8 +28,17 @@ SPEC = [
           min=1.0, max=1000.0),
     Param('state_timeout', 0.1, 'tip state older than this (by its header stamp) commands zero', 's', min=0.0,
           max=5.0, min_exclusive=True),
-    Param('hold_timeout', 5.0, 'a goal whose tip state stays stale or invalid this long is aborted', 's', min=0.0,
-          max=600.0, min_exclusive=True),
+    Param('hold_timeout', 5.0, 'a goal whose tip state stays stale or invalid this long is aborted, and one '
+          'whose driver is silent this long in all', 's', min=0.0, max=600.0, min_exclusive=True),
+    Param('driver_timeout', 0.5, 'driver status (10 Hz) older than this: the driver is lost', 's', min=0.0,
+          max=5.0, min_exclusive=True),
+    Param('success_tolerance', 0.001, 'a point goal stopping at e_z <= 0 succeeds only with ||e|| within this '
+          '(or the bound (14) if larger); a goal tolerance replaces it', 'm', min=0.0, max=0.05,
+          min_exclusive=True),
+    Param('settle_time', 0.25, 'a goal succeeds only if its tip states were valid without a hold this long '
+          'before the end', 's', min=0.0, max=5.0),
+    Param('max_unexplained_jump', 0.001, 'a tip estimate that moves this much further than the insertion '
+          'between two states aborts the goal', 'm', min=0.0, max=0.05, min_exclusive=True),
     Param('tolerance', 0.0, 'default stop tolerance on ||e|| of point goals; 0 = stop only at e_z <= 0', 'm',
           min=0.0, max=0.05),
     Param('max_insertion_depth', 0.15, 'insertion depth limit of any goal', 'm', min=0.0, max=0.5,

@@ -5,8 +5,13 @@ tip state with its covariance at once after each tracker sample (the latency
 path to the controller) and at ``rate`` between samples, predicting to the
 present on a copy of the filter (the filter's own time only advances with
 samples, so late samples are not dropped); diagnostics at 1 Hz; a reset
-service.  States are invalid until the first joint state has come: a graph
-whose DDS discovery is not complete must not steer on motion it cannot see.
+service.  Sample stamps are judged against the node clock.  A state is valid
+only with a sample fused and a joint state received within
+``max_prediction_time``, and not while the filter reacquires after a run of
+rejected samples: a graph whose DDS discovery is not complete, or whose driver
+stalled, must not steer on motion it cannot see.  ``insertion_depth`` and
+``theta`` are the drives' joints at the state's stamp, so that a restart of
+this node or a re-initialisation of its filter changes neither.
 Target coil samples (``/tracker/target``) go through TargetFilter; each fused
 one publishes the filtered target on ``/controller/target``.
 """
@@ -44,13 +49,15 @@ class EstimatorNode(Node):
                                        p['time_position'], p['time_angle']),
             tracker_noise=TrackerNoise(p['position_noise'], p['tangent_noise']),
             gate_probability=p['gate_probability'], feedback_timeout=p['feedback_timeout'],
-            initial_rotation=rot_z(p['initial_roll']), initial_roll_sigma=p['initial_roll_sigma'])
+            initial_rotation=rot_z(p['initial_roll']), initial_roll_sigma=p['initial_roll_sigma'],
+            command_horizon=p['max_prediction_time'], future_tolerance=p['future_tolerance'],
+            max_sample_age=p['max_sample_age'],
+            max_consecutive_rejections=p['max_consecutive_rejections'],
+            reinit_samples=p['reinit_samples'], reinit_span=p['reinit_span'])
         self.target = TargetFilter(p['position_noise'], p['target_acceleration_noise'],
                                    gate_probability=p['gate_probability'],
                                    max_consecutive_rejections=p['max_consecutive_rejections'],
                                    timeout=p['target_timeout'])
-        self.travelled_before = [0.0, 0.0]   # depth, theta accumulated before a re-initialisation
-        self.reinitialisations = 0
         self.pub = self.create_publisher(TipState, topics.TIP_STATE, STREAM)
         self.target_pub = self.create_publisher(PointStamped, topics.CONTROLLER_TARGET, STREAM)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STREAM)
@@ -82,12 +89,24 @@ class EstimatorNode(Node):
     def on_sample(self, msg: TrackerSample):
         sample = measurement.TrackerSample(stamp_to_sec(msg.header.stamp), xyz(msg.position),
                                            xyz(msg.tangent), msg.visible)
-        outcome = self.filter.update(sample)
-        if outcome is SampleOutcome.REJECTED and \
-                self.filter.diagnostics.consecutive_rejections >= self.params['max_consecutive_rejections']:
-            self.reinitialise('%d samples rejected in a row' % self.filter.diagnostics.consecutive_rejections)
-        if outcome in (SampleOutcome.FUSED, SampleOutcome.INITIALISED):
+        now = self.now()
+        outcome = self.filter.update(sample, now)
+        if outcome in (SampleOutcome.FUSED, SampleOutcome.INITIALISED, SampleOutcome.REINITIALISED):
             self.publish_prediction()
+        if outcome is SampleOutcome.FUSED:
+            return
+        log, d = self.get_logger(), self.filter.diagnostics
+        if outcome in (SampleOutcome.FUTURE, SampleOutcome.EXPIRED):
+            log.warning(f'sample stamped {sample.stamp - now:+.3f} s from the node clock dropped '
+                        f"(future_tolerance {self.params['future_tolerance']:g} s, max_sample_age "
+                        f"{self.params['max_sample_age']:g} s); {d.future} future, {d.expired} "
+                        'expired so far', throttle_duration_sec=1.0)
+        elif outcome is SampleOutcome.REINITIALISED:
+            log.warning(f'tip filter re-initialised: {self.filter.last_reinitialisation}')
+        elif outcome is SampleOutcome.REJECTED and \
+                d.consecutive_rejections == self.params['max_consecutive_rejections']:
+            log.warning(f'{d.consecutive_rejections} samples rejected in a row: tip state invalid '
+                        'until a sample gates again or agreeing samples re-initialise the filter')
 
     def on_target(self, msg: PointStamped):
         outcome = self.target.update(stamp_to_sec(msg.header.stamp), xyz(msg.point))
@@ -96,29 +115,23 @@ class EstimatorNode(Node):
             out.header = msg.header
             self.target_pub.publish(out)
 
-    def reinitialise(self, why):
-        """Restart from the next sample, keeping the orientation as the roll guess and the travel."""
-        f = self.filter
-        self.get_logger().warn(f're-initialising the tip filter: {why}')
-        self.travelled_before = [a + b for a, b in zip(self.travelled_before, f.motion.travelled)]
-        f.initial_rotation = f.rotation
-        f.reset()
-        self.reinitialisations += 1
-
     def publish_prediction(self):
         now = self.now()
         msg = TipState()
         msg.header.stamp = sec_to_stamp(now)
         msg.header.frame_id = topics.BASE_FRAME
         msg.curvature = float(self.filter.curvature)
+        joints = self.filter.motion.joint_position(now)
+        if joints is not None:
+            msg.insertion_depth, msg.theta = float(joints[0]), float(joints[1])
         if self.filter.initialised:
             f = self.filter.predicted(now)
             msg.pose = pose(f.rotation, f.position)
             msg.covariance = f.covariance().ravel()            # float64[36], row-major
-            msg.insertion_depth = float(self.travelled_before[0] + f.motion.travelled[0])
-            msg.theta = float(self.travelled_before[1] + f.motion.travelled[1])
             msg.measurement_age = float(now - f.diagnostics.last_fused_stamp)
-            msg.valid = msg.measurement_age <= self.params['max_prediction_time'] and f.motion.has_feedback
+            horizon = self.params['max_prediction_time']
+            msg.valid = (-self.params['future_tolerance'] <= msg.measurement_age <= horizon
+                         and f.motion.fresh(now) and not f.reacquiring)
         self.pub.publish(msg)
 
     def publish_diagnostics(self):
@@ -129,13 +142,18 @@ class EstimatorNode(Node):
             status.level, status.message = DiagnosticStatus.WARN, 'waiting for a usable tracker sample'
         elif not f.motion.has_feedback:
             status.level, status.message = DiagnosticStatus.WARN, 'waiting for joint states'
+        elif not f.motion.fresh(self.now()):
+            status.level, status.message = DiagnosticStatus.WARN, 'joint states stale'
+        elif f.reacquiring:
+            status.level, status.message = DiagnosticStatus.WARN, \
+                f'reacquiring: {d.consecutive_rejections} samples rejected in a row'
         elif age > self.params['max_prediction_time']:
             status.level, status.message = DiagnosticStatus.WARN, f'no sample fused for {age:.3f} s'
         else:
             status.level, status.message = DiagnosticStatus.OK, 'tracking'
         values = {'fused': d.fused, 'rejected': d.rejected, 'skipped': d.skipped, 'dropped': d.dropped,
-                  'replays': d.replays,
-                  'reinitialisations': self.reinitialisations, 'target_restarts': self.target.restarts,
+                  'future': d.future, 'expired': d.expired, 'replays': d.replays,
+                  'reinitialisations': d.reinitialisations, 'target_restarts': self.target.restarts,
                   'nis': d.nis,
                   'innovation': ' '.join(f'{v:.3e}' for v in d.innovation), 'time_since_sample': age}
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
@@ -144,7 +162,6 @@ class EstimatorNode(Node):
         self.diag_pub.publish(arr)
 
     def on_reset(self, request, response):
-        self.travelled_before = [0.0, 0.0]
         self.filter.initial_rotation = rot_z(self.params['initial_roll'])
         self.filter.reset()
         response.success, response.message = True, 'tip filter reset; the next usable sample initialises'

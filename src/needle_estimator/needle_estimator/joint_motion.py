@@ -8,12 +8,18 @@ difference of the last two states) or, for a step in the past, interpolated
 between the kept joint states.  The filter integrates the step with the
 constant rate that covers it, so the motion it integrates adds up to the
 measured joint motion: an extrapolation error shifts motion between steps but
-does not accumulate.  Without fresh feedback (none yet, or older than
-``feedback_timeout``) the step uses the commanded rates.  Feedback that
-(re)appears is joined without a jump: the first step after it starts from the
-joint position at the step's start, as below.  ``travelled`` sums the
-motion handed out since ``start``: insertion depth [m] and base rotation theta
-[rad] (eq. 20) of the TipState message.
+does not accumulate.
+
+Without fresh feedback (none yet, or older than ``feedback_timeout``) the step
+uses the commanded rates, but never further than ``command_horizon`` past the
+latest joint state (or the start, before any): a stalled driver, bus or
+process says nothing about the motion after that, and the drives stop by
+themselves soon after their commands stop (the driver's watchdog, the drives'
+consumer heartbeat).  The commanded guess stays on the feedback's scale, so
+the first fresh step after a gap hands out what the joints really did: joint
+positions decide, however long the gap.  Feedback that appears for the first
+time is joined without a jump: that step starts from the joint position at the
+step's start.  ``travelled`` sums the motion handed out since ``start``.
 
 The joint states of the last ``history`` seconds are kept, so that steps in
 the past can be handed out again from the measured motion (``state`` and
@@ -31,12 +37,14 @@ import numpy as np
 
 
 class JointMotion:
-    def __init__(self, feedback_timeout=0.1, history=1.0):
+    def __init__(self, feedback_timeout=0.1, history=1.0, command_horizon=math.inf):
         self.feedback_timeout = feedback_timeout   # s
         self.history = history                     # s of joint states kept
+        self.command_horizon = command_horizon     # s of commanded motion past the latest feedback
         self._states = collections.deque()   # kept joint states (stamp, position (2,), velocity (2,))
         self._command = np.zeros(2)
         self._handed = None        # (stamp, joint position (2,)) the filter has integrated up to
+        self._start = math.nan     # stamp of ``start``
         self._on_feedback = False  # whether the handed position is on the feedback's scale
         self.travelled = np.zeros(2)
 
@@ -64,6 +72,7 @@ class JointMotion:
 
     def start(self, stamp):
         """Begin handing out motion at ``stamp`` (the filter's initial time)."""
+        self._start = stamp
         self._handed = (stamp, np.zeros(2))
         self._on_feedback = False
         self.travelled = np.zeros(2)
@@ -86,6 +95,16 @@ class JointMotion:
         """Whether joint feedback has come, but none newer than ``stamp - feedback_timeout``."""
         return self._joint is not None and not self.fresh(stamp)
 
+    def joint_position(self, stamp):
+        """The measured joints (insertion [m], rotation [rad]) at ``stamp``, or None without feedback.
+
+        Past the latest joint state it extrapolates with that state's velocity
+        for at most ``feedback_timeout``: beyond that the joints are not known.
+        """
+        if self._joint is None:
+            return None
+        return self._position(min(stamp, self._joint[0] + self.feedback_timeout))
+
     def covers(self, stamp):
         """Whether the kept joint states reach back to ``stamp``."""
         return bool(self._states) and self._states[0][0] <= stamp
@@ -104,15 +123,16 @@ class JointMotion:
         dt = stamp - t0
         if dt <= 0:
             return 0.0, 0.0
-        fresh = self.fresh(stamp)
-        if fresh:
+        if self.fresh(stamp):
             if not self._on_feedback:
                 s0 = self._position(t0)
             target = self._position(stamp)
+            self._on_feedback = True
         else:
-            target = s0 + self._command * dt
+            known = self._joint[0] if self._joint is not None else self._start
+            commanded = min(stamp, known + self.command_horizon) - t0
+            target = s0 + self._command * max(commanded, 0.0)
         self._handed = (stamp, target)
-        self._on_feedback = fresh
         self.travelled = self.travelled + (target - s0)
         return tuple((target - s0) / dt)
 

@@ -18,7 +18,13 @@ points, mean and residual on SO(3) for no gain: the prediction is exact and
 the steps are small.
 
 Each sample is gated: a Mahalanobis distance (NIS) above the chi-square
-quantile of ``gate_probability`` (5 DOF) rejects it unfused.
+quantile of ``gate_probability`` (5 DOF) rejects it unfused, and the filter's
+time and state stay where they were.  Given the clock (``update(sample,
+now)``), a sample stamped more than ``future_tolerance`` ahead of it, or older
+than ``max_sample_age``, is refused before it can touch the state.  After
+``max_consecutive_rejections`` in a row the filter is *reacquiring*: its state
+is not to be acted on, a sample that gates again ends it, and only a
+consistent set of samples (reacquisition.py) re-initialises it.
 
 Late joint feedback: a sample whose step finds the joint feedback stale is
 predicted with the commanded rates, which the drives may not have followed
@@ -46,6 +52,7 @@ from .error_state import inject, noise_jacobian, reset_jacobian, transition
 from .joint_motion import JointMotion
 from .measurement import JACOBIAN, residual, tilt
 from .noise import ProcessNoise, TrackerNoise
+from .reacquisition import Reacquisition
 
 UNKNOWN_ROLL_SIGMA = np.pi / np.sqrt(3.0)   # rad: the spread of a roll uniform on the circle
 
@@ -56,6 +63,9 @@ class SampleOutcome(Enum):
     REJECTED = "rejected"         # failed the innovation gate
     SKIPPED = "skipped"           # not visible, or NaN
     DROPPED = "dropped"           # older than the filter's state time
+    FUTURE = "future"             # stamped ahead of the clock by more than the tolerance
+    EXPIRED = "expired"           # older than the filter's window at the clock
+    REINITIALISED = "reinitialised"   # completed a consistent set while reacquiring
 
 
 @dataclass
@@ -64,6 +74,9 @@ class FilterDiagnostics:
     rejected: int = 0
     skipped: int = 0
     dropped: int = 0
+    future: int = 0
+    expired: int = 0
+    reinitialisations: int = 0
     consecutive_rejections: int = 0
     replays: int = 0                     # times samples were fused again with late joint feedback
     # residual of the last gated sample, and its normalised innovation squared
@@ -95,19 +108,32 @@ class TipFilter:
     the first sample's tangent tilts (its roll about the needle axis is kept,
     with standard deviation ``initial_roll_sigma`` [rad]; the default means
     unknown).  ``feedback_timeout`` [s]: joint states older than this are stale
-    and the commanded rates are used instead.
+    and the commanded rates are used instead, for at most ``command_horizon``
+    [s] past the latest joint state.  ``future_tolerance`` and
+    ``max_sample_age`` [s] judge sample stamps against the clock;
+    ``max_consecutive_rejections`` (None: never) starts reacquisition, which
+    re-initialises from ``reinit_samples`` agreeing samples spanning
+    ``reinit_span`` [s].
     """
 
     def __init__(self, curvature, process_noise=ProcessNoise(), tracker_noise=TrackerNoise(),
                  gate_probability=0.999, feedback_timeout=0.1, initial_rotation=np.eye(3),
-                 initial_roll_sigma=UNKNOWN_ROLL_SIGMA):
+                 initial_roll_sigma=UNKNOWN_ROLL_SIGMA, command_horizon=np.inf,
+                 future_tolerance=np.inf, max_sample_age=np.inf, max_consecutive_rejections=None,
+                 reinit_samples=8, reinit_span=0.15):
         self.curvature = curvature
         self.process_noise = process_noise
         self.tracker_noise = tracker_noise
         self.gate = chi2.ppf(gate_probability, JACOBIAN.shape[0])
         self.initial_rotation = np.asarray(initial_rotation, dtype=float)
         self.initial_roll_sigma = initial_roll_sigma
-        self.motion = JointMotion(feedback_timeout)
+        self.motion = JointMotion(feedback_timeout, command_horizon=command_horizon)
+        self.future_tolerance = future_tolerance
+        self.max_sample_age = max_sample_age
+        self.max_consecutive_rejections = max_consecutive_rejections
+        self.reacquisition = Reacquisition(curvature, tracker_noise.position_sigma,
+                                           tracker_noise.tangent_sigma, reinit_samples, reinit_span)
+        self.last_reinitialisation = ''         # why the filter last re-initialised
         self._kf = KalmanFilter(dim_x=6, dim_z=5)
         self._kf.H = JACOBIAN
         self._kf.R = tracker_noise.covariance()
@@ -120,11 +146,18 @@ class TipFilter:
         self.position = np.full(3, np.nan)
         self._kf.P = np.full((6, 6), np.nan)
         self.diagnostics = FilterDiagnostics()
+        self.reacquisition.clear()
         self._replay = collections.deque()   # (state before its step, sample) fused on commands
 
     @property
     def initialised(self):
         return bool(np.isfinite(self.time))
+
+    @property
+    def reacquiring(self):
+        """Whether too many samples in a row were rejected: the state is not to be trusted."""
+        limit = self.max_consecutive_rejections
+        return limit is not None and self.diagnostics.consecutive_rejections >= limit
 
     def covariance(self):
         """6x6 error covariance, ordering ``[dp (needle_base), dphi (needle_tip)]``."""
@@ -175,12 +208,21 @@ class TipFilter:
         ahead.predict(stamp)
         return ahead
 
-    def update(self, sample):
-        """Predict to the sample's stamp, gate it, fuse it; returns the outcome."""
+    def update(self, sample, now=None):
+        """Predict to the sample's stamp, gate it, fuse it; returns the outcome.
+
+        ``now`` [s]: the clock the stamps are judged against (None: not judged).
+        """
         d = self.diagnostics
         if not sample.usable():
             d.skipped += 1
             return SampleOutcome.SKIPPED
+        if now is not None and sample.stamp - now > self.future_tolerance:
+            d.future += 1
+            return SampleOutcome.FUTURE
+        if now is not None and now - sample.stamp > self.max_sample_age:
+            d.expired += 1
+            return SampleOutcome.EXPIRED
         if not self.initialised:
             self.initialise(sample)
             return SampleOutcome.INITIALISED
@@ -193,12 +235,39 @@ class TipFilter:
             while self._replay and sample.stamp - self._replay[0][0].time > self.motion.history:
                 self._replay.popleft()                # older commanded motion stands
             self._replay.append((self._saved(), sample))
-        return self._fuse(sample)
+        outcome = self._fuse(sample)
+        if outcome is SampleOutcome.FUSED:
+            self.reacquisition.clear()
+        elif self.reacquiring and self._consistent_set_with(sample):
+            self._reinitialise(sample, f'{d.consecutive_rejections} samples rejected in a row, '
+                                       f'then {self.reacquisition.count} agreeing samples')
+            return SampleOutcome.REINITIALISED
+        return outcome
+
+    def _consistent_set_with(self, sample):
+        joints = self.motion.joint_position(sample.stamp)
+        return self.reacquisition.add(sample, 0.0 if joints is None else float(joints[0]))
+
+    def _reinitialise(self, sample, why):
+        """Start again at ``sample``, keeping the orientation as the roll guess and the counters."""
+        d = self.diagnostics
+        self.initial_rotation = self.rotation
+        self.initialise(sample)
+        d.reinitialisations += 1
+        d.consecutive_rejections = 0
+        self.reacquisition.clear()
+        self.last_reinitialisation = why
 
     def _saved(self):
         """The state, copied shallowly: ``predict`` and ``_fuse`` rebind what they change."""
         return _SavedState(self.time, self.rotation, self.position, copy.copy(self._kf),
                            replace(self.diagnostics), self.motion.state())
+
+    def _restore(self, saved):
+        """Back to a ``saved`` state (its diagnostics are the caller's to take or leave)."""
+        self.time, self.rotation, self.position = saved.time, saved.rotation, saved.position
+        self._kf = saved.kf
+        self.motion.restore(saved.motion)
 
     def _fuse_again_with_feedback(self):
         """Back to the oldest saved state the joint history covers; fuse the samples since again."""
@@ -208,22 +277,22 @@ class TipFilter:
         if not entries:
             return
         saved, d = entries[0][0], self.diagnostics
-        self.time, self.rotation, self.position = saved.time, saved.rotation, saved.position
-        self._kf = saved.kf
+        self._restore(saved)
         self.diagnostics = replace(saved.diagnostics, skipped=d.skipped, dropped=d.dropped,
-                                   replays=d.replays + 1)
-        self.motion.restore(saved.motion)
+                                   future=d.future, expired=d.expired, replays=d.replays + 1)
         for _, sample in entries:
             self._fuse(sample)
 
     def _fuse(self, sample):
         d = self.diagnostics
+        before = self._saved()
         self.predict(sample.stamp)
         y = residual(self.rotation, self.position, sample)
         s = JACOBIAN @ self._kf.P @ JACOBIAN.T + self._kf.R
         d.innovation = y
         d.nis = float(y @ np.linalg.solve(s, y))
         if d.nis > self.gate:
+            self._restore(before)      # the time never moves on an ungated sample
             d.rejected += 1
             d.consecutive_rejections += 1
             return SampleOutcome.REJECTED

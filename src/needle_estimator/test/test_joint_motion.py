@@ -41,16 +41,47 @@ def test_reported_velocity_extrapolates():
     assert np.allclose(m.advance(0.05), (0.004, -2.0))
 
 
-def test_stale_feedback_falls_back_to_commands_and_rejoins_without_a_jump():
+def test_stale_feedback_falls_back_to_commands_then_the_joints_decide():
+    """The commanded guess over a gap is replaced by what the joints really did."""
     m = JointMotion(feedback_timeout=0.1)
     m.add_joint_state(0.0, 0.0, 0.0, 0.0, 0.0)
     m.start(0.0)
     m.set_command(0.005, 0.5)
     assert np.allclose(m.advance(0.05), (0.0, 0.0))          # fresh feedback: standing still
     assert np.allclose(m.advance(0.5), (0.005, 0.5))         # stale: the command
-    m.add_joint_state(0.6, 0.123, 4.0, 0.002, 0.1)           # back, on its own scale
-    assert np.allclose(m.advance(0.7), (0.002, 0.1))         # its velocity, no jump to 0.123 m
-    assert np.allclose(m.travelled, [0.45 * 0.005 + 0.2 * 0.002, 0.45 * 0.5 + 0.2 * 0.1])
+    m.add_joint_state(0.6, 0.001, 0.3, 0.002, 0.1)           # back: the drives did less
+    m.advance(0.7)
+    assert np.allclose(m.travelled, [0.001 + 0.1 * 0.002, 0.3 + 0.1 * 0.1])
+
+
+def test_commands_are_not_extrapolated_past_the_horizon():
+    """A stall of the feedback (or of this process) never turns into commanded motion beyond
+    ``command_horizon`` after the latest joint state."""
+    m = JointMotion(feedback_timeout=0.1, command_horizon=0.1)
+    m.add_joint_state(0.0, 0.02, 1.0, 0.0, 0.0)
+    m.start(0.0)
+    m.set_command(0.005, 2.0)
+    m.advance(0.05)
+    m.advance(9.75)                                          # one step over a 9.7 s gap
+    assert np.allclose(m.travelled, [0.005 * 0.05, 2.0 * 0.05])
+
+
+def test_commands_before_any_feedback_stop_at_the_horizon_from_the_start():
+    m = JointMotion(command_horizon=0.2)
+    m.start(1.0)
+    m.set_command(0.005, 1.0)
+    m.advance(1.1)
+    m.advance(3.0)
+    assert np.allclose(m.travelled, [0.001, 0.2])
+
+
+def test_joint_position_is_measured_and_not_extrapolated_past_the_timeout():
+    m = JointMotion(feedback_timeout=0.1)
+    assert m.joint_position(0.0) is None
+    m.add_joint_state(0.0, 0.050, 1.0, 0.005, 2.0)
+    m.add_joint_state(0.01, 0.05005, 1.02, 0.005, 2.0)
+    assert np.allclose(m.joint_position(0.005), [0.050025, 1.01])
+    assert np.allclose(m.joint_position(5.0), [0.05005 + 0.0005, 1.02 + 0.2])
 
 
 def test_out_of_order_joint_states_are_ignored():
@@ -96,4 +127,3 @@ def test_a_non_finite_command_moves_nothing_as_the_driver_stops():
         m.set_command(*bad)
         assert m.advance(m.state()[0][0] + 0.1) == (0.0, 0.0)
     assert m.travelled == pytest.approx([0.0005, 0.1])
-

@@ -150,8 +150,9 @@ def test_late_joint_feedback_replaces_the_commanded_motion(delay, drive_rate):
     """From t = 1 s the commands ask u2 = -3.7 rad/s while the drives stand still but for 0.2 s
     at ``drive_rate`` late in the delay (0: the liver trajectory's 0.24 s case); their joint
     states arrive ``delay`` s late. Once they come the samples are fused again with the measured
-    motion, so no roll error is left; only the last 1 s (the joint history) is fused again, the
-    commanded motion before it stands."""
+    motion, so no roll error is left; past the joint history (1 s) they are not fused again, but
+    the first step on fresh feedback hands out what the joints did, so the motion is the
+    measured one all the same."""
     flt = started(process_noise=QUIET)
     late = []
     turn_from, turn_to = max(1.0 + delay - 0.3, 1.0), max(1.0 + delay - 0.1, 1.2)
@@ -178,11 +179,64 @@ def test_late_joint_feedback_replaces_the_commanded_motion(delay, drive_rate):
     assert flt.motion.travelled[0] == pytest.approx(0.0, abs=1e-12)
     d = flt.diagnostics
     assert d.replays == 1 and d.fused == int(flt.time / 0.025) and d.skipped == 1
-    measured = joint(flt.time)[0]
-    if delay < 1.0:
-        assert flt.motion.travelled[1] == pytest.approx(measured, abs=1e-9)
-    else:   # on commands from the first stale step (1.075 s) until the window's start (delay)
-        window = delay
-        expected = -3.7 * (window - 1.075) + measured - joint(window)[0]
-        assert flt.motion.travelled[1] == pytest.approx(expected, abs=1e-9)
+    assert flt.motion.travelled[1] == pytest.approx(joint(flt.time)[0], abs=1e-9)
     assert np.allclose(rot_z(flt.motion.travelled[1]), flt.rotation, atol=1e-9)   # the roll followed
+
+
+def test_a_rejected_sample_leaves_the_time_where_it_was():
+    """A bogus sample far ahead must not move the filter's time (it would then drop every
+    good sample after it as older than the state)."""
+    flt = started()
+    assert flt.update(TrackerSample(1e6, np.array([5.0, 0, 0]), Z)) is SampleOutcome.REJECTED
+    assert flt.time == 0.0
+    assert flt.update(TrackerSample(0.025, np.zeros(3), Z)) is SampleOutcome.FUSED
+
+
+@pytest.mark.parametrize('stamp, outcome', [(10.2, SampleOutcome.FUTURE), (8.5, SampleOutcome.EXPIRED)])
+def test_stamps_are_judged_against_the_clock(stamp, outcome):
+    flt = TipFilter(K, future_tolerance=0.05, max_sample_age=1.0)
+    assert flt.update(TrackerSample(stamp, np.zeros(3), Z), now=10.0) is outcome
+    assert not flt.initialised
+    assert (flt.diagnostics.future, flt.diagnostics.expired) == (
+        (1, 0) if outcome is SampleOutcome.FUTURE else (0, 1))
+    assert flt.update(TrackerSample(10.04, np.zeros(3), Z), now=10.0) is SampleOutcome.INITIALISED
+
+
+def reacquiring_filter():
+    flt = started(max_consecutive_rejections=3, reinit_samples=4, reinit_span=0.07)
+    for t in (0.025, 0.05, 0.075):
+        assert flt.update(TrackerSample(t, np.array([10.0, 0, 0]), Z)) is SampleOutcome.REJECTED
+    assert flt.reacquiring
+    return flt
+
+
+def test_a_burst_of_agreeing_bogus_samples_too_short_does_not_reinitialise():
+    flt = reacquiring_filter()
+    for t in np.arange(0.076, 0.080, 0.001):                  # 4 more within 4 ms
+        assert flt.update(TrackerSample(t, np.array([10.0, 0, 0]), Z)) is SampleOutcome.REJECTED
+    assert flt.reacquiring and flt.diagnostics.reinitialisations == 0
+
+
+def test_a_sample_that_gates_again_ends_the_reacquisition():
+    flt = reacquiring_filter()
+    assert flt.update(TrackerSample(0.1, np.zeros(3), Z)) is SampleOutcome.FUSED
+    assert not flt.reacquiring and flt.diagnostics.reinitialisations == 0
+
+
+def test_disagreeing_samples_never_reinitialise():
+    flt = reacquiring_filter()
+    rng = np.random.default_rng(3)
+    for t in np.arange(1, 41) * 0.025 + 0.075:
+        assert flt.update(TrackerSample(t, 10.0 + rng.normal(scale=0.01, size=3), Z)) \
+            is SampleOutcome.REJECTED
+    assert flt.reacquiring and flt.diagnostics.reinitialisations == 0
+
+
+def test_agreeing_samples_over_the_span_reinitialise_with_the_cause():
+    flt = reacquiring_filter()
+    outcomes = [flt.update(TrackerSample(t, np.array([0.02, 0, 0]), Z))
+                for t in (0.1, 0.125, 0.15, 0.175)]
+    assert outcomes[-1] is SampleOutcome.REINITIALISED
+    assert SampleOutcome.REINITIALISED not in outcomes[:-1]
+    assert not flt.reacquiring and np.allclose(flt.position, [0.02, 0, 0])
+    assert flt.diagnostics.reinitialisations == 1 and 'rejected in a row' in flt.last_reinitialisation

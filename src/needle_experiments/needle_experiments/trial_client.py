@@ -12,8 +12,6 @@ from needle_common.qos import STREAM
 from .background_node import BackgroundNode
 from .record_node import NODE_NAME as RECORDER
 
-NOT_READY = 'no valid fresh tip state'   # the controller's refusal before it has a state
-
 
 def goal_message(goal) -> Steer.Goal:
     """The Steer goal of an experiment goal (experiment_config.Goal)."""
@@ -69,8 +67,9 @@ class TrialClient(BackgroundNode):
     def run(self, goal, on_feedback=None, timeout=300.0, attempts=20):
         """Send ``goal`` (Steer.Goal); return its result, or raise TimeoutError.
 
-        A goal refused because the controller has no fresh tip state yet (its
-        subscription is still being matched) is sent again, up to ``attempts`` times.
+        A goal refused as NOT_READY (the controller has no fresh tip state yet, or
+        the drives are not enabled: the graph is still coming up) is sent again, up
+        to ``attempts`` times.
         """
         feedback = (lambda fb: on_feedback(fb.feedback)) if on_feedback else None
         for _ in range(attempts):
@@ -79,7 +78,7 @@ class TrialClient(BackgroundNode):
             if not handle.accepted:
                 raise RuntimeError('the controller rejected the goal')
             result = self._wait(handle.get_result_async(), timeout, 'the goal result').result
-            if not (result.reason_code == Steer.Result.REASON_REFUSED and NOT_READY in result.reason):
+            if result.reason_code != Steer.Result.REASON_NOT_READY:
                 return result
             time.sleep(0.5)
         return result

@@ -14,10 +14,14 @@ geometry_msgs/Pose pose
 # R_true = R_est * exp(hat(dphi)). Units m^2, m*rad, rad^2. All zero for ground truth.
 float64[36] covariance
 
-# Insertion depth: distance travelled along the needle path since the start [m].
+# Insertion joint position at header.stamp [m] (robot_driver's joint_states, the carriage's
+# travel from the drive's zero): a goal's insertion depth is its change since the goal's start.
+# From the drives, so a restart of the estimator or a re-initialisation changes nothing. 0 before
+# the first joint state.
 float64 insertion_depth
 
-# Base rotation angle theta of eq. (20): integral of the axial rotation input u2 [rad].
+# Rotation joint angle at header.stamp [rad]: its change since a goal's start is theta of
+# eq. (20), the integral of the axial rotation input u2.
 float64 theta
 
 # Path curvature k the estimator uses [1/m] (eq. 1).
@@ -27,7 +31,8 @@ float64 curvature
 # been predicted by model (1) alone. 0 for ground truth.
 float64 measurement_age
 
-# False until the estimator has initialised from tracker samples, and while
-# measurement_age exceeds the estimator's max_prediction_time (the tracker is silent):
-# a controller must not act on a state with valid == false.
+# False until the estimator has initialised from tracker samples; while measurement_age
+# exceeds the estimator's max_prediction_time (the tracker is silent) or the latest joint state
+# is older than that (the driver is silent); and while the estimator reacquires after a run of
+# rejected samples. A controller must not act on a state with valid == false.
 bool valid
