@@ -7,6 +7,8 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / 'src'
 CORE_PACKAGES = ['needle_model', 'needle_controller', 'needle_estimator', 'robot_driver', 'sim_plant']
+#: The parameter rules of needle_common, which the cores and tools use without ROS.
+PURE_COMMON = ['needle_common.param_spec', 'needle_common.param_files']
 
 
 def core_modules():
@@ -14,6 +16,7 @@ def core_modules():
         for path in sorted((SRC / pkg / pkg).glob('*.py')):
             if not path.stem.endswith('_node') and path.stem != '__init__':
                 yield f'{pkg}.{path.stem}'
+    yield from PURE_COMMON
 
 
 @pytest.mark.parametrize('module', list(core_modules()))
