@@ -64,6 +64,7 @@ from .sliding_surface import sigma
 from .termination import Stop, StopCriteria
 from .trajectory import Trajectory
 
+NODE_NAME = 'needle_controller'
 R = Steer.Result
 STOP_TO_RESULT = {
     Stop.REACHED: (R.REASON_WITHIN_TOLERANCE, '||e|| within tolerance {tolerance:.3f} mm'),
@@ -139,7 +140,7 @@ class ControllerNode(Node):
     """The sliding-mode steering controller (Rucker et al. 2013), laws (5), (19), (21), (22)."""
 
     def __init__(self):
-        super().__init__('needle_controller')
+        super().__init__(NODE_NAME)
         self.params = p = declare(self, SPEC)
         check_rules(p)
         self._law_name = p['law']
@@ -526,4 +527,4 @@ class ControllerNode(Node):
         return out
 
 
-main = main_for(ControllerNode, executor=EVENTS)
+main = main_for(ControllerNode, NODE_NAME, SPEC, executor=EVENTS)

@@ -31,12 +31,14 @@ from .parameters import SPEC
 from .target_filter import TargetFilter
 from .tip_filter import SampleOutcome, TipFilter
 
+NODE_NAME = 'needle_estimator'
+
 
 class EstimatorNode(Node):
     """needle_estimator: TrackerSample + JointState + NeedleCommand -> TipState."""
 
     def __init__(self):
-        super().__init__('needle_estimator')
+        super().__init__(NODE_NAME)
         p = self.params = declare(self, SPEC)
         self.filter = TipFilter(
             p['curvature'],
@@ -151,4 +153,4 @@ class EstimatorNode(Node):
         return response
 
 
-main = main_for(EstimatorNode, executor=EVENTS)
+main = main_for(EstimatorNode, NODE_NAME, SPEC, executor=EVENTS)

@@ -68,6 +68,7 @@ from .drive_master import DriveMaster
 from .parameters import NODE_SPEC, SPEC
 from .remote_drive import FAULT_STATES, SYNC_TPDOS, DriveError
 
+NODE_NAME = 'robot_driver'
 SUCCESS = TransitionCallbackReturn.SUCCESS
 FAILURE = TransitionCallbackReturn.FAILURE
 ERROR = TransitionCallbackReturn.ERROR
@@ -210,7 +211,7 @@ class DriverNode(LifecycleNode):
     """robot_driver: NeedleCommand -> CANopen CiA 402 drives -> JointState, as a managed node."""
 
     def __init__(self):
-        super().__init__('robot_driver')
+        super().__init__(NODE_NAME)
         self._core_log = _RosLogHandler(self.get_logger())
         core = logging.getLogger('robot_driver')
         core.addHandler(self._core_log)
@@ -523,4 +524,4 @@ class DriverNode(LifecycleNode):
         return status
 
 
-main = main_for(DriverNode, executor=EVENTS)
+main = main_for(DriverNode, NODE_NAME, NODE_SPEC + SPEC, executor=EVENTS)

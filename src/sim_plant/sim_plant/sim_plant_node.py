@@ -40,6 +40,7 @@ from .sim_drive import EMCY_GENERIC, SimDrive
 from .sim_rig import SimRig, TargetCoil
 from .tissue_motion import TargetMotion
 
+NODE_NAME = 'sim_plant'
 TARGET_TRUTH = '/sim_plant/target_truth'
 
 
@@ -47,7 +48,7 @@ class SimPlantNode(Node):
     """sim_plant: the rig the driver and the estimator talk to, in simulation."""
 
     def __init__(self):
-        super().__init__('sim_plant')
+        super().__init__(NODE_NAME)
         p = self.params = declare(self, SPEC)
         target = None
         if p['target.enabled']:
@@ -163,4 +164,4 @@ class SimPlantNode(Node):
             self.trace.bus.shutdown()
 
 
-main = main_for(SimPlantNode, executor=EVENTS)
+main = main_for(SimPlantNode, NODE_NAME, SPEC, executor=EVENTS)
