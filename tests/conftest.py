@@ -1,10 +1,18 @@
-"""Fixtures for tests that run ROS nodes: a fresh DDS domain per test, a test node."""
+"""Fixtures for tests that run ROS nodes: a fresh DDS domain per test, a test node, a trial graph."""
 import itertools
 import os
+import threading
+import time
 
 import pytest
 
 from needle_experiments.background_node import BackgroundNode
+from needle_experiments.experiment_config import load
+from needle_experiments.graph import Graph, write_params
+from needle_experiments.node_processes import wait_for
+from needle_experiments.run_experiment import experiment_path, trial_overrides
+from needle_experiments.trial_client import TrialClient, goal_message
+from sim_plant.can_server import free_port
 
 _domains = itertools.count()
 
@@ -22,3 +30,69 @@ def test_node(domain_id):
     n = BackgroundNode('test_probe', domain_id)
     yield n
     n.close()
+
+
+class Trial:
+    """The graph of one Table I trial (trial 3, seed 11) recording to ``tmp/bag``; its goal runs
+    in a thread from the start. ``overrides``: extra parameters per package (dotted keys)."""
+
+    def __init__(self, tmp, domain_id, overrides, target=(0.02, -0.02, 0.085)):
+        exp = load(experiment_path('table1'))
+        self.goal = next(g for g in exp.goals if tuple(g.target) == target)
+        port = free_port()
+        values = trial_overrides(exp, self.goal, 11, port)
+        for pkg, extra in overrides.items():
+            values.setdefault(pkg, {}).update(extra)
+        self.params = write_params(tmp / 'params', values)
+        self.domain_id, self.logs = domain_id, tmp / 'logs'
+        self.graph = Graph(self.params, domain_id, self.logs, bag=tmp / 'bag', can_port=port)
+        self.client = TrialClient(domain_id)
+        self.client.wait_ready(60.0, alive=lambda: not self.graph.dead(), recorded=TrialClient.RECORDED)
+        self.depth0 = self.client.state.insertion_depth
+        self.results = []
+        self.ended = None                   # time.time() when the result came
+        self.codes = None
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _run(self):
+        try:
+            self.results.append(self.client.run(goal_message(self.goal), timeout=120.0))
+        except Exception as exc:            # a killed node leaves the client waiting until its timeout
+            self.results.append(exc)
+        self.ended = time.time()
+
+    def wait_depth(self, depth, timeout=30.0):
+        """Until the estimator reports ``depth`` [m] inserted since the start."""
+        wait_for(lambda: self.client.state is not None
+                 and self.client.state.insertion_depth - self.depth0 > depth, timeout,
+                 what=f'{depth * 1e3:.0f} mm of insertion')
+
+    def result(self, timeout=130.0):
+        """The goal's result (raises what the goal raised)."""
+        self.thread.join(timeout)
+        assert self.results, f'no result within {timeout} s'
+        if isinstance(self.results[0], Exception):
+            raise self.results[0]
+        return self.results[0]
+
+    def close(self):
+        """Stop the client and the graph (once); the graph's exit codes."""
+        if self.codes is None:
+            self.client.close()
+            self.codes = self.graph.stop()
+        return self.codes
+
+
+@pytest.fixture
+def table1_trial(tmp_path, domain_id):
+    """A factory: ``table1_trial(sim_plant={...}, needle_controller={...})`` starts a :class:`Trial`;
+    whatever it started is stopped at teardown."""
+    made = []
+
+    def start(**overrides):
+        made.append(Trial(tmp_path, domain_id, overrides))
+        return made[-1]
+    yield start
+    for trial in made:
+        trial.close()

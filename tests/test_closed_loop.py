@@ -5,7 +5,6 @@ runner (the same code as the README's main job), so the figures here are the
 ones the reports show. The tracker noise is the default (0.25 mm per axis,
 0.3 deg, 40 Hz, with dropouts and outliers).
 """
-import threading
 import time
 
 import numpy as np
@@ -14,13 +13,9 @@ import yaml
 
 from needle_common import topics
 from needle_common.conversions import stamp_to_sec
-from needle_experiments.experiment_config import load
-from needle_experiments.graph import Graph, write_params
-from needle_experiments.node_processes import REPO, wait_for
-from needle_experiments.run_experiment import experiment_path, main, trial_overrides
+from needle_experiments.node_processes import REPO
+from needle_experiments.run_experiment import main
 from needle_experiments.trial_analysis import read_bag
-from needle_experiments.trial_client import TrialClient, goal_message
-from sim_plant.can_server import free_port
 
 pytestmark = pytest.mark.slow
 MM = 1e3
@@ -74,43 +69,12 @@ def test_moving_target(tmp_path, domain_id):
     assert errs.max() <= 0.5e-3
 
 
-def start_trial(tmp_path, domain_id, plant=None, target=(0.02, -0.02, 0.085)):
-    """The graph of one Table I trial with extra plant parameters; its goal runs in a thread.
-
-    Returns the graph, the client, the thread and a list that receives the result (or the
-    exception the goal ended in: a killed controller leaves the client waiting until its timeout).
-    """
-    exp = load(experiment_path('table1'))
-    goal = next(g for g in exp.goals if tuple(g.target) == target)
-    port = free_port()
-    overrides = trial_overrides(exp, goal, 11, port)
-    overrides['sim_plant'].update(plant or {})
-    params = write_params(tmp_path / 'params', overrides)
-    graph = Graph(params, domain_id, tmp_path / 'logs', bag=tmp_path / 'bag', can_port=port)
-    client = TrialClient(domain_id)
-    client.wait_ready(60.0, alive=lambda: not graph.dead(), recorded=TrialClient.RECORDED)
-    results = []
-
-    def run():
-        try:
-            results.append(client.run(goal_message(goal), timeout=120.0))
-        except Exception as exc:
-            results.append(exc)
-    thread = threading.Thread(target=run, daemon=True)
-    thread.start()
-    return graph, client, thread, results
-
-
-def test_controller_killed_mid_insertion_stops_the_carriage(tmp_path, domain_id):
-    graph, client, _, _ = start_trial(tmp_path, domain_id)
-    try:
-        wait_for(lambda: client.state is not None and client.state.insertion_depth > 0.02, 30,
-                 what='20 mm of insertion')
-        graph.procs['needle_controller'].kill()
-        time.sleep(1.5)
-    finally:
-        client.close()
-        graph.stop()
+def test_controller_killed_mid_insertion_stops_the_carriage(table1_trial, tmp_path):
+    trial = table1_trial()
+    trial.wait_depth(0.02)
+    trial.graph.procs['needle_controller'].kill()
+    time.sleep(1.5)
+    trial.close()
     bag = read_bag(tmp_path / 'bag')
     last_cmd = max(stamp_to_sec(m.header.stamp) for m in bag[topics.NEEDLE_COMMAND])
     t = np.array([stamp_to_sec(m.header.stamp) for m in bag[topics.GROUND_TRUTH]])
@@ -124,18 +88,11 @@ def test_controller_killed_mid_insertion_stops_the_carriage(tmp_path, domain_id)
     assert np.all(speed[t[1:] > last_cmd + 0.15] < 0.01 * 5e-3)
 
 
-def test_tracker_silence_holds_then_resumes(tmp_path, domain_id):
-    graph, client, thread, results = start_trial(tmp_path, domain_id, plant={'tracker.silent_from': 5.0,
-                                                                              'tracker.silent_for': 0.5})
-    try:
-        thread.join(130.0)
-        result, = results
-        if isinstance(result, Exception):
-            raise result
-        time.sleep(0.5)
-    finally:
-        client.close()
-        graph.stop()
+def test_tracker_silence_holds_then_resumes(table1_trial, tmp_path):
+    trial = table1_trial(sim_plant={'tracker.silent_from': 5.0, 'tracker.silent_for': 0.5})
+    result = trial.result(130.0)
+    time.sleep(0.5)
+    trial.close()
     bag = read_bag(tmp_path / 'bag')
     samples = np.array([stamp_to_sec(m.header.stamp) for m in bag[topics.TRACKER_SAMPLE]])
     gap = np.argmax(np.diff(samples))
