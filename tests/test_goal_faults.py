@@ -74,8 +74,10 @@ def test_a_future_stamped_sample_is_dropped_and_moves_nothing(table1_trial, tmp_
     bag = read_bag(tmp_path / 'bag', TOPICS + (topics.DIAGNOSTICS,))
     assert far_valid_states(bag) == []
     states = [m for m in bag[topics.TIP_STATE] if stamp_to_sec(m.header.stamp) > t_inject]
-    invalid = [stamp_to_sec(m.header.stamp) for m in states if not m.valid]
-    print(f'{len(invalid)} invalid tip states after the future sample')
+    valid_stamps = [t_inject] + [stamp_to_sec(m.header.stamp) for m in states if m.valid]
+    longest = max(np.diff(valid_stamps))
+    print(f'longest time without a valid tip state after the future sample: {longest:.3f} s')
+    assert longest <= 0.5
     future = [int(kv.value) for d in bag[topics.DIAGNOSTICS] for s in d.status for kv in s.values
               if s.name.startswith('needle_estimator') and kv.key == 'future']
     assert future and future[-1] == 1
