@@ -44,6 +44,9 @@ sim_plant:
       duration: 10.0              # [s]
     fault:
       axis: insertion             # insertion | rotation
-      kind: none                  # none | emcy | following_error | silent
+      kind: none                  # none | emcy | following_error | silent | drop_rpdo | slow_sdo | mode_change
+      duration: 0.3               # drop_rpdo: RPDOs ignored this long [s]
+      sdo_delay: 0.2              # slow_sdo: every SDO answered this late [s]
+      mode: 1                     # mode_change: mode of operation switched to (1 profile position)
       at_time: -1.0               # [s] after the insertion starts; < 0 only by service
     ground_truth_rate: 100.0      # [Hz]

@@ -72,7 +72,13 @@ SPEC = [
     Param('target.duration', 10.0, 'deformation lasts this long', 's', min=0.0),
     # fault injection (also through the ~/inject_fault service)
     Param('fault.axis', 'insertion', 'drive the fault hits', choices=('insertion', 'rotation')),
-    Param('fault.kind', 'none', 'fault to inject', choices=('none', 'emcy', 'following_error', 'silent')),
+    Param('fault.kind', 'none', 'fault to inject: EMCY, a jammed shaft, a pulled cable, RPDOs ignored for '
+          'fault.duration, SDO answers fault.sdo_delay late, the mode of operation switched to fault.mode',
+          choices=('none', 'emcy', 'following_error', 'silent', 'drop_rpdo', 'slow_sdo', 'mode_change')),
+    Param('fault.duration', 0.3, 'drop_rpdo: how long the drive ignores RPDOs', 's', min=0.0),
+    Param('fault.sdo_delay', 0.2, 'slow_sdo: how late the drive answers each SDO', 's', min=0.0, max=5.0),
+    Param('fault.mode', 1, 'mode_change: the mode of operation the drive switches to (1: profile position)',
+          min=-128, max=127),
     Param('fault.at_time', -1.0, 'inject the fault this long after the insertion starts (< 0: only by service)',
           's'),
     Param('ground_truth_rate', 100.0, 'rate of /sim_plant/ground_truth', 'Hz', min=1.0, max=1000.0),

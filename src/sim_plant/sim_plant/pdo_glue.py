@@ -10,7 +10,13 @@ TPDOs of types 1..240 are sent on every n-th SYNC; event-driven TPDOs (types
 device after every change it makes), no sooner than their inhibit time
 (0x1800 sub 3, 100 us units) after the last one, and once on entering
 OPERATIONAL. (Their event timer, 0x1800 sub 5, is not simulated.)
+
+Fault injection: :meth:`PdoGlue.drop_rpdos` makes the device ignore every
+RPDO for a while, as a drive does whose receive buffer overflows or whose
+frames a noisy cable corrupts; the RPDOs applied are logged with their bus
+time (``applied``), so that a test can time the first one after the window.
 """
+import collections
 import math
 import threading
 import time
@@ -30,6 +36,11 @@ class PdoGlue:
         self._sync_count = 0
         self._events = threading.Lock()
         self._sent = {}                 # event-driven TPDO number -> (data sent, monotonic time)
+        self._drop_until = -math.inf    # monotonic time until which RPDOs are ignored
+        #: (bus timestamp, monotonic time, {(index, subindex): raw value}) of the latest RPDOs applied
+        self.applied = collections.deque(maxlen=1000)
+        #: (bus timestamp, monotonic time) of the RPDOs ignored by :meth:`drop_rpdos`
+        self.dropped = collections.deque(maxlen=1000)
         # Subscribed after the node's own NMT handler, so the new state is set when this runs.
         node.network.subscribe(NMT_COB_ID, self._on_nmt)
         node.network.subscribe(SYNC_COB_ID, self._on_sync)
@@ -48,10 +59,22 @@ class PdoGlue:
                 self._sent.clear()
             self.send_changed()
 
+    def drop_rpdos(self, duration: float) -> float:
+        """Ignore every RPDO for ``duration`` s from now; returns the window's end (monotonic)."""
+        self._drop_until = time.monotonic() + duration
+        return self._drop_until
+
     def _on_rpdo(self, pdo_map) -> None:
-        if self.operational and pdo_map.enabled:
-            for var in pdo_map.map:
-                self.node.set_data(var.index, var.subindex, var.get_data())
+        if not (self.operational and pdo_map.enabled):
+            return
+        now = time.monotonic()
+        if now < self._drop_until:
+            self.dropped.append((pdo_map.timestamp, now))
+            return
+        for var in pdo_map.map:
+            self.node.set_data(var.index, var.subindex, var.get_data())
+        self.applied.append((pdo_map.timestamp, now,
+                             {(var.index, var.subindex): var.raw for var in pdo_map.map}))
 
     def _on_sync(self, can_id, data, timestamp) -> None:
         if not self.operational:

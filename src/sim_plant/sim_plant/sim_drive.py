@@ -12,9 +12,18 @@ first-order lag, and the encoder position integrates the shaft velocity.
 Time is explicit: :meth:`SimDrive.advance` moves the clock by ``dt`` in
 substeps of at most 1 ms and returns the shaft's mean velocity in each (SI),
 so a caller can integrate the needle tip with the same substeps.
+
+Fault injection, for tests of a master against a drive that misbehaves as
+real ones do: a fault (EMCY), a jam (following error), a pulled cable, RPDOs
+lost for a window (:meth:`SimDrive.drop_rpdos`), SDO answers that come late
+(:meth:`SimDrive.set_sdo_delay`), the mode of operation changed by the drive
+itself (:meth:`SimDrive.set_mode`), and a fault whose cause persists, so
+that a fault reset is ignored (:meth:`SimDrive.set_fault_persistent`).
 """
 import math
+import queue
 import threading
+import time
 from typing import Tuple
 
 import can
@@ -91,6 +100,9 @@ class SimDrive:
         self._blocked = False
         self._master_heartbeat = None     # sim time of the last master heartbeat; None: not watching
         self._heartbeat_cob_id = None
+        self._fault_persistent = False
+        self.sdo_delay = 0.0              # s an SDO answer comes late (wall clock)
+        self._sdo_queue = queue.Queue()
         self.state = State.NOT_READY
 
         self.network = _DriveNetwork(bus)
@@ -98,6 +110,10 @@ class SimDrive:
         self.network.connect()
         self.node = canopen.LocalNode(node_id, cia402.EDS_FILE)
         self.network.add_node(self.node)
+        # SDO requests pass through a queue of their own, so that answers can be made late
+        self.network.unsubscribe(self.node.sdo.rx_cobid, self.node.sdo.on_request)
+        self.network.subscribe(self.node.sdo.rx_cobid, self._on_sdo_request)
+        threading.Thread(target=self._serve_sdo, name=f'sim_drive_{node_id}_sdo', daemon=True).start()
         self._pdo = PdoGlue(self.node)
         self._od = {(i, s): self._od_object(i, s).default for i, s in _PARAMETERS}   # what the physics reads
         self.node.add_write_callback(self._on_write)
@@ -129,6 +145,7 @@ class SimDrive:
 
     def close(self) -> None:
         self.node.nmt.stop_heartbeat()
+        self._sdo_queue.put(None)
         self.network.disconnect()
 
     # --- fault injection --------------------------------------------------
@@ -150,6 +167,51 @@ class SimDrive:
                 self.node.nmt.stop_heartbeat()
             else:
                 self.node.nmt.start_heartbeat(self.node.sdo[0x1017].raw)
+
+    def drop_rpdos(self, duration: float) -> float:
+        """Ignore every RPDO for ``duration`` s from now; the window's end (monotonic)."""
+        return self._pdo.drop_rpdos(duration)
+
+    @property
+    def rpdos_applied(self):
+        """(bus timestamp, monotonic time, {(index, subindex): value}) of the latest RPDOs applied."""
+        return self._pdo.applied
+
+    @property
+    def rpdos_dropped(self):
+        """(bus timestamp, monotonic time) of the RPDOs :meth:`drop_rpdos` made the drive ignore."""
+        return self._pdo.dropped
+
+    def set_sdo_delay(self, delay: float) -> None:
+        """Answer every SDO request ``delay`` s (wall clock) after it came, in order."""
+        self.sdo_delay = delay
+
+    def set_mode(self, mode: int) -> None:
+        """Switch the mode of operation (0x6060/0x6061) from the drive's side, as a drive's own
+        panel or a second master would; out of profile velocity mode the shaft stops."""
+        with self._lock:
+            self._od[(cia402.MODES_OF_OPERATION, 0)] = mode
+            self._pdo.send_changed()
+
+    def set_fault_persistent(self, persistent: bool) -> None:
+        """While True a fault reset leaves the drive in FAULT (its cause persists)."""
+        with self._lock:
+            self._fault_persistent = persistent
+
+    # --- SDO server -------------------------------------------------------
+    def _on_sdo_request(self, can_id, data, timestamp):
+        self._sdo_queue.put((time.monotonic(), can_id, bytes(data), timestamp))
+
+    def _serve_sdo(self) -> None:
+        while (item := self._sdo_queue.get()) is not None:
+            received, can_id, data, timestamp = item
+            wait = received + self.sdo_delay - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
+            try:
+                self.node.sdo.on_request(can_id, data, timestamp)
+            except Exception:   # noqa: BLE001 - a closed bus at shutdown: the answer is moot
+                pass
 
     # --- physics ----------------------------------------------------------
     def _substep(self, h: float) -> float:
@@ -223,6 +285,9 @@ class SimDrive:
 
     def _on_controlword(self, controlword: int) -> None:
         before = self.state
+        if before is State.FAULT and self._fault_persistent:
+            self._controlword = controlword
+            return
         self.state = cia402.transition(before, controlword, self._controlword)
         self._controlword = controlword
         if before is State.FAULT and self.state is not State.FAULT:

@@ -144,6 +144,12 @@ class SimPlantNode(Node):
             drive.set_blocked(True)
         elif kind == 'silent':
             drive.set_silent(True)
+        elif kind == 'drop_rpdo':
+            drive.drop_rpdos(p['fault.duration'])
+        elif kind == 'slow_sdo':
+            drive.set_sdo_delay(p['fault.sdo_delay'])
+        elif kind == 'mode_change':
+            drive.set_mode(p['fault.mode'])
         self.get_logger().warn(f"fault injected: {kind} on the {p['fault.axis']} drive")
         return kind != 'none'
 

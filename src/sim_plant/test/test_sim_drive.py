@@ -246,3 +246,72 @@ def test_runner_steps_drives_in_real_time_with_the_same_substeps(bench):
     assert bench.drive.position - start == pytest.approx(travelled, abs=1e-12)
     assert all(len(v) == substeps(dt)[0] for dt, v in steps)
     assert 0.1 < sum(dt for dt, _ in steps) <= 0.2 + 0.01
+
+
+def _map_rpdo1(bench):
+    rpdo = bench.node.rpdo[1]
+    rpdo.clear()
+    rpdo.add_variable(cia402.CONTROLWORD)
+    rpdo.add_variable(cia402.TARGET_VELOCITY)
+    rpdo.cob_id, rpdo.trans_type, rpdo.enabled = rpdo.predefined_cob_id, 255, True
+    rpdo.save()
+    bench.node.nmt.state = 'OPERATIONAL'
+    return rpdo
+
+
+def test_dropped_rpdos_are_ignored_for_the_window_only(bench):
+    rpdo = _map_rpdo1(bench)
+    bench.enable()
+    target = (cia402.TARGET_VELOCITY, 0)
+
+    def send(counts):
+        rpdo[cia402.CONTROLWORD].raw = 0x0F
+        rpdo[cia402.TARGET_VELOCITY].raw = counts
+        rpdo.transmit()
+        bench.barrier()
+
+    send(1000)
+    assert bench.drive._od[target] == 1000
+    end = bench.drive.drop_rpdos(0.1)
+    send(2000)
+    assert bench.drive._od[target] == 1000 and len(bench.drive.rpdos_dropped) == 1
+    time.sleep(max(0.0, end - time.monotonic()) + 0.005)
+    send(3000)
+    assert bench.drive._od[target] == 3000
+    stamp, applied_at, values = bench.drive.rpdos_applied[-1]
+    assert applied_at >= end and values[(cia402.TARGET_VELOCITY, 0)] == 3000
+
+
+def test_sdo_answers_come_late_by_the_delay_set(bench):
+    bench.sdo.RESPONSE_TIMEOUT = 1.0
+    bench.drive.set_sdo_delay(0.2)
+    t0 = time.monotonic()
+    bench.sdo[cia402.STATUSWORD].raw
+    late = time.monotonic() - t0
+    bench.drive.set_sdo_delay(0.0)
+    t1 = time.monotonic()
+    bench.sdo[cia402.STATUSWORD].raw
+    assert 0.2 <= late < 0.35 and time.monotonic() - t1 < 0.1
+
+
+def test_mode_switched_by_the_drive_shows_in_the_display_and_stops_the_shaft(bench):
+    bench.move()
+    assert bench.drive.velocity == pytest.approx(V, rel=1e-3)
+    bench.drive.set_mode(1)
+    assert bench.sdo[cia402.MODES_OF_OPERATION_DISPLAY].raw == 1
+    bench.drive.advance(V / A + 10 * TAU)
+    assert abs(bench.drive.velocity) < 1e-7 and bench.drive.state is State.OPERATION_ENABLED
+
+
+def test_persistent_fault_ignores_the_fault_reset(bench):
+    bench.move()
+    bench.drive.set_fault_persistent(True)
+    bench.drive.inject_fault(0x2310)
+    bench.drive.advance(V / A + 10 * TAU)
+    for word in (0x00, 0x80):
+        bench.sdo[cia402.CONTROLWORD].raw = word
+    assert bench.drive.state is State.FAULT
+    bench.drive.set_fault_persistent(False)
+    for word in (0x00, 0x80):
+        bench.sdo[cia402.CONTROLWORD].raw = word
+    assert bench.drive.state is State.SWITCH_ON_DISABLED
