@@ -28,7 +28,9 @@ def _known_interface(name: str):
     return None
 
 
-def _drive_spec(name: str, node_id: int, max_velocity: float, max_acceleration: float, unit: str) -> list:
+def _drive_spec(name: str, node_id: int, max_velocity: float, max_acceleration: float, unit: str,
+                tolerance: float) -> list:
+    identity = ('the set-up refuses a drive whose {} differs; -1: not checked')
     return [
         Param(f'{name}.node_id', node_id, 'CANopen node id of the drive', min=1, max=127),
         Param(f'{name}.heartbeat_period', 0.05, 'heartbeat period the drive produces (0x1017)', 's',
@@ -41,6 +43,17 @@ def _drive_spec(name: str, node_id: int, max_velocity: float, max_acceleration: 
         Param(f'{name}.max_velocity', max_velocity, 'speed limit', f'{unit}/s', min=0.0, min_exclusive=True),
         Param(f'{name}.max_acceleration', max_acceleration, 'acceleration and deceleration limit', f'{unit}/s^2',
               min=0.0, min_exclusive=True),
+        Param(f'{name}.following_tolerance', tolerance,
+              'following monitor: the actual velocity (0x606C) may leave the target by this much',
+              f'{unit}/s', min=0.0, min_exclusive=True),
+        Param(f'{name}.following_time', 0.1,
+              'following monitor: both axes halt when the actual velocity stays out of tolerance '
+              'this long', 's', min=0.0, max=2.0, min_exclusive=True),
+        Param(f'{name}.device_type', -1, identity.format('device type (0x1000)'), min=-1,
+              max=UINT32_MAX),
+        Param(f'{name}.vendor_id', -1, identity.format('vendor id (0x1018:1)'), min=-1, max=UINT32_MAX),
+        Param(f'{name}.product_code', -1, identity.format('product code (0x1018:2)'), min=-1,
+              max=UINT32_MAX),
     ]
 
 
@@ -56,11 +69,19 @@ SPEC = [
     Param('bus.master_heartbeat_period', 0.05, 'heartbeat period the master produces', 's', min=0.001, max=65.535),
     Param('bus.heartbeat_multiplier', 3.0, 'a drive is lost after this many of its heartbeat periods of silence',
           min=1.0, min_exclusive=True),
-    *_drive_spec('insertion', 2, 0.02, 0.5, 'm'),
+    Param('bus.sdo_timeout', 0.5, 'an SDO without answer this long is tried again', 's', min=0.01,
+          max=5.0),
+    Param('bus.sdo_attempts', 3, 'tries of one set-up SDO that got no answer (an abort is not tried again)',
+          min=1, max=10),
+    Param('bus.setup_timeout', 30.0, 'deadline of a set-up (SDO and state machine of both drives, in '
+          'parallel)', 's', min=1.0, max=300.0),
+    Param('bus.reconnect_period', 0.5, 'after the bus is lost, it is opened again this often', 's',
+          min=0.05, max=10.0),
+    *_drive_spec('insertion', 2, 0.02, 0.5, 'm', 0.002),
     Param('insertion.pitch', 0.002, 'lead screw pitch', 'm/rev', min=0.0, min_exclusive=True),
     Param('insertion.min_position', 0.0, 'soft limit: carriage travel minimum', 'm'),
     Param('insertion.max_position', 0.15, 'soft limit: carriage travel maximum', 'm'),
-    *_drive_spec('rotation', 3, 4 * math.pi, 1000.0, 'rad'),
+    *_drive_spec('rotation', 3, 4 * math.pi, 1000.0, 'rad', 1.0),
 ]
 
 
@@ -73,6 +94,10 @@ class BusConfig:
     master_node_id: int
     master_heartbeat_period: float
     heartbeat_multiplier: float
+    sdo_timeout: float
+    sdo_attempts: int
+    setup_timeout: float
+    reconnect_period: float
 
 
 @dataclass(frozen=True)
@@ -85,6 +110,11 @@ class DriveConfig:
     consumer_heartbeat_timeout: float
     scaling: AxisScaling
     limits: AxisLimits
+    following_tolerance: float = math.inf
+    following_time: float = 0.1
+    device_type: int = -1           # identity the set-up checks; -1: not checked
+    vendor_id: int = -1
+    product_code: int = -1
 
 
 @dataclass(frozen=True)
@@ -112,7 +142,9 @@ def _flatten(values: Mapping[str, Any], prefix: str = '') -> dict:
 def _drive(v: dict, name: str, scaling: AxisScaling, **travel) -> DriveConfig:
     g = {k.split('.', 1)[1]: x for k, x in v.items() if k.startswith(name + '.')}
     limits = AxisLimits(g['max_velocity'], g['max_acceleration'], **travel)
-    drive = DriveConfig(name, g['node_id'], g['heartbeat_period'], g['consumer_heartbeat_timeout'], scaling, limits)
+    drive = DriveConfig(name, g['node_id'], g['heartbeat_period'], g['consumer_heartbeat_timeout'], scaling,
+                        limits, g['following_tolerance'], g['following_time'], g['device_type'],
+                        g['vendor_id'], g['product_code'])
     for key, value, limit in (('max_velocity', limits.max_velocity, INT32_MAX),
                               ('max_acceleration', limits.max_acceleration, UINT32_MAX)):
         if scaling.to_counts(value) > limit:

@@ -5,7 +5,7 @@ calls it from its SYNC cycle and tests call it with chosen times.
 """
 import math
 from dataclasses import dataclass
-from typing import Sequence, Tuple
+from typing import Optional, Sequence, Tuple
 
 Pair = Tuple[float, float]
 
@@ -64,31 +64,39 @@ class CommandShaper:
             return True
         return False
 
-    def command(self, velocities: Pair, now: float, positions: Pair, enabled: bool) -> CommandResult:
+    def command(self, velocities: Pair, now: float, positions: Pair, enabled: bool,
+                actual: Optional[Pair] = None) -> CommandResult:
         """A new command (m/s, rad/s); returns the shaped targets."""
         self.requested = [float(v) for v in velocities]
         self._t_command = now
-        return self.update(now, positions, enabled)
+        return self.update(now, positions, enabled, actual)
 
     def stop(self) -> None:
         """Zero request and target at once (drives halted or disabled)."""
         self.requested = [0.0] * len(self.limits)
         self.target = [0.0] * len(self.limits)
 
-    def update(self, now: float, positions: Pair, enabled: bool) -> CommandResult:
-        """Re-shape the current request with the latest positions (m, rad)."""
+    def update(self, now: float, positions: Pair, enabled: bool,
+               actual: Optional[Pair] = None) -> CommandResult:
+        """Re-shape the current request with the latest positions (m, rad) and, if given,
+        the actual velocities (m/s, rad/s) fed back with them."""
         self.check_watchdog(now)
         dt = 0.0 if self._t_update is None else max(0.0, now - self._t_update)
         self._t_update = now
+        actual = actual if actual is not None else self.target
         flags = []
         for i, (lim, position) in enumerate(zip(self.limits, positions)):
             goal = self.requested[i] if enabled else 0.0
             speed = min(abs(goal), lim.max_velocity)
             clamped = speed < abs(goal)
-            # room left in the direction of motion, from where the last target has taken the axis since
+            # Room left in the direction of motion: from the fed-back position, less the way the
+            # axis has gone since at its current speed (the faster of target and actual, as a
+            # drive may lag or overshoot the target). stopping_speed then leaves one cycle at
+            # speed and the braking distance v^2 / (2 a) at the limit's deceleration.
             direction = 1.0 if goal > 0 else -1.0
             limit = lim.max_position if goal > 0 else lim.min_position
-            room = direction * (limit - position) - max(direction * self.target[i], 0.0) * self.feedback_age
+            current = max(direction * self.target[i], direction * actual[i], 0.0)
+            room = direction * (limit - position) - current * self.feedback_age
             cap = stopping_speed(room, lim.max_acceleration, self.period)
             soft = speed > cap
             goal = math.copysign(min(speed, cap), goal)

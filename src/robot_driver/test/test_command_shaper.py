@@ -66,3 +66,13 @@ def test_carriage_stops_at_the_travel_limit_and_only_moves_away_from_it(speed):
     r = s.command((0.01,), 3.0, (position,), True)
     assert r.target == (0.0,) and r.soft_limited == (True,)
     assert s.command((-0.01,), 3.01, (position,), True).target[0] < 0
+
+
+def test_a_drive_faster_than_its_target_is_braked_from_its_actual_speed():
+    """Soft limit: the braking distance counts from the fed-back speed when it exceeds the target."""
+    s = CommandShaper([INSERTION], 10.0, feedback_age=2 * T, period=T)
+    s.update(0.0, (0.0,), True)
+    room = 0.02 * 2 * T + 50e-6       # 20 mm/s for the feedback's age leaves 50 um to brake in
+    at_target = s.command((0.005,), T, (0.15 - room,), True, actual=(0.005,)).target[0]
+    faster = s.command((0.005,), 2 * T, (0.15 - room,), True, actual=(0.02,)).target[0]
+    assert at_target == pytest.approx(0.005) and faster < at_target

@@ -13,7 +13,6 @@ from needle_common.polling import poll
 from robot_driver import cia402
 from robot_driver.cia402 import State
 from robot_driver.remote_drive import DriveError
-from sim_plant.sim_drive import EMCY_FOLLOWING_ERROR
 
 U1, U2 = 0.005, 2 * math.pi          # 5 mm/s, one turn per second
 STALL = 0.015
@@ -65,7 +64,7 @@ def test_nmt_sdo_pdo_mapping_sync_and_state_machine_there_and_back(rig_factory):
         assert sdo[0x1017].raw == 50 and sdo[0x1016][1].raw == (1 << 16 | 200)
         assert sdo[cia402.PROFILE_ACCELERATION].raw == ins.cfg.scaling.to_counts(0.5)
         assert [sdo[0x1600][i].raw for i in range(3)] == [2, 0x60400010, 0x60FF0020]
-        assert [sdo[0x1A00][i].raw for i in range(2)] == [1, 0x60410010]
+        assert [sdo[0x1A00][i].raw for i in range(3)] == [2, 0x60410010, 0x60610008]
         assert [sdo[0x1A01][i].raw for i in range(3)] == [2, 0x60640020, 0x606C0020]
         assert (sdo[0x1400][2].raw, sdo[0x1800][2].raw, sdo[0x1801][2].raw) == (255, 255, 1)
         assert sdo[0x1401][1].raw & 1 << 31 and sdo[0x1802][1].raw & 1 << 31     # unused maps disabled
@@ -196,13 +195,16 @@ def test_emcy_fault_stops_both_axes_is_reported_and_recovered(rig):
     rig.reach(U1, U2)
 
 
-def test_blocked_shaft_gives_a_following_error_fault(rig):
+def test_blocked_shaft_halts_both_axes_on_the_masters_following_monitor(rig):
+    """The master's monitor (0.1 s) trips before the drive's own following error (about 0.45 s)."""
     rig.reach(U1, U2)
+    blocked = time.monotonic()
     rig.drives[0].set_blocked(True)
-    # window 4096 counts = 2 mm at 5 mm/s: about 0.4 s, then the 50 ms time out
-    rig.wait_for(lambda: rig.master.joint_state().drives['insertion'].emcy == (EMCY_FOLLOWING_ERROR,),
+    rig.wait_for(lambda: 'following error' in rig.master.joint_state().drives['insertion'].fault,
                  timeout=3.0, what='following error', command=(U1, U2))
+    tripped = time.monotonic() - blocked
     rig.wait_for(lambda: rig.drives[1].state is State.QUICK_STOP_ACTIVE, what='rotation halted')
+    assert tripped < 0.4 and rig.drives[0].state is not State.FAULT
     rig.drives[0].set_blocked(False)
     rig.master.recover()
     rig.reach(U1, U2)
@@ -235,3 +237,90 @@ def test_close_stops_then_disables_and_releases_the_drives(rig):
     assert stopped([d.velocity for d in rig.drives])
     time.sleep(2 * rig.cfg.insertion.consumer_heartbeat_timeout)
     assert all(d.state is State.SWITCH_ON_DISABLED for d in rig.drives)   # no fault on the master's absence
+
+
+def test_soft_limit_overrun_at_the_highest_speed_is_within_50_um(rig_factory):
+    rig = rig_factory(insertion={'max_position': 0.01})
+    rig.master.enable()
+    carriage = rig.drives[0]
+    top = rig.cfg.insertion.limits.max_velocity
+    rig.wait_for(lambda: carriage.position > 0.005 and abs(carriage.velocity) < 1e-7, timeout=5.0,
+                 command=(top, 0.0), what='carriage stopped at the limit')
+    print(f'\nat {top * 1000:.0f} mm/s the carriage stopped {(carriage.position - 0.01) * 1e6:+.1f} um '
+          'from the 10 mm limit')
+    assert 0.01 - 100e-6 <= carriage.position <= 0.01 + 50e-6
+
+
+def test_rpdo1_goes_to_each_drive_on_every_cycle_while_the_target_stands(rig):
+    spy = can.Bus(interface='virtual', channel=rig.cfg.bus.channel)
+    try:
+        rig.hold(0.0, 0.0, 0.05)
+
+        def trial():
+            received(spy, 0.0)
+            start, ids = time.monotonic(), [cob_id for cob_id, _ in received(spy, 0.3)]
+            return ids, time.monotonic() - start - 0.3
+        ids = timed(rig, trial)
+        syncs = ids.count(0x80)
+        assert syncs >= 20
+        assert ids.count(0x202) >= syncs - 1 and ids.count(0x203) >= syncs - 1
+    finally:
+        spy.shutdown()
+
+
+def test_mode_of_operation_left_by_the_drive_halts_both_axes(rig):
+    rig.reach(U1, U2)
+    rig.drives[1].set_mode(1)
+    rig.wait_for(lambda: 'mode of operation 1' in rig.master.joint_state().drives['rotation'].fault,
+                 what='mode fault')
+    rig.wait_for(lambda: rig.drives[0].state is State.QUICK_STOP_ACTIVE, what='insertion halted')
+    assert not rig.master.joint_state().enabled
+    rig.master.recover()                        # the set-up writes profile velocity mode again
+    rig.reach(U1, U2)
+
+
+def test_fault_reset_edge_is_sent_at_most_every_half_second(rig):
+    rig.reach(U1, U2)
+    insertion = rig.drives[0]
+    insertion.set_fault_persistent(True)
+    insertion.inject_fault(0x2310)
+    rig.wait_for(lambda: insertion.state is State.FAULT, what='fault')
+    edges = []
+    insertion.network.subscribe(0x202, lambda can_id, data, stamp: edges.append(data[0] & 0x80))
+    with pytest.raises(DriveError):
+        rig.master.recover()                    # the drive stays in FAULT
+    rises = sum(1 for a, b in zip(edges, edges[1:]) if b and not a) + bool(edges and edges[0])
+    print(f'\n{rises} fault reset edges in a 2 s walk to OPERATION_ENABLED ({len(edges)} RPDOs)')
+    assert 1 <= rises <= 5
+    insertion.set_fault_persistent(False)
+    rig.master.recover()
+    rig.reach(U1, U2)
+
+
+def test_identity_mismatch_fails_the_set_up_stops_the_drive_and_closes_it(rig_factory):
+    rig = rig_factory(insertion={'vendor_id': 0x1234})
+    with pytest.raises(DriveError, match='vendor id'):
+        rig.master.enable()
+    js = rig.master.joint_state()
+    assert 'vendor id' in js.setup_error and 'vendor id' in js.drives['insertion'].setup
+    assert rig.drives[0].node.nmt.state == 'STOPPED'
+    assert rig.drives[1].state is State.SWITCH_ON_DISABLED
+    rig.master.close()
+    time.sleep(2 * rig.cfg.insertion.consumer_heartbeat_timeout)
+    assert all(d.state is State.SWITCH_ON_DISABLED for d in rig.drives)   # released: no fault
+
+
+def test_set_up_with_late_sdo_answers_runs_beside_the_caller_and_reports_progress(rig_factory):
+    rig = rig_factory()
+    for d in rig.drives:
+        d.set_sdo_delay(0.05)
+    t0 = time.monotonic()
+    assert rig.master.start_setup() is None
+    assert time.monotonic() - t0 < 0.05
+    assert rig.master.start_setup() == 'a set-up is already running'
+    rig.wait_for(lambda: 'step 3/' in rig.master.joint_state().drives['insertion'].setup,
+                 what='progress')
+    assert rig.master.wait_setup() == ''
+    took = time.monotonic() - t0
+    print(f'\nset-up with SDO answers 50 ms late: {took:.2f} s')
+    assert rig.master.joint_state().enabled
