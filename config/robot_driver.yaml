@@ -15,6 +15,10 @@ robot_driver:
       master_node_id: 1              # node id of the master's heartbeat
       master_heartbeat_period: 0.05  # [s]
       heartbeat_multiplier: 20.0     # drive lost after this many heartbeat periods of silence (rig: 3; 1 s tolerates stalls of this shared host)
+      sdo_timeout: 0.5               # a set-up SDO without answer this long is tried again [s]
+      sdo_attempts: 3                # tries of one set-up SDO without answer (an abort is final)
+      setup_timeout: 30.0            # deadline of a set-up of both drives (in parallel) [s]
+      reconnect_period: 0.5          # a lost bus is opened again this often [s]
     insertion:                       # carriage on a lead screw
       node_id: 2
       heartbeat_period: 0.05         # drive heartbeat (0x1017) [s]
@@ -26,6 +30,11 @@ robot_driver:
       max_acceleration: 0.5          # [m/s^2]
       min_position: 0.0              # soft limits of the carriage travel [m]
       max_position: 0.15
+      following_tolerance: 0.002     # actual velocity (0x606C) may leave the target by this [m/s]
+      following_time: 0.1            # ... this long, then both axes halt (following error) [s]
+      # device_type: -1              # identity the set-up checks (0x1000, 0x1018:1, 0x1018:2);
+      # vendor_id: -1                # -1 (default): not checked. Rig: set them to the drive's
+      # product_code: -1
     rotation:                        # needle collet
       node_id: 3
       heartbeat_period: 0.05
@@ -34,3 +43,5 @@ robot_driver:
       gear_ratio: 1.0                # motor revs per collet rev
       max_velocity: 12.566370614359172  # [rad/s] (2 rev/s)
       max_acceleration: 1000.0       # [rad/s^2]
+      following_tolerance: 1.0       # [rad/s]
+      following_time: 0.1            # [s]

@@ -28,7 +28,7 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
-from needle_steering_msgs.msg import NeedleCommand
+from needle_steering_msgs.msg import DriverStatus, NeedleCommand
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
@@ -61,7 +61,7 @@ import sys, time, rclpy
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp
 from needle_common.qos import STREAM
-from needle_steering_msgs.msg import NeedleCommand
+from needle_steering_msgs.msg import DriverStatus, NeedleCommand
 u1, u2 = float(sys.argv[1]), float(sys.argv[2])
 rclpy.init()
 node = rclpy.create_node('command_source')
@@ -116,6 +116,9 @@ class Rig:
         self.node = test_node.node
         self.joint_states = []           # (receipt time, JointState)
         self.diagnostics = []            # (receipt time, DiagnosticArray)
+        self.driver_status = []          # (receipt time, DriverStatus)
+        self.node.create_subscription(DriverStatus, topics.DRIVER_STATUS,
+                                      lambda m: self.driver_status.append((time.monotonic(), m)), STREAM)
         self.node.create_subscription(JointState, topics.JOINT_STATES,
                                       lambda m: self.joint_states.append((time.monotonic(), m)), STREAM)
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS,
@@ -191,13 +194,31 @@ class Rig:
         return self.call(Trigger, f'/{DRIVER}/{service}')
 
     def recover(self, attempts=3):
-        """``~/recover``; repeated when the SDO set-up timed out (a stall of this process, the drives' host)."""
+        """``~/recover`` and its outcome (the service answers at once; the set-up runs beside it):
+        (success, message). Repeated when the SDO set-up timed out (a stall of this host)."""
         for _ in range(attempts):
             res = self.trigger('recover')
-            if res.success or 'SDO' not in res.message:
+            if not res.success:
                 return res
-            print(f'~/recover: {res.message} (host stall?): repeated')
-        return res
+            outcome = self.setup_outcome(time.monotonic())
+            if outcome.success or 'SDO' not in outcome.message:
+                return outcome
+            print(f'~/recover: {outcome.message} (host stall?): repeated')
+        return outcome
+
+    def setup_outcome(self, since, timeout=20.0):
+        """The outcome of the set-up started at ``since``, from DriverStatus: motion enabled, or
+        the set-up failed."""
+        def done():
+            for t, m in reversed(list(self.driver_status)):
+                if t < since:
+                    return None
+                if m.motion_enabled or ('set-up failed' in m.reason and 'set-up running' not in m.reason):
+                    return m
+            return None
+        self.wait(lambda: done() is not None, timeout, 'set-up outcome on DriverStatus')
+        m = done()
+        return Trigger.Response(success=m.motion_enabled, message=m.reason or 'motion enabled')
 
     def lifecycle_state(self):
         return self.call(GetState, f'/{DRIVER}/get_state').current_state.label
@@ -503,7 +524,8 @@ def test_emcy_fault_stops_both_axes_is_reported_and_recovered(rig):
     print(f'\nEMCY: both axes below 1 % of speed {(time.monotonic() - t_fault) * 1000:.1f} ms after the fault')
     time.sleep(0.2)
     assert stopped(r.velocities()) and insertion.state is State.FAULT      # commands go on: nothing moves
-    err = r.wait_status('insertion drive', lambda s: s.level == DiagnosticStatus.ERROR, since=t_fault)
+    err = r.wait_status('insertion drive', lambda s: s.level == DiagnosticStatus.ERROR and
+                        values(s)['state'] == 'FAULT', since=t_fault)
     assert 'EMCY' in err.message and values(err)['emcy'] == '0x2310' and values(err)['state'] == 'FAULT'
     assert r.status('rotation drive', since=t_fault).level == DiagnosticStatus.WARN      # halted, no fault
     assert r.status('command path', since=t_fault).level == DiagnosticStatus.WARN
@@ -547,8 +569,11 @@ def test_speed_limit_clamped_non_finite_refused_halt_and_enable(rig):
     assert all(d.state is State.QUICK_STOP_ACTIVE for d in r.drives)
     time.sleep(0.2)
     assert stopped(r.velocities())                                  # commands go on: halted stays halted
+    t_enable = time.monotonic()
     res = r.trigger('enable')
     assert res.success, res.message
+    outcome = r.setup_outcome(t_enable)
+    assert outcome.success, outcome.message
     r.move()
 
 

@@ -37,7 +37,8 @@ from .can_bus import NOTIFIER_CYCLE, open_bus
 from .cia402 import Command, State
 from .command_shaper import CommandResult, CommandShaper, Pair
 from .following import FollowingMonitor
-from .remote_drive import SDO_ERRORS, DriveError, DriveStatus, RemoteDrive, SetupCancelled
+from .remote_drive import (SDO_ERRORS, DriveError, DriveStatus, NoAnswer, RemoteDrive,
+                           SetupCancelled)
 
 logger = logging.getLogger(__name__)
 
@@ -57,6 +58,7 @@ class JointState:
     bus_error: str = ''              # why the bus is lost, '' while it works
     setup_running: bool = False      # a set-up or recovery is under way
     setup_error: str = ''            # why the last set-up failed, '' if it did not
+    setup_no_answer: bool = False    # it failed only because drives did not answer (in time)
 
     @property
     def fault(self) -> str:
@@ -114,6 +116,7 @@ class DriveMaster:
         self._cancel = threading.Event()
         self._setup: Optional[threading.Thread] = None
         self._setup_error = ''
+        self._setup_no_answer = False
         self._bus_error = ''
 
     # --- life cycle -------------------------------------------------------
@@ -192,6 +195,7 @@ class DriveMaster:
             self._shaper.stop()
             self._cancel.clear()
             self._setup_error = ''
+            self._setup_no_answer = False
             for d in self.drives:
                 d.watch_enabled = False
                 d.setup_text = 'set-up starting'
@@ -248,6 +252,7 @@ class DriveMaster:
         b = self.cfg.bus
         deadline = time.monotonic() + b.setup_timeout
         errors: Dict[str, str] = {}
+        no_answer: List[bool] = []
 
         def set_up(d: RemoteDrive) -> None:
             try:
@@ -257,6 +262,7 @@ class DriveMaster:
                 errors[d.name] = str(exc)
                 d.setup_text = 'set-up stopped'
             except Exception as exc:  # noqa: BLE001 - DriveError, and the bus failing under it
+                no_answer.append(isinstance(exc, NoAnswer))
                 errors[d.name] = str(exc) if isinstance(exc, DriveError) else \
                     f'{d.name} drive: set-up failed: {type(exc).__name__}: {exc}'
                 d.stop(errors[d.name])
@@ -292,6 +298,8 @@ class DriveMaster:
             logger.info('set-up done: drives %s', target.name)
         except Exception as exc:  # noqa: BLE001 - the outcome is reported, never raised
             self._setup_error = str(exc) or type(exc).__name__
+            self._setup_no_answer = bool(no_answer) and all(no_answer) and \
+                len(no_answer) == len(errors)
             logger.error('set-up failed: %s', self._setup_error)
         finally:
             self.listener()
@@ -367,7 +375,8 @@ class DriveMaster:
                 drives={d.name: d.status(now, m) for d in self.drives},
                 bus_error=self._bus_error,
                 setup_running=setup is not None and setup.is_alive(),
-                setup_error=self._setup_error)
+                setup_error=self._setup_error,
+                setup_no_answer=self._setup_no_answer)
 
     def cycle_lateness(self) -> float:
         """Worst lateness (s) of the cycle (SYNC, heartbeat, guard) since the last call."""

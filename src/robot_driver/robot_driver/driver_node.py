@@ -7,43 +7,59 @@ Lifecycle (``~/change_state``, ``~/get_state``, ...):
   ``bus.interface``/``bus.channel`` (socketcan on the rig, the python-can-remote
   server in simulation: the node knows no more) and the
   :class:`~robot_driver.drive_master.DriveMaster` (SYNC, heartbeat, guard cycle).
-- activate: enable the drives (NMT, SDO set-up, CiA 402 to OPERATION_ENABLED).
-  Commands move the drives only while ACTIVE.
-- deactivate: quick stop, zero targets.
+  No SDO: configure and every other callback return at once.
+- activate: start the set-up of the drives (NMT, SDO set-up, CiA 402 to
+  OPERATION_ENABLED) on the master's worker thread, beside the executor; the
+  node is ACTIVE at once, and DriverStatus says ``motion_enabled`` only once
+  the drives are enabled. Commands move the drives only while ACTIVE.
+- deactivate: quick stop, zero targets (a running set-up is stopped).
 - cleanup / shutdown (also on SIGINT/SIGTERM, through ``node_main``) / error:
-  close the master (quick stop, disable voltage, release the drives' watch of
-  the master heartbeat, disconnect).
+  close the master (quick stop, disable voltage, release every drive's watch
+  of the master heartbeat, disconnect).
 
 With ``autostart`` (default) the node configures and activates itself at
-start-up and retries every second until ACTIVE (the bus or the drives may come
-up later; a drive in FAULT waits for ``~/recover``), so a script can start it
-without a lifecycle manager.
+start-up and retries every second until ACTIVE (the bus may come up later);
+a set-up that failed only because the drives did not answer is started again
+every second until it succeeds once (a drive in FAULT, a refused SDO or a
+wrong identity wait for ``~/recover``), so a script can start it without a
+lifecycle manager.
 
 Topics:
 
 - ``/needle/command`` (NeedleCommand) in: passed to ``DriveMaster.command`` at
-  once in the callback (the asynchronous RPDO goes on the bus there). The
-  master clamps to the limits (reported: throttled log, diagnostics); a non-finite
-  value, or a stamp older than ``command_timeout`` (or as far in the future),
-  is refused and commands zero. The node never repeats a command: with none
-  for ``command_timeout`` the master's own cycle zeroes both axes (watchdog).
+  once in the callback (a changed target goes on the bus there; the master
+  sends it again on every cycle). The master clamps to the limits (reported:
+  throttled log, diagnostics); a non-finite value, or a stamp older than
+  ``command_timeout`` (or as far in the future), is refused and commands zero.
+  The node never repeats a command: with none for ``command_timeout`` the
+  master's own cycle zeroes both axes (watchdog).
 - ``/robot/joint_states`` (JointState, joints ``insertion`` [m] and ``rotation``
-  [rad]) out once the feedback TPDOs of every drive for a SYNC are in (the SYNC
-  rate), stamped with the feedback's bus time; published whenever configured.
-- ``/diagnostics`` out at 1 Hz: one status per drive (ERROR on a fault or a lost
-  heartbeat) and one for the command path (WARN on clamping, refusals and
-  watchdog stops since the last report, or when not ACTIVE).
+  [rad]) out once the feedback TPDOs of every set-up drive for a SYNC are in
+  (the SYNC rate), stamped with the feedback's bus time; a drive that is not
+  set up is left out.
+- ``/robot/driver_status`` (DriverStatus) out at 10 Hz, on every lifecycle
+  transition and at once on every event of the master (fault, set-up step or
+  outcome, bus lost or back): ``motion_enabled`` only while commands move the
+  drives, else ``reason`` names the cause by drive.
+- ``/diagnostics`` out at 1 Hz and at once on every such event: one status per
+  drive (ERROR on a fault, a lost heartbeat or bus, a failed set-up; WARN
+  while a set-up runs, with its step) and one for the command path (WARN on
+  clamping, refusals and watchdog stops since the last report, or when not
+  ACTIVE).
 
-Services (std_srvs/Trigger): ``~/enable`` (enable the drives; ACTIVE only),
-``~/halt`` (quick stop; until ``~/enable`` or ``~/recover``), ``~/recover``
-(fault reset and enable; when INACTIVE it leaves the drives disabled).
+Services (std_srvs/Trigger), each answered at once (accepted or refused; the
+outcome shows on DriverStatus and /diagnostics): ``~/enable`` (set up and
+enable the drives; ACTIVE only), ``~/halt`` (quick stop; until ``~/enable``
+or ``~/recover``), ``~/recover`` (fault reset and enable; when INACTIVE it
+leaves the drives disabled).
 
 Executor: the EventsExecutor (``needle_common.node_main``: rclpy's
-multi-threaded one delays callbacks by tens of ms here). Only the lifecycle
-transitions, ``~/enable`` and ``~/recover`` block it (SDO set-up, at most a few
-seconds, no motion meanwhile); joint states come from a thread of their own.
+multi-threaded one delays callbacks by tens of ms here). No callback waits on
+the bus; joint states and event-driven status come from threads of their own.
+Python logging of the core (robot_driver.*) and of canopen and python-can
+(e.g. canopen's decode errors on short frames) goes to the node's ROS log.
+No exception leaves a callback: one is logged and the service refuses.
 """
-import collections
 import functools
 import logging
 import math
@@ -64,9 +80,11 @@ from needle_common.qos import STREAM
 from needle_common.ros_params import declare
 
 from . import bus_config
+from .cia402 import State
 from .drive_master import DriveMaster
+from .joint_feed import JointFeed
 from .parameters import NODE_SPEC, SPEC
-from .remote_drive import FAULT_STATES, SYNC_TPDOS, DriveError
+from .remote_drive import FAULT_STATES
 
 SUCCESS = TransitionCallbackReturn.SUCCESS
 FAILURE = TransitionCallbackReturn.FAILURE
@@ -76,8 +94,11 @@ AUTOSTART_RETRY = 1.0          # [s]
 DIAGNOSTICS_PERIOD = 1.0       # [s]
 STATUS_PERIOD = 0.1            # [s] of DriverStatus
 LOG_THROTTLE = 1.0             # [s] between repeated warnings of one kind
+EVENT_MIN_GAP = 0.02           # [s] between event-driven publications (a set-up step is one)
 JOINTS = {'insertion': topics.INSERTION_JOINT, 'rotation': topics.ROTATION_JOINT}
 FAULT_STATE_NAMES = {s.name for s in FAULT_STATES}
+#: Loggers bridged into the ROS log: the core's, and the libraries' it runs on
+BRIDGED_LOGGERS = {'robot_driver': logging.INFO, 'canopen': logging.WARNING, 'can': logging.WARNING}
 
 
 class _RosLogHandler(logging.Handler):
@@ -146,55 +167,6 @@ class _CommandStats:
         return out
 
 
-class _JointStatePublisher:
-    """Publishes the joint state once the feedback TPDOs of every drive for a SYNC are in.
-
-    canopen's receive thread counts each drive's synchronous TPDOs; when every one has come
-    once more (the drives' answers to one SYNC, even when they interleave with
-    the next SYNC's) it takes a snapshot (stamp, positions, velocities) into a
-    queue, so that feedback a stall of this process let pile up still comes out
-    one message per SYNC. A thread of its own publishes the snapshots and calls
-    ``idle()`` at least every 50 ms.
-    """
-
-    def __init__(self, master: DriveMaster, publish, idle):
-        self._drives = tuple(master.drives)
-        self._publish = publish
-        self._idle = idle
-        self._received = {(d.name, n): 0 for d in self._drives for n in SYNC_TPDOS}
-        self._complete = 0                  # SYNCs whose feedback every TPDO has delivered
-        self._queue = collections.deque(maxlen=100)
-        self._ready = threading.Event()
-        self._stop = False
-        for d in self._drives:
-            for n in SYNC_TPDOS:
-                d.node.tpdo[n].add_callback(functools.partial(self._on_tpdo, (d.name, n)))
-        self._thread = threading.Thread(target=self._run, name='joint_state_publisher', daemon=True)
-        self._thread.start()
-
-    def _on_tpdo(self, key, _pdo_map) -> None:
-        self._received[key] += 1            # canopen's one receive thread: no lock needed
-        if min(self._received.values()) > self._complete:
-            self._complete += 1
-            self._queue.append((max(d.stamp for d in self._drives), tuple(d.position for d in self._drives),
-                                tuple(d.velocity for d in self._drives)))
-            self._ready.set()
-
-    def _run(self) -> None:
-        while not self._stop:
-            if self._ready.wait(0.05):
-                self._ready.clear()
-                while self._queue and not self._stop:
-                    self._publish(*self._queue.popleft())
-            self._idle()
-
-    def stop(self) -> None:
-        self._stop = True
-        self._ready.set()
-        if self._thread is not threading.current_thread():
-            self._thread.join(1.0)
-
-
 def _transition(fn):
     """A lifecycle callback that logs an unexpected exception and returns ERROR (rclpy would hide it)."""
     @functools.wraps(fn)
@@ -207,16 +179,46 @@ def _transition(fn):
     return wrapper
 
 
+def _service(fn):
+    """A service callback that answers (refused) instead of raising."""
+    @functools.wraps(fn)
+    def wrapper(self, request, response):
+        try:
+            return fn(self, request, response)
+        except Exception as exc:  # noqa: BLE001 - no exception may leave the node
+            self.get_logger().error(f'{fn.__name__} failed: {type(exc).__name__}: {exc}')
+            response.success, response.message = False, f'{type(exc).__name__}: {exc}'
+            return response
+    return wrapper
+
+
+def _guarded(fn):
+    """A timer or subscription callback that logs instead of raising."""
+    @functools.wraps(fn)
+    def wrapper(self, *args, **kwargs):
+        try:
+            return fn(self, *args, **kwargs)
+        except Exception as exc:  # noqa: BLE001 - no exception may leave the node
+            self.get_logger().error(f'{fn.__name__} failed: {type(exc).__name__}: {exc}',
+                                    throttle_duration_sec=LOG_THROTTLE)
+    return wrapper
+
+
 class DriverNode(LifecycleNode):
     """robot_driver: NeedleCommand -> CANopen CiA 402 drives -> JointState, as a managed node."""
 
     def __init__(self):
         super().__init__('robot_driver')
         self._core_log = _RosLogHandler(self.get_logger())
-        core = logging.getLogger('robot_driver')
-        core.addHandler(self._core_log)
-        core.setLevel(logging.INFO)
-        core.propagate = False
+        for name, level in BRIDGED_LOGGERS.items():
+            lib = logging.getLogger(name)
+            lib.addHandler(self._core_log)
+            lib.setLevel(level)
+            lib.propagate = False
+        self._event = threading.Event()     # the master had news: publish status at once
+        self._publish_lock = threading.Lock()
+        self._setup_wanted = False          # autostart: set up again while the drives do not answer
+        self._setup_started = -math.inf
         self._node_params = declare(self, NODE_SPEC)
         self._values = None                 # validated SPEC values, declared at the first configure
         self._config_error = None
@@ -238,7 +240,10 @@ class DriverNode(LifecycleNode):
         self.create_service(Trigger, '~/halt', self._on_halt)
         self.create_service(Trigger, '~/recover', self._on_recover)
         self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics)
-        self.create_timer(STATUS_PERIOD, self._publish_status)
+        self.create_timer(STATUS_PERIOD, self._on_status_timer)
+        self._closing = False
+        self._pusher = threading.Thread(target=self._push_events, name='driver_events', daemon=True)
+        self._pusher.start()
 
         self._autostart_timer = None
         if self._node_params['autostart']:
@@ -297,7 +302,7 @@ class DriverNode(LifecycleNode):
                 self.get_logger().error(f'configuration error: {exc}')
             return FAILURE
         b = cfg.bus
-        master = DriveMaster(cfg)
+        master = DriveMaster(cfg, listener=self._event.set)
         try:
             master.open()
         except Exception as exc:  # noqa: BLE001 - OSError, can.CanError, ... of whatever interface
@@ -309,7 +314,7 @@ class DriverNode(LifecycleNode):
                 pass
             return FAILURE
         self.cfg, self.master = cfg, master
-        self._joints = _JointStatePublisher(master, self._publish_joint_state, self._check_watchdog)
+        self._joints = JointFeed(master.drives, self._publish_joint_state, self._check_watchdog)
         self._lifecycle = 'inactive'
         self.get_logger().info(f"configured: bus '{b.interface}' '{b.channel}', SYNC every "
                                f'{b.sync_period * 1000:.0f} ms, drives ' +
@@ -318,20 +323,22 @@ class DriverNode(LifecycleNode):
 
     @_transition
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        try:
-            self._stats.zeroed()
-            self.master.enable()
-        except DriveError as exc:
-            self.master.halt()
-            self.get_logger().error(f'activation failed: {exc}', throttle_duration_sec=10.0)
+        self._stats.zeroed()
+        refused = self.master.start_setup()
+        if refused:
+            self.get_logger().error(f'activation refused: {refused}', throttle_duration_sec=10.0)
             return FAILURE
+        self._setup_wanted = bool(self._node_params['autostart'])
+        self._setup_started = time.monotonic()
         self._lifecycle = 'active'
-        self.get_logger().info('active: drives OPERATION_ENABLED, commands accepted')
+        self.get_logger().info('active: drives being set up (outcome on /robot/driver_status and '
+                               '/diagnostics); commands accepted once they are enabled')
         return SUCCESS
 
     @_transition
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._lifecycle = 'inactive'
+        self._setup_wanted = False
         self.master.halt()
         self._stats.zeroed()
         self.get_logger().info('inactive: drives quick-stopped, commands ignored')
@@ -372,15 +379,19 @@ class DriverNode(LifecycleNode):
             self.get_logger().info('master closed: drives stopped and disabled')
 
     def destroy_node(self):
+        self._closing = True
+        self._event.set()
         if self.master is not None:     # not shut down through the lifecycle (e.g. mid-transition)
             try:
                 self._close_master()
             except Exception as exc:  # noqa: BLE001
                 self.get_logger().error(f'closing the master failed: {exc}')
-        logging.getLogger('robot_driver').removeHandler(self._core_log)
+        for name in BRIDGED_LOGGERS:
+            logging.getLogger(name).removeHandler(self._core_log)
         super().destroy_node()
 
     # --- commands -------------------------------------------------------------
+    @_guarded
     def _on_command(self, msg: NeedleCommand) -> None:
         master = self.master
         log = self.get_logger()
@@ -427,48 +438,92 @@ class DriverNode(LifecycleNode):
                                       '(watchdog)', throttle_duration_sec=LOG_THROTTLE)
 
     # --- services --------------------------------------------------------------
+    @_service
     def _on_enable(self, request, response):
         if self._lifecycle != 'active' or self.master is None:
             response.success, response.message = False, f'node {self._lifecycle}: activate it first'
             return response
-        try:
-            self._stats.zeroed()
-            self.master.enable()
-            response.success, response.message = True, 'drives OPERATION_ENABLED'
-        except DriveError as exc:
-            response.success, response.message = False, f'enable failed: {exc}'
+        self._stats.zeroed()
+        refused = self.master.start_setup()
+        response.success = refused is None
+        response.message = f'enable refused: {refused}' if refused else \
+            'enable accepted: set-up running; outcome on /robot/driver_status and /diagnostics'
         return response
 
+    @_service
     def _on_halt(self, request, response):
         if self.master is None:
             response.success, response.message = False, f'node {self._lifecycle}: no bus to halt on'
             return response
         self.master.halt()
+        self._setup_wanted = False
         self._stats.zeroed()
         response.success = True
         response.message = 'quick stop: drives halted; ~/enable or ~/recover to move again'
         return response
 
+    @_service
     def _on_recover(self, request, response):
         master = self.master
         if master is None:
             response.success, response.message = False, f'node {self._lifecycle}: configure it first'
             return response
-        try:
-            self._stats.zeroed()
-            master.recover()
-            if self._lifecycle == 'active':
-                response.message = 'faults reset: drives OPERATION_ENABLED'
-            else:
-                master.disable()
-                response.message = f'faults reset: drives disabled while the node is {self._lifecycle}'
-            response.success = True
+        if master.joint_state().setup_running:
+            response.success = False
+            response.message = 'recover refused: a set-up is running (~/halt stops it)'
+            return response
+        self._stats.zeroed()
+        active = self._lifecycle == 'active'
+        master.halt()
+        refused = master.start_setup(fault_reset=True, target=State.OPERATION_ENABLED if active
+                                     else State.SWITCH_ON_DISABLED)
+        response.success = refused is None
+        if refused:
+            response.message = f'recover refused: {refused}'
+        else:
             self._fault_logged = ''
-        except DriveError as exc:
-            response.success, response.message = False, f'recover failed: {exc}'
+            response.message = ('recover accepted: set-up and fault reset running, then ' +
+                                ('OPERATION_ENABLED' if active else
+                                 f'disabled while the node is {self._lifecycle}') +
+                                '; outcome on /robot/driver_status and /diagnostics')
         return response
 
     # --- publishing ------------------------------------------------------------
+    @_guarded
+    def _on_status_timer(self) -> None:
+        self._publish_status()
+        master = self.master
+        if not self._setup_wanted or master is None or self._lifecycle != 'active':
+            return
+        js = master.joint_state()
+        if js.enabled:
+            self._setup_wanted = False      # set up once: from here on only ~/enable, ~/recover
+        elif not js.setup_running and js.setup_error:
+            if not js.setup_no_answer:
+                self._setup_wanted = False  # a fault, a refusal, an identity: ~/recover
+            elif time.monotonic() - self._setup_started >= AUTOSTART_RETRY:
+                self._setup_started = time.monotonic()
+                self.get_logger().warning(f'autostart: set-up again ({js.setup_error})',
+                                          throttle_duration_sec=10.0)
+                master.start_setup()
+
+    def _push_events(self) -> None:
+        """Thread: DriverStatus and /diagnostics at once when the master had news."""
+        while True:
+            self._event.wait()
+            if self._closing:
+                return
+            self._event.clear()
+            try:
+                self._publish_status()
+                self._publish_diagnostics(event=True)
+            except Exception as exc:  # noqa: BLE001 - a publisher destroyed at shutdown
+                if self._closing:
+                    return
+                self.get_logger().error(f'event publication failed: {type(exc).__name__}: {exc}',
+                                        throttle_duration_sec=LOG_THROTTLE)
+            time.sleep(EVENT_MIN_GAP)
+
     def _publish_status(self) -> None:
         """DriverStatus: whether commands move the drives now, and why not."""
         if self._status_pub is None:
@@ -482,22 +537,37 @@ class DriverNode(LifecycleNode):
         elif js.enabled:
             msg.motion_enabled = True
         else:
-            states = [f'{name}: {s.fault or s.state}' for name, s in js.drives.items()
-                      if s.fault or s.state != 'OPERATION_ENABLED']
-            msg.reason = ('; '.join(states) if states else 'halted') + ' (~/enable or ~/recover)'
-        self._status_pub.publish(msg)
+            msg.reason = self._not_moving(js)
+        with self._publish_lock:
+            self._status_pub.publish(msg)
 
-    def _publish_joint_state(self, stamp: float, position, velocity) -> None:
+    @staticmethod
+    def _not_moving(js) -> str:
+        """Why the drives do not move on command, by drive."""
+        if js.bus_error:
+            return f'CAN bus lost ({js.bus_error}); ~/recover once it is back'
+        if js.setup_running:
+            return 'set-up running: ' + '; '.join(f'{n}: {s.setup}' for n, s in js.drives.items())
+        states = [f'{name}: {s.fault or s.state}' for name, s in js.drives.items()
+                  if s.fault or s.state != 'OPERATION_ENABLED']
+        if js.setup_error and not states:
+            states = [f'set-up failed: {js.setup_error}']
+        elif js.setup_error:
+            states.append(f'set-up failed: {js.setup_error}')
+        return ('; '.join(states) if states else 'halted') + ' (~/enable or ~/recover)'
+
+    def _publish_joint_state(self, stamp: float, names, position, velocity) -> None:
         if math.isnan(stamp):
             return
         msg = JointState()
         msg.header.stamp = sec_to_stamp(stamp)
-        msg.name = [JOINTS[d.name] for d in self.cfg.drives]
+        msg.name = [JOINTS[name] for name in names]
         msg.position = [float(p) for p in position]
         msg.velocity = [float(v) for v in velocity]
         self._joint_pub.publish(msg)
 
-    def _publish_diagnostics(self) -> None:
+    @_guarded
+    def _publish_diagnostics(self, event: bool = False) -> None:
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         master, cfg = self.master, self.cfg
@@ -512,13 +582,21 @@ class DriverNode(LifecycleNode):
             for name in JOINTS:
                 arr.status.append(DiagnosticStatus(level=DiagnosticStatus.STALE, name=f'robot_driver: {name} drive',
                                                    message=f'node {self._lifecycle}: no bus'))
-        arr.status.append(self._command_status(master, js))
-        self._diag_pub.publish(arr)
+        arr.status.append(self._command_status(master, js, count=not event))
+        with self._publish_lock:
+            self._diag_pub.publish(arr)
 
     def _drive_status(self, d, s, js) -> DiagnosticStatus:
         status = DiagnosticStatus(name=f'robot_driver: {d.name} drive', hardware_id=f'CANopen node {d.node_id}')
         if s.fault or s.state in FAULT_STATE_NAMES:       # a lost heartbeat the master judged is a fault
             status.level, status.message = DiagnosticStatus.ERROR, s.fault or s.state
+        elif s.setup.startswith('set-up failed'):
+            status.level, status.message = DiagnosticStatus.ERROR, s.setup
+        elif js.setup_running:
+            status.level, status.message = DiagnosticStatus.WARN, f'{s.state}, {s.setup}'
+        elif js.setup_error and self._lifecycle == 'active':
+            status.level, status.message = DiagnosticStatus.WARN, \
+                f'{s.state}: not enabled, set-up failed: {js.setup_error}'
         elif not s.heartbeat_ok:                            # not yet judged (or a stall of this process)
             status.level, status.message = DiagnosticStatus.WARN, f'{s.state}, no recent heartbeat'
         elif self._lifecycle == 'active' and s.state != 'OPERATION_ENABLED':
@@ -528,27 +606,33 @@ class DriverNode(LifecycleNode):
         i = self.cfg.drives.index(d)
         values = {'state': s.state, 'nmt': s.nmt, 'heartbeat_ok': s.heartbeat_ok, 'fault': s.fault,
                   'emcy': ' '.join(f'0x{code:04X}' for code in s.emcy),
+                  'mode': '' if s.mode is None else s.mode, 'setup': s.setup,
                   'position': f'{js.position[i]:.9g}', 'velocity': f'{js.velocity[i]:.9g}'}
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         return status
 
-    def _command_status(self, master, js) -> DiagnosticStatus:
+    def _command_status(self, master, js, count: bool = True) -> DiagnosticStatus:
+        """The command path; ``count``: a periodic report (it takes the counts since the last)."""
         status = DiagnosticStatus(name='robot_driver: command path', hardware_id='robot_driver')
-        recent = self._stats.since_report()
+        recent = self._stats.since_report() if count else dict.fromkeys(self._stats.FIELDS, 0)
         total = self._stats.total
         age = time.monotonic() - self._stats.last_command
-        lateness = master.cycle_lateness() if master is not None else math.nan
+        lateness = master.cycle_lateness() if master is not None and count else math.nan
         problems = [f'{recent[k]} {k.replace("_", " ")}' for k in
                     ('clamped', 'refused_non_finite', 'refused_stale', 'watchdog_stops', 'soft_limited') if recent[k]]
         if self._lifecycle != 'active':
             status.level, status.message = DiagnosticStatus.WARN, f'node {self._lifecycle}: commands ignored'
         elif problems:
             status.level, status.message = DiagnosticStatus.WARN, 'since last report: ' + ', '.join(problems)
+        elif js is not None and js.bus_error:
+            status.level, status.message = DiagnosticStatus.ERROR, f'CAN bus lost ({js.bus_error})'
         elif js is not None and not js.enabled:
-            status.level, status.message = DiagnosticStatus.WARN, 'motion disabled (halted or fault)'
+            status.level, status.message = DiagnosticStatus.WARN, \
+                f'motion disabled: {self._not_moving(js)}'
         else:
             status.level, status.message = DiagnosticStatus.OK, 'commands passed on'
         values = {'lifecycle': self._lifecycle, 'motion_enabled': bool(js is not None and js.enabled),
+                  'bus': (f'lost: {js.bus_error}' if js.bus_error else 'ok') if js else 'closed',
                   **{f'{k}_total': v for k, v in total.items()},
                   'last_command_age': f'{age:.3f}' if math.isfinite(age) else 'inf',
                   'command_timeout': self.cfg.command_timeout if self.cfg else '',

@@ -49,6 +49,10 @@ class SetupCancelled(DriveError):
     """The set-up was stopped by the master (halt, close)."""
 
 
+class NoAnswer(DriveError):
+    """The drive did not answer an SDO of the set-up (in time): it may come later."""
+
+
 @dataclass(frozen=True)
 class DriveStatus:
     """Per-drive part of the joint state."""
@@ -284,7 +288,7 @@ class RemoteDrive:
         where = f'0x{step.index:04X}' + ('' if step.subindex is None else f':{step.subindex}')
         for attempt in range(1, attempts + 1):
             if time.monotonic() > deadline:
-                raise DriveError(f'{self.name} drive (node {self.cfg.node_id}): set-up deadline '
+                raise NoAnswer(f'{self.name} drive (node {self.cfg.node_id}): set-up deadline '
                                  f'passed at {step.what} ({where})')
             try:
                 if step.value is None:
@@ -296,7 +300,7 @@ class RemoteDrive:
                                  f'at {step.what} ({where}): {exc}') from exc
             except canopen.SdoCommunicationError as exc:
                 if attempt == attempts:
-                    raise DriveError(f'{self.name} drive (node {self.cfg.node_id}): SDO set-up '
+                    raise NoAnswer(f'{self.name} drive (node {self.cfg.node_id}): SDO set-up '
                                      f'failed at {step.what} ({where}): {exc} ({attempts} '
                                      'attempts)') from exc
         return None
