@@ -15,14 +15,17 @@ joint-state stream more than STALL late; the driver's SYNC) is repeated, as in
 src/robot_driver/test. A fault a host stall caused (a heartbeat judged lost)
 before a trial is recovered with ~/recover.
 """
+import contextlib
 import math
 import signal
+import socket
 import subprocess
 import sys
 import threading
 import time
 import uuid
 
+import can
 import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -40,7 +43,8 @@ from needle_experiments.node_processes import REPO, NodeProcess, ros_env, wait_f
 from robot_driver import bus_config
 from robot_driver.can_bus import open_bus
 from robot_driver.cia402 import State
-from sim_plant.can_server import server_process
+from sim_plant.can_server import free_port, serve, server_process
+from sim_plant.can_server import url as url_of
 from sim_plant.drive_runner import DriveRunner
 from sim_plant.sim_drive import EMCY_HEARTBEAT, SimDrive
 
@@ -52,8 +56,11 @@ ATTEMPTS = 4
 DDS_SLACK = 0.015                    # DDS and executor delivery, command in + joint state out [s]
 #: Where a test is not about heartbeats: drives judged lost after 10 periods (not 3), and the
 #: drives stop on 0.5 s (not 0.2 s) of master silence, so that a loaded 2-core host does not fault them.
+#: The following monitor judges after 0.3 s (not 0.1 s): a stall of the drives' runner in this process
+#: leaves their velocity behind the target during a ramp.
 TOLERANT = {'bus': {'heartbeat_multiplier': 10.0},
-            'insertion': {'consumer_heartbeat_timeout': 0.5}, 'rotation': {'consumer_heartbeat_timeout': 0.5}}
+            'insertion': {'consumer_heartbeat_timeout': 0.5, 'following_time': 0.3},
+            'rotation': {'consumer_heartbeat_timeout': 0.5, 'following_time': 0.3}}
 DRIVER = 'robot_driver'
 
 COMMANDER = r'''
@@ -105,13 +112,16 @@ def can_url():
 class Rig:
     """Simulated drives on the server, the driver node process, and the test's ROS side."""
 
-    def __init__(self, test_node, domain_id, tmp_path, url, **overrides):
+    def __init__(self, test_node, domain_id, tmp_path, url, drive_bus=None, **overrides):
+        """``drive_bus``: (interface, channel) the drives open instead of the remote ``url``."""
         raw = yaml.safe_load((REPO / 'config' / 'robot_driver.yaml').read_text())[DRIVER]['ros__parameters']
         self.params = _merge(raw, _merge({'bus': {'channel': url}}, overrides))
         self.cfg = bus_config.load({k: v for k, v in self.params.items() if k != 'autostart'})
         self.domain_id, self.tmp_path = domain_id, tmp_path
         b = self.cfg.bus
-        self.drives = [SimDrive(open_bus('remote', url, b.bitrate), d.node_id, d.scaling, LAG) for d in self.cfg.drives]
+        interface, channel = drive_bus or ('remote', url)
+        self.drives = [SimDrive(open_bus(interface, channel, b.bitrate), d.node_id, d.scaling, LAG)
+                       for d in self.cfg.drives]
         self.runner = DriveRunner(self.drives).start()
         self.node = test_node.node
         self.joint_states = []           # (receipt time, JointState)
@@ -210,10 +220,13 @@ class Rig:
         """The outcome of the set-up started at ``since``, from DriverStatus: motion enabled, or
         the set-up failed."""
         def done():
-            for t, m in reversed(list(self.driver_status)):
+            started = False                 # what came before this set-up shows is an older outcome
+            for t, m in list(self.driver_status):
                 if t < since:
-                    return None
-                if m.motion_enabled or ('set-up failed' in m.reason and 'set-up running' not in m.reason):
+                    continue
+                started = started or m.motion_enabled or 'set-up running' in m.reason
+                if started and (m.motion_enabled or 'set-up failed' in m.reason and
+                                'set-up running' not in m.reason):
                     return m
             return None
         self.wait(lambda: done() is not None, timeout, 'set-up outcome on DriverStatus')
@@ -300,8 +313,8 @@ def rig(test_node, domain_id, tmp_path, can_url):
     """``rig(**param_overrides)``: drives on the bus and the driver node, not started yet."""
     made = []
 
-    def make(**overrides):
-        made.append(Rig(test_node, domain_id, tmp_path, can_url, **overrides))
+    def make(url=None, **overrides):
+        made.append(Rig(test_node, domain_id, tmp_path, url or can_url, **overrides))
         return made[-1]
     yield make
     for r in made:
@@ -631,3 +644,257 @@ def test_invalid_configuration_is_refused_by_name(overrides, name, domain_id, tm
     print(f'\n{out.strip()}')
     assert code == 2, out
     assert f"parameter '{name}'" in out, out
+
+
+# --- fail-safe against a misbehaving drive or bus (issue 12) ---------------------------------
+CW_QUICK_STOP = 0x02
+TARGET = (0x60FF, 0)
+CONTROLWORD = (0x6040, 0)
+
+
+def latest_status(r, since):
+    """The newest DriverStatus received after ``since``, or None."""
+    return next((m for t, m in reversed(list(r.driver_status)) if t >= since), None)
+
+
+def wait_reason(r, text, since, timeout=3.0):
+    """Wait for a DriverStatus after ``since`` whose reason holds ``text``; its receipt time."""
+    def seen():
+        return next((t for t, m in list(r.driver_status) if t >= since and text in m.reason), None)
+    r.wait(lambda: seen() is not None, timeout, f'DriverStatus reason {text!r}')
+    return seen()
+
+
+def first_applied(drive, after, predicate=lambda values: True):
+    """Monotonic time and values of the first RPDO ``drive`` applied after ``after``."""
+    return next(((t, v) for _, t, v in list(drive.rpdos_applied) if t >= after and predicate(v)),
+                (None, None))
+
+
+def test_lost_rpdos_the_drive_follows_the_current_command_within_two_sync_periods(rig):
+    """0.3 s of lost RPDOs while the watchdog zeroes the command: the insertion drive runs on,
+    the following monitor halts both axes, and the first RPDO after the window (the master's
+    current command: quick stop, zero) reaches the drive within 2 SYNC periods of its end."""
+    r = rig(bus={'heartbeat_multiplier': 10.0}).start()
+    insertion, rotation = r.drives
+    r.move()
+    end = insertion.drop_rpdos(0.3)
+    t_stop = time.monotonic()
+    r.command(None, None)                   # the watchdog zeroes the targets 0.1 s later: lost
+    t_trip = wait_reason(r, 'following error', t_stop, timeout=2.0)
+    assert t_trip < end, 'the monitor tripped after the window'
+    r.wait(lambda: first_applied(insertion, end)[0] is not None, 2.0, 'an RPDO after the window')
+    t_first, cw_target = first_applied(insertion, end)
+    lag = t_first - end
+    r.wait(lambda: stopped(r.velocities()), 1.0, 'both axes stopped')
+    print(f'\nRPDOs lost for 0.3 s: following error reported {(t_trip - t_stop) * 1000:.0f} ms after the '
+          f'last command; the first RPDO after the window reached the drive {lag * 1000:.1f} ms after '
+          f'its end (SYNC every {r.cfg.bus.sync_period * 1000:.0f} ms), carrying the quick stop')
+    assert lag <= 2 * r.cfg.bus.sync_period
+    assert cw_target[CONTROLWORD] == CW_QUICK_STOP and cw_target[TARGET] == 0
+    assert insertion.state is State.QUICK_STOP_ACTIVE and rotation.state is State.QUICK_STOP_ACTIVE
+    err = r.wait_status('insertion drive', lambda s: s.level == DiagnosticStatus.ERROR, since=t_stop)
+    assert 'following error' in err.message
+    assert not latest_status(r, t_trip).motion_enabled
+
+
+def test_a_foreign_rpdo_is_overwritten_within_two_sync_periods(rig, can_url):
+    r = rig(**TOLERANT).start()
+    insertion = r.drives[0]
+    r.move()
+    foreign_counts = r.cfg.insertion.scaling.to_counts(3 * U1)
+    own_counts = r.cfg.insertion.scaling.to_counts(U1)
+    rogue = can.Bus(interface='remote', channel=can_url)
+    try:
+        lags = []
+        for _ in range(5):
+            t0 = time.monotonic()
+            rogue.send(can.Message(arbitration_id=0x202, is_extended_id=False,
+                                   data=(0x0F).to_bytes(2, 'little') +
+                                   foreign_counts.to_bytes(4, 'little', signed=True)))
+            r.wait(lambda: first_applied(insertion, t0, lambda v: v[TARGET] == foreign_counts)[0],
+                   1.0, 'the foreign RPDO applied')
+            t_foreign, _ = first_applied(insertion, t0, lambda v: v[TARGET] == foreign_counts)
+            r.wait(lambda: first_applied(insertion, t_foreign, lambda v: v[TARGET] == own_counts)[0],
+                   1.0, 'the master RPDO applied')
+            lags.append(first_applied(insertion, t_foreign, lambda v: v[TARGET] == own_counts)[0]
+                        - t_foreign)
+            time.sleep(0.05)
+    finally:
+        rogue.shutdown()
+    print(f'\nforeign RPDO1 (3x the command) overwritten by the master after '
+          f'{", ".join(f"{x * 1000:.1f}" for x in lags)} ms (SYNC every '
+          f'{r.cfg.bus.sync_period * 1000:.0f} ms)')
+    assert max(lags) <= 2 * r.cfg.bus.sync_period
+    assert near(r.velocities(), (U1, U2))
+
+
+def test_a_rogue_sender_of_rpdos_trips_the_following_monitor_and_is_reported(rig, can_url):
+    r = rig(**TOLERANT).start()
+    r.move()
+    foreign = (0x0F).to_bytes(2, 'little') + \
+        r.cfg.insertion.scaling.to_counts(3 * U1).to_bytes(4, 'little', signed=True)
+    rogue = can.Bus(interface='remote', channel=can_url)
+    t0 = time.monotonic()
+    try:
+        while time.monotonic() - t0 < 1.5 and not (latest_status(r, t0) and
+                                                   'following error' in latest_status(r, t0).reason):
+            rogue.send(can.Message(arbitration_id=0x202, is_extended_id=False, data=foreign))
+            time.sleep(0.001)
+    finally:
+        rogue.shutdown()
+    t_trip = wait_reason(r, 'following error', t0, timeout=1.0)
+    print(f'\nrogue RPDO1 every ms: following error, both axes halted, {(t_trip - t0) * 1000:.0f} ms '
+          f'after it began (following time {r.cfg.insertion.following_time} s)')
+    r.wait(lambda: all(d.state is State.QUICK_STOP_ACTIVE for d in r.drives), 1.0, 'both halted')
+    err = r.wait_status('insertion drive', lambda s: s.level == DiagnosticStatus.ERROR, since=t0)
+    assert 'following error' in err.message
+
+
+def test_a_mode_change_mid_run_halts_both_axes_within_100_ms(rig):
+    r = rig(**TOLERANT).start()
+    insertion, rotation = r.drives
+
+    def trial():
+        r.move()
+        t0 = time.monotonic()
+        rotation.set_mode(1)                # profile position: the rotation leaves the commanded speed
+        t_still, gap = poll(lambda: stopped(r.velocities()), t0, 1.0)
+        r.wait(lambda: first_applied(insertion, t0, lambda v: v[CONTROLWORD] == CW_QUICK_STOP)[0],
+               1.0, 'quick stop on the insertion drive')
+        t_halt, _ = first_applied(insertion, t0, lambda v: v[CONTROLWORD] == CW_QUICK_STOP)
+        err = r.wait_status('rotation drive', lambda s: s.level == DiagnosticStatus.ERROR, since=t0)
+        assert 'mode of operation 1' in err.message, err.message
+        reason = latest_status(r, t0).reason
+        rotation.set_mode(3)
+        res = r.recover()
+        assert res.success, res.message
+        return (t_halt - t0, t_still - t0, reason), gap, (t0, t_still)
+
+    halt, still, reason = timed(r, trial)
+    print(f'\nmode of operation changed by the rotation drive: quick stop on the insertion drive '
+          f'{halt * 1000:.1f} ms after, both axes below 1 % of speed after {still * 1000:.1f} ms; '
+          f'DriverStatus: {reason}')
+    assert halt <= 0.1 and still <= 0.1
+    assert 'rotation' in reason and 'mode of operation' in reason
+
+
+def test_sdo_answers_200_ms_late_keep_status_at_rate_and_services_answer_within_100_ms(rig):
+    r = rig(**TOLERANT)
+    for d in r.drives:
+        d.set_sdo_delay(0.2)
+    t_start = time.monotonic()
+    r.start(wait_active=False)
+    r.wait_status('insertion drive', lambda s: 'set-up step' in s.message, timeout=10.0)
+    answers = []
+    for service in ('enable', 'recover', 'halt'):
+        if service == 'halt':
+            r.wait(lambda: latest_status(r, time.monotonic() - 0.2) is not None, 2.0, 'status')
+        t0 = time.monotonic()
+        res = r.trigger(service)
+        answers.append((service, time.monotonic() - t0, res.success, res.message))
+    # the halt stopped that set-up (after the SDO in flight): an enable starts another, answered
+    # at once as well (a recover would be refused: no heartbeat before the set-up writes 0x1017)
+    wait_reason(r, 'set-up stopped', t_start, timeout=2.0)
+    t_rec = time.monotonic()
+    res = r.trigger('enable')
+    answers.append(('enable', time.monotonic() - t_rec, res.success, res.message))
+    outcome = r.setup_outcome(t_rec, timeout=30.0)
+    took = time.monotonic() - t_rec
+    t_end = time.monotonic()
+    diag = [t for t, _ in list(r.diagnostics) if t_start + 3 <= t <= t_end]
+    status = [t for t, _ in list(r.driver_status) if t_start + 3 <= t <= t_end]
+    diag_gap = max(b - a for a, b in zip(diag, diag[1:]))
+    status_gap = max(b - a for a, b in zip(status, status[1:]))
+    for name, dt, ok, msg in answers:
+        print(f'~/{name} answered in {dt * 1000:.1f} ms: {ok} {msg}')
+    print(f'set-up with SDO answers 200 ms late: {took:.1f} s; meanwhile /diagnostics at most '
+          f'{diag_gap:.2f} s apart (period 1 s), DriverStatus at most {status_gap * 1000:.0f} ms '
+          '(period 100 ms)')
+    assert all(dt <= 0.1 for _, dt, _, _ in answers)
+    assert not answers[0][2] and 'running' in answers[0][3]     # enable: refused, a set-up runs
+    assert answers[2][2] and answers[3][2]                       # halt, then enable: accepted
+    assert outcome.success, outcome.message
+    assert diag_gap <= 1.3 and status_gap <= 0.3
+    assert all(d.state is State.OPERATION_ENABLED for d in r.drives)
+
+
+def test_a_failed_set_up_leaves_the_drive_stopped_reported_and_released_at_shutdown(rig):
+    r = rig(insertion={'vendor_id': 0x1234, 'consumer_heartbeat_timeout': 0.5},
+            bus={'heartbeat_multiplier': 10.0})
+    t0 = time.monotonic()
+    r.start(wait_active=False)
+    t_failed = wait_reason(r, 'vendor id', t0, timeout=10.0)
+    err = r.wait_status('insertion drive', lambda s: s.level == DiagnosticStatus.ERROR, since=t0)
+    print(f'\nset-up failed and reported {(t_failed - t0):.2f} s after the start: {err.message}')
+    assert 'vendor id' in err.message
+    insertion, rotation = r.drives
+    r.wait(lambda: insertion.node.nmt.state == 'STOPPED', 2.0, 'insertion drive NMT stopped')
+    assert rotation.state is State.SWITCH_ON_DISABLED
+    n = len(r.joint_states)
+    r.wait(lambda: len(r.joint_states) > n + 10, 2.0, 'joint states of the rotation drive')
+    assert list(r.joint_states[-1][1].name) == [topics.ROTATION_JOINT]
+    assert r.proc.stop(signal.SIGINT) == 0
+    time.sleep(0.7)                         # past the consumer heartbeat timeout: released
+    assert all(d.state is State.SWITCH_ON_DISABLED for d in r.drives), r.drive_view()
+
+
+class ThreadServer:
+    """A CAN server in this process on a fixed port, serving the drives' virtual channel;
+    ``kill()`` drops it with every connection, ``start()`` brings it back on the same port."""
+
+    def __init__(self):
+        self.channel = 'fail-' + uuid.uuid4().hex
+        self.port = free_port()
+        self.server = None
+
+    def start(self):
+        self.server = serve(self.port, self.channel)
+        return self
+
+    def kill(self):
+        """Drop every connection, then the server; the time the connections dropped."""
+        server, self.server = self.server, None
+        for client in list(server.clients):
+            with contextlib.suppress(OSError):
+                client._ws.socket.shutdown(socket.SHUT_RDWR)
+            with contextlib.suppress(OSError):
+                client._ws.socket.close()
+        killed = time.monotonic()
+        server.shutdown()
+        server.server_close()
+        return killed
+
+
+def test_the_can_server_killed_is_reported_within_a_heartbeat_period_and_reconnected(rig):
+    server = ThreadServer().start()
+    try:
+        r = rig(url=url_of(server.port), drive_bus=('virtual', server.channel), **TOLERANT).start()
+        r.move()
+        t_kill = server.kill()
+        t_lost = wait_reason(r, 'CAN bus lost', t_kill, timeout=2.0)
+        detect = t_lost - t_kill
+        err = r.wait_status('command path', lambda s: s.level == DiagnosticStatus.ERROR, since=t_kill)
+        assert 'CAN bus lost' in err.message
+        r.wait(lambda: stopped(r.velocities()), 2.0, 'drives stopped (master heartbeat lost)')
+        time.sleep(1.0)
+        assert r.proc.alive()
+        res = r.trigger('recover')
+        assert not res.success and 'bus lost' in res.message
+        t_back = time.monotonic()
+        server.start()
+
+        r.wait_status('command path', lambda s: values(s)['bus'] == 'ok', timeout=5.0, since=t_back)
+        back = time.monotonic() - t_back
+        for name in ('insertion drive', 'rotation drive'):      # heard again
+            r.wait_status(name, lambda s: values(s)['heartbeat_ok'] == 'True', since=t_back)
+        res = r.recover()
+        assert res.success, res.message
+        r.move()
+        print(f'\nCAN server killed: bus loss on DriverStatus {detect * 1000:.1f} ms later (master '
+              f'heartbeat {r.cfg.bus.master_heartbeat_period * 1000:.0f} ms); server back: reconnected '
+              f'within {back:.2f} s (reconnect period {r.cfg.bus.reconnect_period} s); recovered and moving')
+        assert detect <= r.cfg.bus.master_heartbeat_period + DDS_SLACK
+    finally:
+        if server.server is not None:
+            server.kill()
