@@ -898,3 +898,19 @@ def test_the_can_server_killed_is_reported_within_a_heartbeat_period_and_reconne
     finally:
         if server.server is not None:
             server.kill()
+
+
+def test_a_feedback_frame_too_short_to_decode_is_logged_by_the_node(rig, can_url):
+    r = rig(**TOLERANT).start()
+    rogue = can.Bus(interface='remote', channel=can_url)
+    try:
+        rogue.send(can.Message(arbitration_id=0x282, is_extended_id=False, data=b'\x01\x02'))
+    finally:
+        rogue.shutdown()
+
+    def logged():
+        return [line for line in r.log_text().splitlines()
+                if '[robot_driver]:' in line and 'data size' in line]
+    r.wait(lambda: logged(), 3.0, 'the decode error in the ROS log')
+    print(f'\n{logged()[0]}')
+    assert r.proc.alive()
