@@ -226,7 +226,7 @@ class DriveMaster:
         self._run_blocking(fault_reset=True, target=State.OPERATION_ENABLED)
 
     def disable(self) -> None:
-        """Zero velocity and walk the drives to SWITCH_ON_DISABLED (a drive in FAULT stays there)."""
+        """Zero velocity, walk the drives to SWITCH_ON_DISABLED (a drive in FAULT stays there)."""
         with self._lock:
             self._enabled = False
             self._shaper.stop()
@@ -284,7 +284,8 @@ class DriveMaster:
                 d.walk_to(walk_target, WALK_TIMEOUT, self._lock, fault_reset and not errors,
                           self._cancel.is_set)
             if errors:
-                raise DriveError('; '.join(errors[d.name] for d in self.drives if d.name in errors))
+                raise DriveError('; '.join(errors[d.name] for d in self.drives
+                                           if d.name in errors))
             with self._lock:
                 if self._cancel.is_set():
                     raise SetupCancelled('set-up stopped (halt)')
@@ -464,8 +465,10 @@ class DriveMaster:
         return True
 
     def _run(self) -> None:
-        """Cycle: heartbeat and SYNC when due, then the guard step; while the bus is lost, opening
-        it again. An unexpected exception ends it, and with it the heartbeat, so the drives stop."""
+        """Cycle: heartbeat and SYNC when due, the guard step; the bus opened again while lost.
+
+        An unexpected exception ends it, and with it the heartbeat, so the drives stop.
+        """
         b = self.cfg.bus
         next_sync = next_heartbeat = next_reconnect = time.monotonic()
         try:
@@ -479,7 +482,8 @@ class DriveMaster:
                 else:
                     self._check_receiver()
                     if now >= next_heartbeat:
-                        self.network.send_message(0x700 + b.master_node_id, bytes([NMT_OPERATIONAL]))
+                        self.network.send_message(0x700 + b.master_node_id,
+                                                  bytes([NMT_OPERATIONAL]))
                         next_heartbeat = _next_due(next_heartbeat, b.master_heartbeat_period, now)
                     if now >= next_sync:
                         self.network.sync.transmit()

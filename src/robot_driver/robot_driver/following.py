@@ -1,4 +1,4 @@
-"""Following monitor of one axis: does the drive's actual velocity follow the target it was sent?
+"""Following monitor of one axis: whether the actual velocity follows the target sent.
 
 Pure and clock-free, like the command shaper. The drive's profile generator
 ramps to each target at the profile acceleration the master wrote, and its
@@ -19,7 +19,7 @@ class FollowingMonitor:
     """Judges one axis's actual velocity against the targets sent to it."""
 
     def __init__(self, tolerance: float, time_limit: float, acceleration: float, delay: float):
-        """``tolerance`` [unit/s], ``time_limit`` [s], ``acceleration`` [unit/s^2], ``delay`` [s]."""
+        """Take ``tolerance`` [unit/s], ``time_limit``, ``delay`` [s], ``acceleration``."""
         self.tolerance = tolerance
         self.time_limit = time_limit
         self.acceleration = acceleration

@@ -34,7 +34,8 @@ class JointFeed:
         for d in self._drives:
             for n in SYNC_TPDOS:
                 d.node.tpdo[n].add_callback(functools.partial(self._on_tpdo, (d.name, n)))
-        self._thread = threading.Thread(target=self._run, name='joint_state_publisher', daemon=True)
+        self._thread = threading.Thread(target=self._run, name='joint_state_publisher',
+                                        daemon=True)
         self._thread.start()
 
     def _on_tpdo(self, key, _pdo_map) -> None:

@@ -77,7 +77,7 @@ class SdoStep:
 
 
 class RemoteDrive:
-    """Commands and watches one drive; ``on_fault(drive, reason)`` is called when a fault latches."""
+    """Commands and watches one drive; ``on_fault(drive, reason)`` is called as a fault latches."""
 
     def __init__(self, network: canopen.Network, cfg: DriveConfig, master_node_id: int,
                  on_fault: Callable[['RemoteDrive', str], None]):
@@ -183,7 +183,8 @@ class RemoteDrive:
     def check_heartbeat(self, now: float, multiplier: float) -> None:
         """Latch a fault when a set-up drive's heartbeat is missing."""
         if self.configured and not self.heartbeat_ok(now, multiplier):
-            self._latch(f'heartbeat lost (none for {multiplier * self.cfg.heartbeat_period:.3f} s)')
+            silence = multiplier * self.cfg.heartbeat_period
+            self._latch(f'heartbeat lost (none for {silence:.3f} s)')
 
     def status(self, now: float, multiplier: float) -> DriveStatus:
         """The drive as the master sees it now."""
@@ -217,7 +218,8 @@ class RemoteDrive:
         for kind, pdo, layout in (('RPDO', self.node.rpdo, RPDO_MAP),
                                   ('TPDO', self.node.tpdo, TPDO_MAP)):
             for number, pdo_map in pdo.map.items():
-                steps += self._map_steps(f'{kind}{number}', pdo_map, *layout.get(number, (None, ())))
+                trans_type, objects = layout.get(number, (None, ()))
+                steps += self._map_steps(f'{kind}{number}', pdo_map, trans_type, objects)
         steps += [SdoStep('mode of operation display', cia402.MODES_OF_OPERATION_DISPLAY, None),
                   SdoStep('statusword', cia402.STATUSWORD, None)]
         return steps
@@ -289,7 +291,7 @@ class RemoteDrive:
         for attempt in range(1, attempts + 1):
             if time.monotonic() > deadline:
                 raise NoAnswer(f'{self.name} drive (node {self.cfg.node_id}): set-up deadline '
-                                 f'passed at {step.what} ({where})')
+                               f'passed at {step.what} ({where})')
             try:
                 if step.value is None:
                     return entry.raw
@@ -301,8 +303,8 @@ class RemoteDrive:
             except canopen.SdoCommunicationError as exc:
                 if attempt == attempts:
                     raise NoAnswer(f'{self.name} drive (node {self.cfg.node_id}): SDO set-up '
-                                     f'failed at {step.what} ({where}): {exc} ({attempts} '
-                                     'attempts)') from exc
+                                   f'failed at {step.what} ({where}): {exc} ({attempts} '
+                                   'attempts)') from exc
         return None
 
     def _check_identity(self, values: dict) -> None:
@@ -334,7 +336,8 @@ class RemoteDrive:
                 self.node.nmt.state = 'STOPPED'
 
     # --- commands ---------------------------------------------------------
-    def write(self, controlword: Optional[int] = None, target_counts: Optional[int] = None) -> None:
+    def write(self, controlword: Optional[int] = None,
+              target_counts: Optional[int] = None) -> None:
         """Send RPDO1 (controlword + target velocity) at once."""
         if controlword is not None:
             self.controlword = controlword
@@ -360,10 +363,12 @@ class RemoteDrive:
                 raise SetupCancelled(f'{self.name} drive: stopped on the way to {target.name}')
             state = self.state
             if state is State.FAULT and not fault_reset:
-                raise DriveError(f'{self.name} drive in FAULT ({self.fault or "before this master"})'
+                why = self.fault or 'before this master'
+                raise DriveError(f'{self.name} drive in FAULT ({why})'
                                  ': recover() first')
             now = time.monotonic()
-            if state is not None and (state is not commanded[0] or now - commanded[1] >= STEP_RETRY):
+            if state is not None and (state is not commanded[0] or
+                                      now - commanded[1] >= STEP_RETRY):
                 # in FAULT this alternates bit 7 down / up: one reset edge per two retries
                 controlword = cia402.next_controlword(state, target, self.controlword)
                 if controlword is not None:

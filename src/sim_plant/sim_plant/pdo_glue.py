@@ -37,7 +37,7 @@ class PdoGlue:
         self._events = threading.Lock()
         self._sent = {}                 # event-driven TPDO number -> (data sent, monotonic time)
         self._drop_until = -math.inf    # monotonic time until which RPDOs are ignored
-        #: (bus timestamp, monotonic time, {(index, subindex): raw value}) of the latest RPDOs applied
+        #: (bus timestamp, monotonic time, {(index, subindex): raw value}) of the RPDOs applied
         self.applied = collections.deque(maxlen=1000)
         #: (bus timestamp, monotonic time) of the RPDOs ignored by :meth:`drop_rpdos`
         self.dropped = collections.deque(maxlen=1000)

@@ -113,7 +113,8 @@ class SimDrive:
         # SDO requests pass through a queue of their own, so that answers can be made late
         self.network.unsubscribe(self.node.sdo.rx_cobid, self.node.sdo.on_request)
         self.network.subscribe(self.node.sdo.rx_cobid, self._on_sdo_request)
-        threading.Thread(target=self._serve_sdo, name=f'sim_drive_{node_id}_sdo', daemon=True).start()
+        threading.Thread(target=self._serve_sdo, name=f'sim_drive_{node_id}_sdo',
+                         daemon=True).start()
         self._pdo = PdoGlue(self.node)
         self._od = {(i, s): self._od_object(i, s).default for i, s in _PARAMETERS}   # what the physics reads
         self.node.add_write_callback(self._on_write)
@@ -174,12 +175,12 @@ class SimDrive:
 
     @property
     def rpdos_applied(self):
-        """(bus timestamp, monotonic time, {(index, subindex): value}) of the latest RPDOs applied."""
+        """(bus timestamp, monotonic time, {(index, subindex): value}) of the RPDOs applied."""
         return self._pdo.applied
 
     @property
     def rpdos_dropped(self):
-        """(bus timestamp, monotonic time) of the RPDOs :meth:`drop_rpdos` made the drive ignore."""
+        """(bus timestamp, monotonic time) of the RPDOs ignored by :meth:`drop_rpdos`."""
         return self._pdo.dropped
 
     def set_sdo_delay(self, delay: float) -> None:
