@@ -19,7 +19,7 @@ needle_controller:
                                # states, so set it to the estimator's rate (the layer rules assume 1/rate)
     state_timeout: 0.1         # tip state older than this (header stamp vs node clock) -> zero command [s]
     hold_timeout: 5.0          # stale/invalid tip state this long (or driver silent this long in all) -> goal aborted [s]
-    driver_timeout: 0.5        # driver status (10 Hz) older than this: driver lost [s]
+    driver_timeout: 0.5        # driver status (10 Hz) or joint states older than this: hold, counted [s]
     success_tolerance: 0.001   # e_z <= 0 succeeds only with ||e|| within this (or bound (14)) [m]
     settle_time: 0.25          # success needs valid states without a hold this long before the end [s]
     max_unexplained_jump: 0.001  # tip estimate moving this much beyond the insertion -> goal aborted [m]

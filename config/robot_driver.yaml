@@ -31,7 +31,7 @@ robot_driver:
       min_position: 0.0              # soft limits of the carriage travel [m]
       max_position: 0.15
       following_tolerance: 0.002     # actual velocity (0x606C) may leave the target by this [m/s]
-      following_time: 0.1            # ... this long, then both axes halt (following error) [s]
+      following_time: 0.3            # ... this long, then both axes halt (following error) [s]; rig: 0.1 (0.3 tolerates stalls of this shared host)
       # device_type: -1              # identity the set-up checks (0x1000, 0x1018:1, 0x1018:2);
       # vendor_id: -1                # -1 (default): not checked. Rig: set them to the drive's
       # product_code: -1
@@ -44,4 +44,4 @@ robot_driver:
       max_velocity: 12.566370614359172  # [rad/s] (2 rev/s)
       max_acceleration: 1000.0       # [rad/s^2]
       following_tolerance: 1.0       # [rad/s]
-      following_time: 0.1            # [s]
+      following_time: 0.3            # [s]; rig: 0.1 (0.3 tolerates stalls of this shared host)

@@ -467,7 +467,6 @@ def test_moving_target_and_trajectory(controller):
     assert r.insertion_depth == pytest.approx(0.006, abs=0.0015)
 
 
-
 def test_passing_the_target_far_off_ends_missed_not_succeeded(controller):
     """e_z <= 0 alone is no success: a needle that curves less than the controller expects
     passes the target millimetres off."""
@@ -502,15 +501,15 @@ def test_a_driver_that_comes_and_goes_ends_the_goal_by_its_time_lost_in_all(cont
     t_first = time.time()
     result = handle.get_result_async()
     while not result.done() and time.time() - t_first < 6.0:
-        h.driver.silent.set()                              # 0.3 s silent: stale after 0.1 s
-        time.sleep(0.3)
+        h.driver.silent.set()                              # 0.8 s silent: stale after 0.5 s,
+        time.sleep(0.8)                                    # counted from the last joint state
         h.driver.silent.clear()
-        time.sleep(0.2)
+        time.sleep(0.4)
     res = h.result(handle, timeout=5)
     took = time.time() - t_first
     print(f'\n{res.result.reason} ({took:.2f} s after the first silence)')
     assert res.result.reason_code == R.REASON_DRIVER_LOST and 'in all >= hold_timeout' in res.result.reason
-    assert 1.5 < took < 4.5                                # ~0.2 s stale in each 0.5 s cycle
+    assert 1.2 < took < 3.0                                # 0.8 s lost in each 1.2 s cycle
 
 
 def test_a_jump_of_the_tip_estimate_no_motion_explains_ends_the_goal(controller):
@@ -533,15 +532,21 @@ def test_a_goal_is_not_started_while_the_drives_are_disabled(controller):
     assert not nonzero(h.commands_between(t_send))
 
 
-def test_a_hold_within_the_settle_time_makes_the_result_unreliable(controller):
-    h, handle = steering(controller, 1.0, settle_time=5.0)
-    h.plant.pause()
-    time.sleep(STATE_TIMEOUT + 0.2)
-    h.plant.start()
+@pytest.mark.parametrize('pause, code', [
+    (False, R.REASON_PASSED_TARGET), (True, R.REASON_ESTIMATE_UNRELIABLE)], ids=['no hold', 'a hold'])
+def test_a_hold_within_the_settle_time_makes_the_result_unreliable(controller, pause, code):
+    """settle_time 4 s: a goal of 4.6 s or more succeeds; held 3 s into it, the 1.6 s (up to
+    about 3 s on a loaded host, where the plant waits for each reply) left do not."""
+    h, handle = steering(controller, 3.0, settle_time=4.0)
+    if pause:
+        h.plant.pause()
+        time.sleep(STATE_TIMEOUT + 0.2)
+        h.plant.start()
     res = h.result(handle)
     print(f'\n{res.result.reason}')
-    assert res.result.reason_code == R.REASON_ESTIMATE_UNRELIABLE and 'settle_time 5 s' in res.result.reason
-    assert res.status == GoalStatus.STATUS_ABORTED
+    assert res.result.reason_code == code, res.result.reason
+    if pause:
+        assert 'settle_time 4 s' in res.result.reason and res.status == GoalStatus.STATUS_ABORTED
 
 
 @pytest.mark.parametrize('params, words', [

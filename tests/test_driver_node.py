@@ -590,6 +590,20 @@ def test_speed_limit_clamped_non_finite_refused_halt_and_enable(rig):
     r.move()
 
 
+def test_enable_while_moving_stops_the_drives_before_its_set_up(rig):
+    """The set-up takes the drives out of the master's watch: they must not be left moving."""
+    r = rig(**TOLERANT).start()
+    r.move()
+    t_enable = time.monotonic()
+    res = r.trigger('enable')
+    assert res.success, res.message
+    r.wait(lambda: stopped(r.velocities()), 1.0, 'both axes stopped by the enable')
+    print(f'\n~/enable while moving: both axes below 1 % after {(time.monotonic() - t_enable) * 1000:.0f} ms')
+    outcome = r.setup_outcome(t_enable)
+    assert outcome.success, outcome.message
+    r.move()
+
+
 def test_lifecycle_services_no_motion_outside_active(rig):
     r = rig(autostart=False, **TOLERANT).start(wait_active=False)
     assert r.lifecycle_state() == 'unconfigured'

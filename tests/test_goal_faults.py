@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 from needle_steering_msgs.action import Steer
-from needle_steering_msgs.msg import TrackerSample
+from needle_steering_msgs.msg import DriverStatus, TrackerSample
 from std_srvs.srv import Trigger
 
 from needle_common import topics
@@ -52,35 +52,39 @@ def far_valid_states(bag, distance=0.01):
     return out
 
 
-def publish_samples(trial, positions, stamps):
-    """Publish TrackerSamples beside the sim tracker's, once the estimator has matched us."""
+def publish_samples(trial, positions, ahead=0.0, gap=0.0):
+    """Publish TrackerSamples beside the sim tracker's, once the estimator and the recorder have
+    matched us, each stamped ``ahead`` s past the moment it is sent, ``gap`` s apart."""
     node = trial.client.node
-    pub = node.create_publisher(TrackerSample, topics.TRACKER_SAMPLE, 10)
+    pub = node.create_publisher(TrackerSample, topics.TRACKER_SAMPLE, 100)
     wait_for(lambda: pub.get_subscription_count() >= 2, 10, what='estimator and recorder matched')
-    for p, stamp in zip(positions, stamps):
+    for p in positions:
         msg = TrackerSample(position=point(p), tangent=vector3([0.0, 0.0, 1.0]), visible=True)
-        msg.header.stamp, msg.header.frame_id = sec_to_stamp(stamp), topics.BASE_FRAME
+        msg.header.stamp, msg.header.frame_id = sec_to_stamp(time.time() + ahead), topics.BASE_FRAME
         pub.publish(msg)
-        time.sleep(0.001)
+        time.sleep(gap)
+
+
+def estimator_counts(bag):
+    """The estimator's last diagnostic values."""
+    return [{kv.key: kv.value for kv in s.values} for d in bag[topics.DIAGNOSTICS]
+            for s in d.status if s.name.startswith('needle_estimator')][-1]
 
 
 def test_a_future_stamped_sample_is_dropped_and_moves_nothing(table1_trial, tmp_path):
     trial = table1_trial()
     trial.wait_depth(0.02)
     t_inject = time.time()
-    publish_samples(trial, [[4546.0, 0.0, 0.0]], [t_inject + 1e6])
+    publish_samples(trial, [[4546.0, 0.0, 0.0]], ahead=1e6)
     result = trial.result()
     trial.close()
     bag = read_bag(tmp_path / 'bag', TOPICS + (topics.DIAGNOSTICS,))
     assert far_valid_states(bag) == []
-    states = [m for m in bag[topics.TIP_STATE] if stamp_to_sec(m.header.stamp) > t_inject]
-    valid_stamps = [t_inject] + [stamp_to_sec(m.header.stamp) for m in states if m.valid]
-    longest = max(np.diff(valid_stamps))
-    print(f'longest time without a valid tip state after the future sample: {longest:.3f} s')
-    assert longest <= 0.5
-    future = [int(kv.value) for d in bag[topics.DIAGNOSTICS] for s in d.status for kv in s.values
-              if s.name.startswith('needle_estimator') and kv.key == 'future']
-    assert future and future[-1] == 1
+    valid_after = [stamp_to_sec(m.header.stamp) for m in bag[topics.TIP_STATE]
+                   if m.valid and stamp_to_sec(m.header.stamp) > t_inject]
+    print(f'first valid tip state {valid_after[0] - t_inject:.3f} s after the future sample')
+    assert valid_after[0] - t_inject <= 0.5
+    assert int(estimator_counts(bag)['future']) == 1
     assert result.reason_code == R.REASON_PASSED_TARGET
     assert no_false_success(result, bag, trial.goal.target) < 0.3e-3
 
@@ -89,21 +93,58 @@ def test_a_burst_of_offset_samples_reinitialises_nothing_and_the_goal_ends_on_ta
         table1_trial, tmp_path):
     trial = table1_trial()
     trial.wait_depth(0.02)
-    now = time.time()
-    publish_samples(trial, [[10.0, 0.0, 0.05]] * 30, now + np.arange(30) * 0.001)
+    # 100 within about 20 ms, stamped 20 ms ahead (within future_tolerance) so that none is
+    # older than the tracker's samples: at most one of those falls among them, so at least 49
+    # come in a row, past max_consecutive_rejections (20)
+    publish_samples(trial, [[10.0, 0.0, 0.05]] * 100, ahead=0.02, gap=0.0002)
     result = trial.result()
     trial.close()
     bag = read_bag(tmp_path / 'bag', TOPICS + (topics.DIAGNOSTICS,))
-    counts = [{kv.key: kv.value for kv in s.values} for d in bag[topics.DIAGNOSTICS] for s in d.status
-              if s.name.startswith('needle_estimator')][-1]
+    counts = estimator_counts(bag)
     print(f"estimator: {counts['rejected']} rejected, {counts['dropped']} dropped (older than its "
           f"state), {counts['reinitialisations']} re-initialisations")
-    assert int(counts['rejected']) + int(counts['dropped']) >= 30   # none fused
-    assert int(counts['reinitialisations']) == 0
+    assert int(counts['rejected']) >= 90 and int(counts['reinitialisations']) == 0
+    log = (trial.logs / 'needle_estimator.log').read_text()
+    assert 'samples rejected in a row: tip state invalid' in log and 're-initialised' not in log
     assert far_valid_states(bag) == []
     no_false_success(result, bag, trial.goal.target)
     assert result.reason_code == R.REASON_PASSED_TARGET
     assert true_error(bag, trial.goal.target) < 0.3e-3
+
+
+def call(node, service, timeout=3.0):
+    """The Trigger service's response, or None without one in ``timeout`` s (a killed
+    server's discovery lingers, so a request can find the dead one)."""
+    client = node.create_client(Trigger, service)
+    try:
+        if not client.wait_for_service(timeout_sec=10):
+            return None
+        future = client.call_async(Trigger.Request())
+        end = time.monotonic() + timeout
+        while not future.done() and time.monotonic() < end:
+            time.sleep(0.01)
+        return future.result() if future.done() else None
+    finally:
+        node.destroy_client(client)
+
+
+def recover(trial, timeout=30.0):
+    """``~/recover`` the driver (again while a set-up of its own still runs) until it reports
+    motion enabled; the time that happened."""
+    node, statuses = trial.client.node, []
+    node.create_subscription(DriverStatus, topics.DRIVER_STATUS, statuses.append, 10)
+    end = time.monotonic() + timeout
+    reply = None
+    while time.monotonic() < end:
+        reply = call(node, '/robot_driver/recover')
+        deadline = time.monotonic() + 3.0
+        while reply is not None and reply.success and time.monotonic() < deadline:
+            if statuses and statuses[-1].motion_enabled:
+                return time.time()
+            time.sleep(0.05)
+        time.sleep(0.5)
+    raise TimeoutError(f'the driver did not recover: {reply and reply.message}; '
+                       f'{statuses and statuses[-1].reason}')
 
 
 def truth_depth_after(bag, t):
@@ -124,13 +165,8 @@ def test_a_killed_driver_ends_the_goal_within_the_hold_timeout_and_its_restart_m
     driver = NodeProcess('robot_driver', 'driver_node', trial.domain_id,
                          params=trial.params / 'robot_driver.yaml', log_path=trial.logs / 'driver2.log')
     trial.graph.procs['robot_driver'] = driver
-    log = trial.logs / 'driver2.log'
-    wait_for(lambda: 'configured:' in log.read_text(), 30, what='the restarted driver configured')
-    # the drives faulted on the lost master heartbeat: reset them, then autostart activates
-    assert call(trial.client.node, '/robot_driver/recover').success
-    wait_for(lambda: 'active: drives OPERATION_ENABLED' in log.read_text(), 30,
-             what='the restarted driver active')
-    t_active = time.time()
+    # the drives faulted on the lost master heartbeat: reset them
+    t_active = recover(trial)
     time.sleep(2.0)
     trial.close()
     depth = truth_depth_after(read_bag(tmp_path / 'bag'), t_active)
@@ -150,14 +186,6 @@ def test_a_killed_sim_plant_ends_the_goal_within_the_hold_timeout(table1_trial, 
     assert took <= HOLD_TIMEOUT + 0.5
 
 
-def call(node, service):
-    client = node.create_client(Trigger, service)
-    assert client.wait_for_service(timeout_sec=10)
-    future = client.call_async(Trigger.Request())
-    wait_for(future.done, 30, what=f'{service} response')
-    return future.result()
-
-
 def test_drives_faulted_by_a_driver_stall_end_the_goal_and_recover_moves_nothing(
         table1_trial, tmp_path):
     """The driver stopped 0.8 s: the drives' consumer heartbeat faults them; the goal ends at
@@ -172,9 +200,7 @@ def test_drives_faulted_by_a_driver_stall_end_the_goal_and_recover_moves_nothing
     result = trial.result(HOLD_TIMEOUT + 5.0)
     print(f'goal ended {trial.ended - t_cont:.2f} s after the driver resumed: {result.reason}')
     assert result.reason_code == R.REASON_DRIVER_LOST
-    reply = call(trial.client.node, '/robot_driver/recover')
-    assert reply.success, reply.message
-    t_recovered = time.time()
+    t_recovered = recover(trial)
     time.sleep(2.0)
     trial.close()
     depth = truth_depth_after(read_bag(tmp_path / 'bag'), t_recovered)

@@ -138,8 +138,8 @@ class _Goal:
         self.depth0 = self.theta0 = 0.0
         self.radius = math.nan          # ||e|| [m] within which stopping at e_z <= 0 succeeds
         self.e = np.full(3, np.nan)     # last error (2) from an estimated state [m]
-        self.previous = None            # (p [m], insertion joint [m]) of the last state steered on
-        self.settled_since = t0         # node time of the goal's start or its last hold [s]
+        self.previous = None            # (stamp [s], p [m], insertion joint [m]) of the last state steered on
+        self.settled_since = t0         # node time since states were usable without a hold [s]
         self.driver_lost = LossTimer()  # time the drives did not follow commands, summed [s]
         self.holding_since = None       # node time the current hold began [s]
         self.hold_reason = ''
@@ -168,6 +168,7 @@ class ControllerNode(Node):
                            if p['law'] == 'rotation_limited' else base)
         self._tracking_law = TrackingLaw(p['lambda1'], p['lambda2'], p['k_p'], p['u1_max'], p['epsilon'])
         self._period = 1.0 / p['rate']
+        self._max_speed = 2.0 * max(p['lambda1'], p['u1_max'])   # [m/s], margin for the ramps
 
         self._lock = threading.RLock()
         self._goal = None
@@ -175,16 +176,16 @@ class ControllerNode(Node):
         self._last_cmd = NeedleCommand()
         self._last_cmd_time = -math.inf
         self._last_diag = -math.inf
+        self._usable_since = None       # node time since the tip states have been usable
         # written by their callbacks without the lock: each replaces one reference
-        self._driver = DriverWatch(p['driver_timeout'], p['state_timeout'])
+        self._driver = DriverWatch(p['driver_timeout'], p['driver_timeout'])
 
         self._cmd_pub = self.create_publisher(NeedleCommand, topics.NEEDLE_COMMAND, STREAM)
         self._status_pub = self.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS, STREAM)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STREAM)
         self.create_subscription(TipState, topics.TIP_STATE, self._on_tip_state, STREAM)
         self.create_subscription(PointStamped, topics.CONTROLLER_TARGET, self._on_target, STREAM)
-        self.create_subscription(JointState, topics.JOINT_STATES,
-                                 lambda m: self._driver.on_joints(stamp_to_sec(m.header.stamp)), STREAM)
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, STREAM)
         self.create_subscription(DriverStatus, topics.DRIVER_STATUS, lambda m: self._driver.on_status(
             self._now(), m.motion_enabled, m.reason or m.lifecycle), STREAM)
         self.create_timer(self._period, self._on_timer)
@@ -268,10 +269,10 @@ class ControllerNode(Node):
     def _drives_follow(self, g, now):
         """Whether goal ``g`` may steer now as far as the driver goes; holds or ends it if not."""
         problem = self._driver.problem(now)
-        lost = g.driver_lost.update(now, problem is not None)
+        lost = g.driver_lost.update(now, None if problem is None else problem[2])
         if problem is None:
             return True
-        disabled, why = problem
+        disabled, why, _ = problem
         timeout = self.params['hold_timeout']
         if disabled:
             self._finish(g, R.REASON_DRIVER_LOST, f'driver lost: {why}', now)
@@ -282,9 +283,14 @@ class ControllerNode(Node):
             self._hold(g, now, why)
         return False
 
-    def _hold(self, g, now, problem):
-        """Zero command while the state is unusable; abort after hold_timeout of it."""
-        g.settled_since = now
+    def _hold(self, g, now, problem, unsettles=True):
+        """Zero command while the state is unusable; abort after hold_timeout of it.
+
+        ``unsettles``: the problem says the estimate may be wrong (invalid, not finite, the
+        driver lost), so success needs settle_time from here; a state merely late does not.
+        """
+        if unsettles:
+            g.settled_since = now
         if g.holding_since is None:
             g.holding_since = now
             self.get_logger().warning(f'goal {g.id} holding: {problem}', throttle_duration_sec=1.0)
@@ -313,15 +319,20 @@ class ControllerNode(Node):
             tip = _Tip(msg)
             with self._lock:
                 self._tip = tip
+                now = self._now()
+                usable = self._problem(tip, now) is None
+                if not usable:
+                    self._usable_since = None
+                elif self._usable_since is None:
+                    self._usable_since = now
                 g = self._goal
                 if g is None or not g.active:
                     return
-                now = self._now()
                 if not self._drives_follow(g, now):
                     return
                 problem = self._problem(tip, now)
                 if problem:
-                    self._hold(g, now, problem)
+                    self._hold(g, now, problem, unsettles=bool(tip.problem))
                 else:
                     self._steer(g, tip, now)
         except Exception as exc:  # never leave the needle moving on a bug
@@ -334,9 +345,12 @@ class ControllerNode(Node):
             speed = float(np.linalg.norm(v_d))
         else:
             p_d, speed = g.target, 0.0
-        previous_p, previous_depth = g.previous
-        moved, inserted = np.linalg.norm(tip.p - previous_p), abs(tip.depth - previous_depth)
-        g.previous = (tip.p, tip.depth)
+        previous_stamp, previous_p, previous_depth = g.previous
+        # the joints explain at most what the drives can do: a jump of theirs explains nothing
+        reach = self._max_speed * max(tip.stamp - previous_stamp, 0.0)
+        moved = np.linalg.norm(tip.p - previous_p)
+        inserted = min(abs(tip.depth - previous_depth), reach)
+        g.previous = (tip.stamp, tip.p, tip.depth)
         if moved - inserted > self.params['max_unexplained_jump']:
             self._finish(g, R.REASON_ESTIMATE_UNRELIABLE,
                          f'estimate unreliable: the tip estimate moved {moved * 1e3:.3f} mm with '
@@ -375,11 +389,16 @@ class ControllerNode(Node):
                     f'estimate unreliable: {why}, but the tip state was held {settled:.3f} s before '
                     f'the end (settle_time {settle_time:g} s)')
         norm = float(np.linalg.norm(g.e))
-        if code == R.REASON_PASSED_TARGET and not norm <= g.radius:
+        if code in (R.REASON_PASSED_TARGET, R.REASON_TRAJECTORY_END) and not norm <= g.radius:
             return (R.REASON_MISSED,
-                    f'missed: {why}, outside {g.radius * 1e3:.3f} mm (the goal tolerance, or '
-                    'success_tolerance or the bound (14))')
+                    f'missed: {why}, ||e|| = {norm * 1e3:.3f} mm outside {g.radius * 1e3:.3f} mm '
+                    '(the goal tolerance, or success_tolerance or the bound (14))')
         return code, why
+
+    def _on_joints(self, msg):
+        """A joint state counts as of its stamp, but never later than it came: a stamp ahead of
+        this node's clock must not make the joints look fresh after they stop."""
+        self._driver.on_joints(min(stamp_to_sec(msg.header.stamp), self._now()))
 
     def _on_target(self, msg):
         p_d = xyz(msg.point)
@@ -399,12 +418,15 @@ class ControllerNode(Node):
         try:
             with self._lock:
                 now = self._now()
+                if self._problem(self._tip, now) is not None:
+                    self._usable_since = None
                 g = self._goal
                 if g is not None and g.active:
                     if self._drives_follow(g, now):
                         problem = self._problem(self._tip, now)
                         if problem:
-                            self._hold(g, now, problem)
+                            self._hold(g, now, problem,
+                                       unsettles=self._tip is None or bool(self._tip.problem))
                         elif now - self._last_cmd_time > 1.5 * self._period:
                             self._cmd_pub.publish(self._last_cmd)     # zero-order hold, original stamp
                             self._last_cmd_time = now
@@ -467,7 +489,8 @@ class ControllerNode(Node):
             self._finish(g, code, f'refused: {refusal}', now)
         else:
             g.depth0, g.theta0 = tip.depth, tip.theta
-            g.previous = (tip.p, tip.depth)
+            g.previous = (tip.stamp, tip.p, tip.depth)
+            g.settled_since = self._usable_since if self._usable_since is not None else now
             beta = float(error_bound(p['lambda1'], p['lambda2'], p['curvature']))
             g.radius = tolerance if tolerance > 0 else max(p['success_tolerance'], beta if math.isfinite(beta)
                                                            else 0.0)

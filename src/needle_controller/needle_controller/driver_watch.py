@@ -5,7 +5,10 @@ unsupervised: the controller ends it when the driver reports motion disabled
 (a fault, a halt, a lifecycle change: recovery never resumes an old goal), and
 when the driver's status or joint states go stale for longer than the hold
 timeout summed over the goal (a dead bus, a killed or stalled driver), so that
-a driver that comes and goes cannot keep a goal alive.
+a driver that comes and goes cannot keep a goal alive.  A spell of staleness
+counts from the last message that showed the drives following, so a goal ends
+``hold_timeout`` after its driver died, however long the staleness took to
+be noticed.
 """
 import math
 from typing import Optional, Tuple
@@ -26,20 +29,22 @@ class DriverWatch:
     def on_joints(self, stamp):
         self._joint_stamp = max(self._joint_stamp, stamp)
 
-    def problem(self, now) -> Optional[Tuple[bool, str]]:
-        """None when the drives follow commands, else (disabled, why): ``disabled`` when the
-        driver says motion is off (final for a goal), False when it is only silent or stale."""
+    def problem(self, now) -> Optional[Tuple[bool, str, float]]:
+        """None when the drives follow commands, else (disabled, why, since): ``disabled`` when
+        the driver says motion is off (final for a goal), False when it is only silent or
+        stale; ``since`` [s] when the drives were last known to follow."""
         if self._status is None:
-            return False, 'no driver status received'
+            return False, 'no driver status received', now
         received, enabled, reason = self._status
         if now - received > self.status_timeout:
-            return False, f'driver status silent for {now - received:.3f} s'
+            return False, f'driver status silent for {now - received:.3f} s', received
         if not enabled:
-            return True, f'driver: motion disabled ({reason})'
+            return True, f'driver: motion disabled ({reason})', now
         age = now - self._joint_stamp
         if age > self.joint_timeout:
-            return False, (f'joint states stale: {age:.3f} s old' if math.isfinite(age)
-                           else 'no joint states received')
+            if not math.isfinite(age):
+                return False, 'no joint states received', now
+            return False, f'joint states stale: {age:.3f} s old', self._joint_stamp
         return None
 
 
@@ -47,14 +52,17 @@ class LossTimer:
     """Time spent with a problem, summed over a goal's life."""
 
     def __init__(self):
-        self.total = 0.0           # s in finished spells
-        self._since = None         # start of the current spell
+        self.total = 0.0             # s in finished spells
+        self._since = None           # start of the current spell
+        self._ended = -math.inf      # end of the previous spell
 
-    def update(self, now, lost):
-        """Record whether the problem holds at ``now``; return the time summed so far [s]."""
-        if lost and self._since is None:
-            self._since = now
-        elif not lost and self._since is not None:
-            self.total += now - self._since
-            self._since = None
+    def update(self, now, since=None):
+        """Record the problem at ``now``: ``since`` None when it does not hold, else the time
+        [s] it began (not before the previous spell ended); the time summed so far."""
+        if since is None:
+            if self._since is not None:
+                self.total += now - self._since
+                self._since, self._ended = None, now
+        elif self._since is None:
+            self._since = min(max(since, self._ended), now)
         return self.total + (now - self._since if self._since is not None else 0.0)

@@ -30,8 +30,8 @@ SPEC = [
           max=5.0, min_exclusive=True),
     Param('hold_timeout', 5.0, 'a goal whose tip state stays stale or invalid this long is aborted, and one '
           'whose driver is silent this long in all', 's', min=0.0, max=600.0, min_exclusive=True),
-    Param('driver_timeout', 0.5, 'driver status (10 Hz) older than this: the driver is lost', 's', min=0.0,
-          max=5.0, min_exclusive=True),
+    Param('driver_timeout', 0.5, 'driver status (10 Hz) or joint states older than this: the goal holds, '
+          'the time counting towards hold_timeout', 's', min=0.0, max=5.0, min_exclusive=True),
     Param('success_tolerance', 0.001, 'a point goal stopping at e_z <= 0 succeeds only with ||e|| within this '
           '(or the bound (14) if larger); a goal tolerance replaces it', 'm', min=0.0, max=0.05,
           min_exclusive=True),

@@ -6,8 +6,8 @@ path to the controller) and at ``rate`` between samples, predicting to the
 present on a copy of the filter (the filter's own time only advances with
 samples, so late samples are not dropped); diagnostics at 1 Hz; a reset
 service.  Sample stamps are judged against the node clock.  A state is valid
-only with a sample fused and a joint state received within
-``max_prediction_time``, and not while the filter reacquires after a run of
+only with a sample fused within ``max_prediction_time`` and a joint state
+within ``max_joint_age``, and not while the filter reacquires after a run of
 rejected samples: a graph whose DDS discovery is not complete, or whose driver
 stalled, must not steer on motion it cannot see.  ``insertion_depth`` and
 ``theta`` are the drives' joints at the state's stamp, so that a restart of
@@ -15,6 +15,8 @@ this node or a re-initialisation of its filter changes neither.
 Target coil samples (``/tracker/target``) go through TargetFilter; each fused
 one publishes the filtered target on ``/controller/target``.
 """
+
+import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
@@ -60,6 +62,7 @@ class EstimatorNode(Node):
                                    gate_probability=p['gate_probability'],
                                    max_consecutive_rejections=p['max_consecutive_rejections'],
                                    timeout=p['target_timeout'])
+        self.joint_states_dropped = 0
         self.pub = self.create_publisher(TipState, topics.TIP_STATE, STREAM)
         self.target_pub = self.create_publisher(PointStamped, topics.CONTROLLER_TARGET, STREAM)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STREAM)
@@ -75,15 +78,28 @@ class EstimatorNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def on_joints(self, msg: JointState):
+        """A joint state into the joint motion, unless it is malformed, not finite or stamped
+        ahead of the node clock (one such state would stand as the latest and hide every real
+        one after it)."""
+        log, names = self.get_logger(), list(msg.name)
         try:
-            i, r = msg.name.index(topics.INSERTION_JOINT), msg.name.index(topics.ROTATION_JOINT)
-        except ValueError:
-            self.get_logger().error(f'joint state without {topics.INSERTION_JOINT}/{topics.ROTATION_JOINT}: '
-                                    f'{list(msg.name)}', throttle_duration_sec=5.0)
+            i, r = names.index(topics.INSERTION_JOINT), names.index(topics.ROTATION_JOINT)
+            position = (float(msg.position[i]), float(msg.position[r]))
+        except (ValueError, IndexError):
+            log.error(f'joint state without {topics.INSERTION_JOINT}/{topics.ROTATION_JOINT} '
+                      f'positions: names {names}, {len(msg.position)} positions',
+                      throttle_duration_sec=5.0)
             return
-        vel = (msg.velocity[i], msg.velocity[r]) if len(msg.velocity) == len(msg.name) else (None, None)
-        self.filter.motion.add_joint_state(stamp_to_sec(msg.header.stamp), msg.position[i], msg.position[r],
-                                           *vel)
+        vel = (msg.velocity[i], msg.velocity[r]) if len(msg.velocity) == len(names) else (None, None)
+        stamp, now = stamp_to_sec(msg.header.stamp), self.now()
+        values = position + tuple(v for v in vel if v is not None)
+        if not all(map(math.isfinite, values)) or stamp - now > self.params['future_tolerance']:
+            self.joint_states_dropped += 1
+            log.warning(f'joint state dropped: stamped {stamp - now:+.3f} s from the node clock, '
+                        f'values {values}; {self.joint_states_dropped} dropped so far',
+                        throttle_duration_sec=1.0)
+            return
+        self.filter.motion.add_joint_state(stamp, *position, *vel)
 
     def on_command(self, msg: NeedleCommand):
         self.filter.motion.set_command(msg.u1, msg.u2)
@@ -133,7 +149,8 @@ class EstimatorNode(Node):
             msg.measurement_age = float(now - f.diagnostics.last_fused_stamp)
             horizon = self.params['max_prediction_time']
             msg.valid = (-self.params['future_tolerance'] <= msg.measurement_age <= horizon
-                         and f.motion.fresh(now) and not f.reacquiring)
+                         and f.motion.feedback_age(now) <= self.params['max_joint_age']
+                         and not f.reacquiring)
         self.pub.publish(msg)
 
     def publish_diagnostics(self):
@@ -144,7 +161,7 @@ class EstimatorNode(Node):
             status.level, status.message = DiagnosticStatus.WARN, 'waiting for a usable tracker sample'
         elif not f.motion.has_feedback:
             status.level, status.message = DiagnosticStatus.WARN, 'waiting for joint states'
-        elif not f.motion.fresh(self.now()):
+        elif f.motion.feedback_age(self.now()) > self.params['max_joint_age']:
             status.level, status.message = DiagnosticStatus.WARN, 'joint states stale'
         elif f.reacquiring:
             status.level, status.message = DiagnosticStatus.WARN, \
@@ -155,6 +172,7 @@ class EstimatorNode(Node):
             status.level, status.message = DiagnosticStatus.OK, 'tracking'
         values = {'fused': d.fused, 'rejected': d.rejected, 'skipped': d.skipped, 'dropped': d.dropped,
                   'future': d.future, 'expired': d.expired, 'replays': d.replays,
+                  'joint_states_dropped': self.joint_states_dropped,
                   'reinitialisations': d.reinitialisations, 'target_restarts': self.target.restarts,
                   'nis': d.nis,
                   'innovation': ' '.join(f'{v:.3e}' for v in d.innovation), 'time_since_sample': age}

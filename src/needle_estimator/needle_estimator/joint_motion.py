@@ -87,6 +87,10 @@ class JointMotion:
         """Whether any joint state has come."""
         return self._joint is not None
 
+    def feedback_age(self, stamp):
+        """Seconds from the latest joint state to ``stamp`` (inf before any)."""
+        return stamp - self._joint[0] if self._joint is not None else math.inf
+
     def fresh(self, stamp):
         """Whether joint feedback newer than ``stamp - feedback_timeout`` has come."""
         return self._joint is not None and stamp - self._joint[0] <= self.feedback_timeout

@@ -34,6 +34,8 @@ SPEC = [
     Param('max_prediction_time', 0.1, 'state invalid when no sample fused for longer (tracker silent); '
           'commands are extrapolated no further past the latest joint state', 's',
           min=0.0, min_exclusive=True),
+    Param('max_joint_age', 0.5, 'state invalid when the latest joint state is older (driver silent)', 's',
+          min=0.0, min_exclusive=True),
     Param('future_tolerance', 0.05, 'samples stamped further ahead of the node clock are dropped', 's',
           min=0.0),
     Param('max_sample_age', 1.0, 'samples older than this at the node clock are dropped', 's',

@@ -245,8 +245,10 @@ class TipFilter:
         return outcome
 
     def _consistent_set_with(self, sample):
+        """Whether ``sample`` completes a consistent set; never without joint feedback, which
+        the agreement with the motion needs."""
         joints = self.motion.joint_position(sample.stamp)
-        return self.reacquisition.add(sample, 0.0 if joints is None else float(joints[0]))
+        return joints is not None and self.reacquisition.add(sample, float(joints[0]))
 
     def _reinitialise(self, sample, why):
         """Start again at ``sample``, keeping the orientation as the roll guess and the counters."""

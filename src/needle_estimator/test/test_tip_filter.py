@@ -202,8 +202,10 @@ def test_stamps_are_judged_against_the_clock(stamp, outcome):
     assert flt.update(TrackerSample(10.04, np.zeros(3), Z), now=10.0) is SampleOutcome.INITIALISED
 
 
-def reacquiring_filter():
+def reacquiring_filter(joints=True):
     flt = started(max_consecutive_rejections=3, reinit_samples=4, reinit_span=0.07)
+    if joints:
+        flt.motion.add_joint_state(0.0, 0.0, 0.0, 0.0, 0.0)      # standing still
     for t in (0.025, 0.05, 0.075):
         assert flt.update(TrackerSample(t, np.array([10.0, 0, 0]), Z)) is SampleOutcome.REJECTED
     assert flt.reacquiring
@@ -240,3 +242,11 @@ def test_agreeing_samples_over_the_span_reinitialise_with_the_cause():
     assert SampleOutcome.REINITIALISED not in outcomes[:-1]
     assert not flt.reacquiring and np.allclose(flt.position, [0.02, 0, 0])
     assert flt.diagnostics.reinitialisations == 1 and 'rejected in a row' in flt.last_reinitialisation
+
+
+def test_without_joint_feedback_nothing_reinitialises():
+    """Agreement with the motion needs the joints: without them no set is consistent."""
+    flt = reacquiring_filter(joints=False)
+    outcomes = [flt.update(TrackerSample(t, np.array([0.02, 0, 0]), Z))
+                for t in (0.1, 0.125, 0.15, 0.175, 0.2)]
+    assert SampleOutcome.REINITIALISED not in outcomes and flt.reacquiring

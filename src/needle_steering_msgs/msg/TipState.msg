@@ -33,6 +33,6 @@ float64 measurement_age
 
 # False until the estimator has initialised from tracker samples; while measurement_age
 # exceeds the estimator's max_prediction_time (the tracker is silent) or the latest joint state
-# is older than that (the driver is silent); and while the estimator reacquires after a run of
+# is older than its max_joint_age (the driver is silent); while the estimator reacquires after a run of
 # rejected samples. A controller must not act on a state with valid == false.
 bool valid

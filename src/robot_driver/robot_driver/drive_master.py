@@ -191,8 +191,9 @@ class DriveMaster:
                           if not d.heartbeat_ok(now, self.cfg.bus.heartbeat_multiplier)]
                 if silent:
                     return f'{", ".join(silent)} drive: no heartbeat, cannot recover'
-            self._enabled = False
-            self._shaper.stop()
+            # quick stop first: the set-up takes the drives out of the master's watch (no
+            # targets, no following monitor) for seconds, which must not find them moving
+            self._quick_stop()
             self._cancel.clear()
             self._setup_error = ''
             self._setup_no_answer = False
@@ -310,12 +311,16 @@ class DriveMaster:
         """Quick stop every enabled drive, stop a running set-up; enable() or recover() to move."""
         self._cancel.set()
         with self._lock:
-            self._enabled = False
-            self._shaper.stop()
-            for d in self.drives:
-                d.watch_enabled = False
-                if d.configured and d.state is State.OPERATION_ENABLED:
-                    d.write(Command.QUICK_STOP.controlword, 0)
+            self._quick_stop()
+
+    def _quick_stop(self) -> None:
+        """Motion off and a quick stop to every enabled drive (the caller holds the lock)."""
+        self._enabled = False
+        self._shaper.stop()
+        for d in self.drives:
+            d.watch_enabled = False
+            if d.configured and d.state is State.OPERATION_ENABLED:
+                d.write(Command.QUICK_STOP.controlword, 0)
 
     def command(self, insertion_velocity: float, rotation_velocity: float,
                 now: Optional[float] = None) -> CommandResult:
@@ -407,8 +412,8 @@ class DriveMaster:
             fresh = d.feedback_count != self._feedback_seen[i]
             self._feedback_seen[i] = d.feedback_count
             target = d.cfg.scaling.to_si(d.target_counts)
-            if not d.configured or self._bus_error:
-                monitor.reset(d.velocity if fresh else 0.0, now)
+            if not d.configured or not d.watch_enabled or self._bus_error:
+                monitor.reset(d.velocity if fresh else 0.0, now)   # judged only while enabled
                 continue
             reason = monitor.update(now, target, d.velocity if fresh else None)
             if reason:

@@ -621,12 +621,12 @@ class DriverNode(LifecycleNode):
         lateness = master.cycle_lateness() if master is not None and count else math.nan
         problems = [f'{recent[k]} {k.replace("_", " ")}' for k in
                     ('clamped', 'refused_non_finite', 'refused_stale', 'watchdog_stops', 'soft_limited') if recent[k]]
-        if self._lifecycle != 'active':
+        if js is not None and js.bus_error:
+            status.level, status.message = DiagnosticStatus.ERROR, f'CAN bus lost ({js.bus_error})'
+        elif self._lifecycle != 'active':
             status.level, status.message = DiagnosticStatus.WARN, f'node {self._lifecycle}: commands ignored'
         elif problems:
             status.level, status.message = DiagnosticStatus.WARN, 'since last report: ' + ', '.join(problems)
-        elif js is not None and js.bus_error:
-            status.level, status.message = DiagnosticStatus.ERROR, f'CAN bus lost ({js.bus_error})'
         elif js is not None and not js.enabled:
             status.level, status.message = DiagnosticStatus.WARN, \
                 f'motion disabled: {self._not_moving(js)}'

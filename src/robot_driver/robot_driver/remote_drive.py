@@ -275,9 +275,8 @@ class RemoteDrive:
         with self._feedback:
             self.statusword = values['statusword']
             self.mode = mode
-        for pdo in (self.node.rpdo, self.node.tpdo):
-            for pdo_map in pdo.map.values():
-                pdo_map.subscribe()
+        for pdo_map in self.node.tpdo.map.values():   # not the RPDOs: a foreign frame must
+            pdo_map.subscribe()                        # not write into what the master sends
         self._last_heartbeat = time.monotonic()
         self.configured = True
         self.node.nmt.state = 'OPERATIONAL'
