@@ -1,24 +1,20 @@
 # CANopen master of the insertion and rotation drives (CiA 402). SI units: m, rad, s.
-# Simulation defaults: the bus is a python-can-remote server on loopback that the
-# sim_plant process shares. On the rig: interface socketcan, channel can0,
-# bitrate 1000000 (set on the link: ip link set can0 type can bitrate 1000000).
+# Values shared by both profiles; the bus and the heartbeat timing are the
+# profile's (config/sim/robot_driver.yaml, config/rig/robot_driver.yaml), which
+# the node reads after this file.
 robot_driver:
   ros__parameters:
     # autostart: true                # (node parameter, default true) configure + activate at start-up,
     #                                # retrying every 1 s; false: wait for ~/change_state (lifecycle)
     command_timeout: 0.1             # no command this long -> zero velocity on both axes [s]
     bus:
-      interface: remote              # rig: socketcan
-      channel: ws://127.0.0.1:54321/ # rig: can0
-      bitrate: 1000000               # [bit/s] (rig: 1 Mbit/s)
+      bitrate: 1000000               # [bit/s]
       sync_period: 0.01              # SYNC, drive feedback on every SYNC [s] (100 Hz)
       master_node_id: 1              # node id of the master's heartbeat
       master_heartbeat_period: 0.05  # [s]
-      heartbeat_multiplier: 20.0     # drive lost after this many heartbeat periods of silence (rig: 3; 1 s tolerates stalls of this shared host)
     insertion:                       # carriage on a lead screw
       node_id: 2
-      heartbeat_period: 0.05         # drive heartbeat (0x1017) [s]
-      consumer_heartbeat_timeout: 0.5  # drive stops when the master is silent this long (0x1016) [s]; rig: 0.1-0.2 (0.5 tolerates this shared 2-core host)
+      heartbeat_period: 0.05         # drive heartbeat (0x1017, written by the master at configuration) [s]
       pitch: 0.002                   # lead screw [m/rev]
       counts_per_rev: 4096           # motor encoder
       gear_ratio: 1.0                # motor revs per screw rev
@@ -29,7 +25,6 @@ robot_driver:
     rotation:                        # needle collet
       node_id: 3
       heartbeat_period: 0.05
-      consumer_heartbeat_timeout: 0.5
       counts_per_rev: 4096
       gear_ratio: 1.0                # motor revs per collet rev
       max_velocity: 12.566370614359172  # [rad/s] (2 rev/s)

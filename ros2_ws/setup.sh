@@ -56,7 +56,7 @@ fix_cmake_include_paths() {
 
 build_workspace() {
     local want have=""
-    want=$(cd "$repo" && find src -type f ! -path '*/__pycache__/*' ! -name '*.pyc' -print0 \
+    want=$(cd "$repo" && find src config -type f ! -path '*/__pycache__/*' ! -name '*.pyc' -print0 \
            | sort -z | xargs -0 sha1sum | sha1sum | cut -d' ' -f1)
     [ -f "$here/install/.src.sha1" ] && have=$(cat "$here/install/.src.sha1")
     [ "$want" = "$have" ] && [ -f "$here/install/setup.bash" ] && { echo "  build up to date"; return 0; }

@@ -32,11 +32,12 @@ from needle_steering_msgs.msg import NeedleCommand
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
+from needle_bringup import profiles
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp, stamp_to_sec
 from needle_common.polling import poll
 from needle_common.qos import STREAM
-from needle_experiments.node_processes import REPO, NodeProcess, ros_env, wait_for
+from needle_experiments.node_processes import NodeProcess, ros_env, wait_for
 from robot_driver import bus_config
 from robot_driver.can_bus import open_bus
 from robot_driver.cia402 import State
@@ -106,7 +107,7 @@ class Rig:
     """Simulated drives on the server, the driver node process, and the test's ROS side."""
 
     def __init__(self, test_node, domain_id, tmp_path, url, **overrides):
-        raw = yaml.safe_load((REPO / 'config' / 'robot_driver.yaml').read_text())[DRIVER]['ros__parameters']
+        raw = profiles.load('sim', DRIVER)
         self.params = _merge(raw, _merge({'bus': {'channel': url}}, overrides))
         self.cfg = bus_config.load({k: v for k, v in self.params.items() if k != 'autostart'})
         self.domain_id, self.tmp_path = domain_id, tmp_path
@@ -597,7 +598,7 @@ def test_sigint_mid_motion_stops_and_disables_the_drives(rig):
     ({'bus': {'interface': 'no_such_can'}}, 'bus.interface'),
 ], ids=['zero pitch', 'duplicate node id', 'unknown interface'])
 def test_invalid_configuration_is_refused_by_name(overrides, name, domain_id, tmp_path):
-    raw = yaml.safe_load((REPO / 'config' / 'robot_driver.yaml').read_text())[DRIVER]['ros__parameters']
+    raw = profiles.load('sim', DRIVER)
     path = tmp_path / 'bad.yaml'
     path.write_text(yaml.safe_dump({DRIVER: {'ros__parameters': _merge(raw, overrides)}}))
     node = NodeProcess(DRIVER, 'driver_node', domain_id, params=path)

@@ -1,17 +1,17 @@
 """The graph of one trial: parameter files, the four node processes, the recorder.
 
-Parameters start from config/PKG.yaml and take the experiment's overrides
+Parameters start from the installed sim profile (needle_bringup.profiles) and take the experiment's overrides
 (dotted or nested keys) and the trial's own values (seed, CAN port, target
 coil); each trial writes its files, so a trial can be re-run from its folder.
 The nodes start in the order of ros2_ws/bringup_sim.sh: sim_plant first, as it
 hosts the CAN server the driver connects to.
 """
-import copy
 import os
 import time
 from pathlib import Path
 
 import yaml
+from needle_bringup import profiles
 from sim_plant.can_server import listening
 
 from .node_processes import REPO, NodeProcess, wait_for
@@ -25,34 +25,11 @@ RECORDER = ('needle_experiments', 'record')
 PRIORITY = {'sim_plant': -10, 'robot_driver': -10}
 
 
-def _nest(flat: dict) -> dict:
-    """{'a.b': 1} -> {'a': {'b': 1}} (nested input passes through)."""
-    out = {}
-    for key, value in flat.items():
-        node = out
-        *parents, leaf = key.split('.')
-        for part in parents:
-            node = node.setdefault(part, {})
-        node[leaf] = _nest(value) if isinstance(value, dict) else value
-    return out
-
-
-def _merge(base: dict, extra: dict) -> dict:
-    out = copy.deepcopy(base)
-    for key, value in extra.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = value
-    return out
-
-
-def write_params(folder: Path, overrides: dict) -> Path:
-    """config/PKG.yaml + ``overrides[PKG]`` -> folder/PKG.yaml for every node; returns folder."""
+def write_params(folder: Path, overrides: dict, profile: str = 'sim') -> Path:
+    """The installed ``profile`` + ``overrides[PKG]`` -> folder/PKG.yaml for every node; returns folder."""
     folder.mkdir(parents=True, exist_ok=True)
     for pkg, _ in NODES:
-        raw = yaml.safe_load((REPO / 'config' / f'{pkg}.yaml').read_text())
-        params = _merge(raw[pkg]['ros__parameters'], _nest(overrides.get(pkg, {})))
+        params = profiles.merge(profiles.load(profile, pkg), profiles.nest(overrides.get(pkg, {})))
         (folder / f'{pkg}.yaml').write_text(yaml.safe_dump({pkg: {'ros__parameters': params}}, sort_keys=False))
     return folder
 

@@ -1,4 +1,4 @@
-# Simulated rig: CAN drives, true needle, Aurora-like tracker, target coil. SI units.
+# Sim profile only. Simulated rig: CAN drives, true needle, Aurora-like tracker, target coil. SI units.
 sim_plant:
   ros__parameters:
     true_curvature: 7.8125        # [1/m] phantom: radius 12.8 cm; the graph does not read this

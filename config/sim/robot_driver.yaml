@@ -1,0 +1,17 @@
+# Sim profile of the driver, read after config/robot_driver.yaml.
+# The bus is a python-can-remote server on loopback that the sim_plant process
+# hosts (sim_plant can.port). The heartbeat timing is RELAXED for a shared
+# 2-core host, where other engineers' test runs stall a process for several
+# hundred milliseconds: with the rig's timing (config/rig/robot_driver.yaml)
+# such a stall reads as a lost drive or a lost master and faults the drives.
+# Never use these values on hardware: a lost drive goes unnoticed for 1 s.
+robot_driver:
+  ros__parameters:
+    bus:
+      interface: remote               # python-can-remote client
+      channel: ws://127.0.0.1:54321/  # the sim plant's CAN server
+      heartbeat_multiplier: 20.0      # RELAXED: drive lost after 20 x 0.05 s = 1 s of silence (rig: 3)
+    insertion:
+      consumer_heartbeat_timeout: 0.5  # RELAXED: drive stops 0.5 s after the master falls silent (rig: 0.15)
+    rotation:
+      consumer_heartbeat_timeout: 0.5  # RELAXED, as insertion

@@ -1,0 +1,1 @@
+"""Profiles, graph description and bring-up of the needle steering graph."""
