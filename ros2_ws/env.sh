@@ -16,5 +16,4 @@ export LD_LIBRARY_PATH="$_venv/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 # loopback only unless the user chose otherwise (a multi-computer rig sets SUBNET)
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-export NEEDLE_REPO="$(dirname "$_ws")"
 unset _ws _venv

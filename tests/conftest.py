@@ -45,7 +45,7 @@ class Trial:
             values.setdefault(pkg, {}).update(extra)
         self.params = write_params(tmp / 'params', values)
         self.domain_id, self.logs = domain_id, tmp / 'logs'
-        self.graph = Graph(self.params, domain_id, self.logs, bag=tmp / 'bag', can_port=port)
+        self.graph = Graph(self.params, domain_id, self.logs, bag=tmp / 'bag')
         self.client = TrialClient(domain_id)
         self.client.wait_ready(60.0, alive=lambda: not self.graph.dead(), recorded=TrialClient.RECORDED)
         self.depth0 = self.client.state.insertion_depth

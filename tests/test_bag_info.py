@@ -10,6 +10,8 @@ import json
 import shutil
 import subprocess
 
+from pathlib import Path
+
 import pytest
 from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
@@ -20,7 +22,8 @@ from needle_steering_msgs.msg import TipState
 from needle_experiments.bag_info import bag_summary, format_summary
 from needle_experiments.bag_recovery import recover_bag, scan_bag
 from needle_experiments.interface_types import TypeRegistry
-from needle_experiments.node_processes import REPO
+
+REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 
 BAG_INFO = REPO / 'ros2_ws' / 'install' / 'needle_experiments' / 'lib' / 'needle_experiments' / 'bag_info'
 T0 = 1_700_000_000_000_000_000

@@ -6,6 +6,7 @@ ones the reports show. The tracker noise is the default (0.25 mm per axis,
 0.3 deg, 40 Hz, with dropouts and outliers).
 """
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,9 +14,10 @@ import yaml
 
 from needle_common import topics
 from needle_common.conversions import stamp_to_sec
-from needle_experiments.node_processes import REPO
 from needle_experiments.run_experiment import main
 from needle_experiments.trial_analysis import read_bag
+
+REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 
 pytestmark = pytest.mark.slow
 MM = 1e3

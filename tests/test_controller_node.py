@@ -11,6 +11,8 @@ import threading
 import time
 
 import numpy as np
+from pathlib import Path
+
 import pytest
 import yaml
 from action_msgs.msg import GoalStatus
@@ -22,11 +24,13 @@ from needle_common.conversions import point, pose, sec_to_stamp, stamp_to_sec, v
 from needle_common.qos import STREAM
 from needle_controller.error_bound import error_bound
 from needle_controller.reachability import check_target
-from needle_experiments.node_processes import REPO, NodeProcess, wait_for
+from needle_experiments.node_processes import NodeProcess, wait_for
 from needle_model.unicycle import propagate, tip_error
 from needle_steering_msgs.action import Steer
 from needle_steering_msgs.msg import ControllerStatus, DriverStatus, NeedleCommand, TipState, TrajectoryPoint
 from sensor_msgs.msg import JointState
+
+REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 
 K = 1 / 0.128                                   # phantom curvature [1/m]
 TABLE_I_TARGET = [0.020, -0.020, 0.085]         # Table I, trial 3 [m]

@@ -6,6 +6,8 @@ import subprocess
 import sys
 import time
 
+from pathlib import Path
+
 import pytest
 import yaml
 from needle_steering_msgs.action import Steer
@@ -14,7 +16,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8MultiArray
 
 from needle_experiments.msg_yaml import get_field, message_to_dict, message_to_yaml, to_yaml
-from needle_experiments.node_processes import REPO, ros_env, wait_for
+from needle_experiments.node_processes import ros_env, wait_for
+
+REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 
 ECHO = REPO / 'ros2_ws' / 'install' / 'needle_experiments' / 'lib' / 'needle_experiments' / 'echo'
 
@@ -118,6 +122,7 @@ PUBLISHER = r'''
 import signal, sys, time, rclpy
 from rclpy.signals import SignalHandlerOptions
 from needle_steering_msgs.msg import TipState, TrackerSample
+
 stop = []
 for sig in (signal.SIGINT, signal.SIGTERM):
     signal.signal(sig, lambda *_: stop.append(1))

@@ -4,11 +4,14 @@ import os
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import pytest
 import yaml
 
-from needle_experiments.node_processes import REPO, NodeProcess
+from needle_experiments.node_processes import NodeProcess
+
+REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 
 NODE_SUFFIX = '_node'
 

@@ -20,7 +20,9 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message
 
-from needle_experiments.node_processes import REPO, ros_env, wait_for
+from needle_experiments.node_processes import ros_env, wait_for
+
+REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 
 BIN = REPO / 'ros2_ws' / 'install' / 'needle_experiments' / 'lib' / 'needle_experiments'
 RECORD, BAG_INFO = BIN / 'record', BIN / 'bag_info'
@@ -77,6 +79,7 @@ import json, signal, sys, time
 import rclpy
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+
 
 count, rate, log_path = int(sys.argv[1]), float(sys.argv[2]), sys.argv[3]
 await_topics = sys.argv[4].split(',') if len(sys.argv) > 4 else list(TOPICS)

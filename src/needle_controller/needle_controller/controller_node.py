@@ -29,7 +29,8 @@ or joint states are stale, and ends DRIVER_LOST once that has lasted
 motion disabled (so a later ``~/recover`` of the driver moves nothing). A tip
 estimate that jumps further than the insertion explains ends the goal
 ESTIMATE_UNRELIABLE. Goals are refused NOT_READY while there is no valid fresh
-tip state or the drives do not follow commands.
+tip state, the drives do not follow commands, or the command publisher has not
+matched every subscriber of its topic yet.
 
 Goal outcomes: PASSED_TARGET (within the goal's tolerance, else the
 ``success_tolerance`` or the bound (14) if larger: otherwise MISSED),
@@ -423,6 +424,21 @@ class ControllerNode(Node):
 
     # ------------------------------------------------------------------ action
 
+    def _commands_unmatched(self) -> str:
+        """Why a command published now would not reach the driver ('' when it would).
+
+        A subscription appears in the ROS graph before DDS has matched it with
+        this publisher; a command sent in between is lost, and a goal's first
+        command reached the bus seconds late. So a goal waits (NOT_READY) until
+        the topic has a subscriber and every subscriber it has is matched.
+        """
+        subscribers = len(self.get_subscriptions_info_by_topic(topics.NEEDLE_COMMAND))
+        if subscribers == 0:
+            return f'nobody subscribes to {topics.NEEDLE_COMMAND} yet'
+        if self._cmd_pub.get_subscription_count() < subscribers:
+            return f'the command publisher has not matched every subscriber of {topics.NEEDLE_COMMAND} yet'
+        return ''
+
     def _start(self, handle, now):
         """A goal record for ``handle``; refused (ended) when it cannot be steered."""
         g = _Goal(handle, now)
@@ -434,9 +450,11 @@ class ControllerNode(Node):
         depth_limit = req.max_insertion_depth if req.max_insertion_depth != 0 else p['max_insertion_depth']
         tolerance = req.tolerance if req.tolerance != 0 else p['tolerance']
         refusal, code = None, R.REASON_REFUSED
-        if problem or driver:
+        unmatched = self._commands_unmatched()
+        if problem or driver or unmatched:
             code = R.REASON_NOT_READY
-            refusal = f'no valid fresh tip state: {problem}' if problem else f'drives not ready: {driver[1]}'
+            refusal = (f'no valid fresh tip state: {problem}' if problem else
+                       f'drives not ready: {driver[1]}' if driver else unmatched)
         elif not (math.isfinite(depth_limit) and 0 < depth_limit <= p['max_insertion_depth']):
             refusal = (f'max_insertion_depth {req.max_insertion_depth!r} m not in '
                        f"(0, {p['max_insertion_depth']:g}] m (0 = the controller's limit)")

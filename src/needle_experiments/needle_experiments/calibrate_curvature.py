@@ -7,8 +7,12 @@
 without the controller (sim_plant, robot_driver, needle_estimator), commands
 u1 = speed, u2 = 0 published here. The fit (needle_estimator's plane then
 circle fit) uses the visible tracker samples once the tip has moved. Prints
-the radius, k and the RMS residual; ``--write`` puts k into the estimator's
-parameters file (``curvature``), which the estimator reads at start-up.
+the radius, k and the RMS residual. ``--write FILE`` puts k into the
+estimator's parameter file FILE (``curvature``: its line is updated, or the
+file is created with it); ``--write`` alone writes the user's override file
+``~/.config/needle_steering/needle_estimator.yaml`` (:func:`default_output`),
+which bring-up reads after the profile. The installed and tracked configs are
+never written.
 """
 import argparse
 import os
@@ -21,6 +25,7 @@ import numpy as np
 import yaml
 from needle_steering_msgs.msg import NeedleCommand
 
+from needle_bringup import description, profiles
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp, xyz
 from needle_estimator.curvature_calibration import calibrate_curvature
@@ -28,8 +33,7 @@ from sim_plant.can_server import free_port, url
 
 from .background_node import BackgroundNode
 from .experiment_config import load
-from .graph import NODES, Graph, write_params
-from .node_processes import REPO
+from .graph import Graph, write_params
 from .run_experiment import experiment_path
 from .trial_analysis import read_bag
 
@@ -67,8 +71,8 @@ def record_straight_insertion(out: Path, plant: dict, depth, speed, domain_id) -
     port = free_port()
     params = write_params(out / 'params', {'sim_plant': dict(plant, **{'can.port': port}),
                                            'robot_driver': {'bus.channel': url(port)}})
-    nodes = [n for n in NODES if n[0] != 'needle_controller']
-    graph = Graph(params, domain_id, out / 'logs', bag=out / 'bag', can_port=port, nodes=nodes)
+    nodes = [s.package for s in description.nodes('sim') if s.package != 'needle_controller']
+    graph = Graph(params, domain_id, out / 'logs', bag=out / 'bag', nodes=nodes)
     probe = BackgroundNode('curvature_calibration', domain_id)
     pub = probe.node.create_publisher(NeedleCommand, topics.NEEDLE_COMMAND, 10)
 
@@ -94,8 +98,20 @@ def record_straight_insertion(out: Path, plant: dict, depth, speed, domain_id) -
     return out / 'bag'
 
 
+def default_output() -> Path:
+    """The user's estimator override file in the user configuration directory."""
+    return profiles.user_config_dir() / 'needle_estimator.yaml'
+
+
 def write_curvature(path: Path, k: float, note: str):
-    """Set ``curvature`` in the estimator's parameters file, keeping its other lines and comments."""
+    """Set ``curvature`` in the estimator's parameter file ``path``, keeping its other lines and
+    comments; a missing file is created holding only it. Refuses the installed profiles."""
+    path = Path(path)
+    if path.resolve().is_relative_to(profiles.config_dir().resolve()):
+        raise ValueError(f'{path}: an installed profile file; name a file of your own')
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text('needle_estimator:\n  ros__parameters:\n    curvature: 0.0  #\n')
     text, n = CURVATURE_LINE.subn(lambda m: f'{m[1]}{k:.6g}{" " * max(1, len(m[2]) - len(f"{k:.6g}"))}'
                                             f'# [1/m] calibrate_curvature: {note}', path.read_text(), count=1)
     if n != 1:
@@ -113,8 +129,8 @@ def main(argv=None):
     ap.add_argument('--depth', type=float, default=0.08, help='insertion depth [m] (--run)')
     ap.add_argument('--speed', type=float, default=0.005, help='insertion speed [m/s] (--run)')
     ap.add_argument('--out', type=Path, default=Path('/tmp/curvature_calibration'))
-    ap.add_argument('--write', type=Path, nargs='?', const=REPO / 'config' / 'needle_estimator.yaml',
-                    help='estimator parameters file to update (default config/needle_estimator.yaml)')
+    ap.add_argument('--write', type=Path, nargs='?', const=default_output(),
+                    help='estimator parameter file to update or create (default %(const)s)')
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) or 44)
     args = ap.parse_args(argv)
     if args.run == (args.bag is not None):

@@ -1,23 +1,23 @@
-"""The graph of one trial: parameter files, the four node processes, the recorder.
+"""The graph of one trial: parameter files, the node processes, the recorder.
 
-Parameters start from the installed sim profile (needle_bringup.profiles) and take the experiment's overrides
-(dotted or nested keys) and the trial's own values (seed, CAN port, target
-coil); each trial writes its files, so a trial can be re-run from its folder.
-The nodes start in the order of ros2_ws/bringup_sim.sh: sim_plant first, as it
-hosts the CAN server the driver connects to.
+Which nodes, in which order, how each is known to be ready and how it is
+scheduled come from the graph description (``needle_bringup.description``),
+as for bring-up. Parameters start from the installed profile
+(``needle_bringup.profiles``, sim by default) and take the experiment's
+overrides (dotted or nested keys) and the trial's own values (seed, CAN port,
+target coil); each trial writes its files, so a trial can be re-run from its
+folder.
 """
 import os
 import time
 from pathlib import Path
 
 import yaml
-from needle_bringup import profiles
-from sim_plant.can_server import listening
+from needle_bringup import description, profiles
+from needle_bringup.launch import GraphProcesses
 
-from .node_processes import REPO, NodeProcess, wait_for
+from .node_processes import NodeProcess
 
-NODES = [('sim_plant', 'sim_plant_node'), ('robot_driver', 'driver_node'),
-         ('needle_estimator', 'estimator_node'), ('needle_controller', 'controller_node')]
 RECORDER = ('needle_experiments', 'record')
 #: The processes that stand in for hardware timing (the drives, the CAN master) get a
 #: higher CPU priority when permitted, as a rig gives its bus master: a stall of the host
@@ -28,37 +28,41 @@ PRIORITY = {'sim_plant': -10, 'robot_driver': -10}
 def write_params(folder: Path, overrides: dict, profile: str = 'sim') -> Path:
     """The installed ``profile`` + ``overrides[PKG]`` -> folder/PKG.yaml for every node; returns folder."""
     folder.mkdir(parents=True, exist_ok=True)
-    for pkg, _ in NODES:
+    for spec in description.nodes(profile):
+        pkg = spec.package
         params = profiles.merge(profiles.load(profile, pkg), profiles.nest(overrides.get(pkg, {})))
         (folder / f'{pkg}.yaml').write_text(yaml.safe_dump({pkg: {'ros__parameters': params}}, sort_keys=False))
     return folder
 
 
-class Graph:
-    """The four nodes of the graph as separate processes, plus an optional recorder."""
+class Graph(GraphProcesses):
+    """The description's nodes of ``profile`` as separate processes, plus an optional recorder.
 
-    def __init__(self, params: Path, domain_id: int, logs: Path, bag: Path = None, can_port: int = None,
-                 nodes=NODES):
+    Node PKG reads ``params/PKG.yaml`` (written by :func:`write_params`); see
+    :class:`needle_bringup.launch.GraphProcesses` for the start order and the
+    readiness. ``nodes``: only these packages (default all of the profile).
+    """
+
+    def __init__(self, params: Path, domain_id: int, logs: Path, bag: Path = None, nodes=None,
+                 profile: str = 'sim', ready_timeout: float = 60.0):
         logs.mkdir(parents=True, exist_ok=True)
-        self.procs = {}
         self.recorder = None
         if bag is not None:
             self.recorder = NodeProcess(*RECORDER, domain_id, args=['-o', str(bag)],
                                         log_path=logs / 'record.log')
-        for pkg, exe in nodes:
-            self.procs[pkg] = NodeProcess(pkg, exe, domain_id, params=params / f'{pkg}.yaml',
-                                          log_path=logs / f'{pkg}.log')
-            renice(self.procs[pkg].proc.pid, PRIORITY.get(pkg, 0))
-            if pkg == 'sim_plant' and can_port:
-                wait_for(lambda: listening(can_port), 20, what=f'the sim CAN server on 127.0.0.1:{can_port}')
-
-    def dead(self):
-        """Names of nodes that exited."""
-        return [name for name, p in self.procs.items() if not p.alive()]
+        try:
+            super().__init__(profile, domain_id, params=lambda spec: [params / f'{spec.package}.yaml'],
+                             log=lambda spec: logs / f'{spec.package}.log', only=nodes,
+                             ready_timeout=ready_timeout,
+                             schedule=lambda spec, pid: renice(pid, PRIORITY.get(spec.package, 0)))
+        except BaseException:
+            if self.recorder is not None:
+                self.recorder.stop()
+            raise
 
     def stop(self) -> dict:
         """Stop the nodes (controller first, plant last), then the recorder; exit codes."""
-        codes = {name: self.procs[name].stop() for name, _ in reversed(NODES) if name in self.procs}
+        codes = super().stop()
         if self.recorder is not None:
             time.sleep(0.3)      # let the recorder take the last messages
             codes['record'] = self.recorder.stop()

@@ -162,7 +162,7 @@ def insertion(exp, trial, domain_id, out, settle):
     trace = out / 'can.log'
     overrides['sim_plant']['can.trace'] = str(trace)
     params = write_params(out / 'params', overrides)
-    graph = Graph(params, domain_id, out / 'logs', can_port=port)
+    graph = Graph(params, domain_id, out / 'logs')
     client = TrialClient(domain_id)
     probe = Probe(domain_id)
     run_when_idle(os.getpid())

@@ -18,13 +18,13 @@ from pathlib import Path
 
 import yaml
 
+from needle_bringup import profiles
 from needle_common.param_spec import ConfigError
 from sim_plant.can_server import free_port, url
 
 from . import report
 from .experiment_config import load
 from .graph import Graph, write_params
-from .node_processes import REPO
 from .trial_analysis import point_metrics, read_bag, trajectory_metrics
 from .trial_client import TrialClient, goal_message
 
@@ -32,8 +32,9 @@ COAST = 0.5   # s recorded after the goal ends, so the bag holds the needle at r
 
 
 def experiment_path(name) -> Path:
+    """A YAML file as given, or an installed experiment (config/experiments/NAME.yaml) by name."""
     path = Path(name)
-    return path if path.suffix in ('.yaml', '.yml') else REPO / 'config' / 'experiments' / f'{name}.yaml'
+    return path if path.suffix in ('.yaml', '.yml') else profiles.experiment_file(name)
 
 
 def trial_overrides(exp, goal, seed, port) -> dict:
@@ -68,7 +69,7 @@ def metrics_of(bag_path, goal):
 def run_trial(exp, number, goal, seed, folder: Path, domain_id, total, started) -> dict:
     port = free_port()
     params = write_params(folder / 'params', trial_overrides(exp, goal, seed, port))
-    graph = Graph(params, domain_id, folder / 'logs', bag=folder / 'bag', can_port=port)
+    graph = Graph(params, domain_id, folder / 'logs', bag=folder / 'bag')
     client = TrialClient(domain_id)
     last = [0.0]
 
@@ -108,7 +109,8 @@ def parse_trials(text, n):
 def main(argv=None):
     ap = argparse.ArgumentParser(prog='run_experiment', description=__doc__.split('\n\n')[0])
     ap.add_argument('experiment', help='name in config/experiments/ or a YAML file')
-    ap.add_argument('--out', type=Path, help='results folder (default results/NAME-YYYYmmdd-HHMMSS)')
+    ap.add_argument('--out', type=Path,
+                    help='results folder (default ./results/NAME-YYYYmmdd-HHMMSS of the working directory)')
     ap.add_argument('--trials', help='which trials, e.g. 1,3-5 (default all)')
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) or 42)
     args = ap.parse_args(argv)
@@ -117,7 +119,7 @@ def main(argv=None):
         exp = load(experiment_path(args.experiment))
     except ConfigError as exc:
         sys.exit(f'run_experiment: {exc}')
-    out = args.out or REPO / 'results' / f"{exp.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    out = args.out or Path('results') / f"{exp.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     trials = list(exp.trials())
     chosen = parse_trials(args.trials, len(trials))
     print(f'{exp.title}: {len(chosen)} trial(s) -> {out}', flush=True)
