@@ -1,7 +1,8 @@
-"""latency_benchmark.chains: which CAN frame a tracker sample caused, and the hop latencies."""
+"""latency_benchmark.chains and first_command_delay: which CAN frame a tracker sample caused, and the hop latencies."""
 import numpy as np
+import pytest
 
-from needle_experiments.latency_benchmark import chains
+from needle_experiments.latency_benchmark import chains, first_command_delay
 
 
 def test_each_sample_is_followed_through_its_state_and_changed_command_to_the_next_frame():
@@ -22,3 +23,9 @@ def test_each_sample_is_followed_through_its_state_and_changed_command_to_the_ne
 def test_a_state_long_before_any_command_is_not_steering():
     published, lat = chains([(1.0, 0.99)], [(1.001, 0.99)], [(1.2, 0.005, 1.0)], [1.21])
     assert len(published) == 0 and lat.shape == (0, 4)
+
+
+def test_first_command_delay_runs_from_the_first_moving_command_to_the_next_frame():
+    commands = [(10.0, 0.0, 0.0), (10.5, 0.005, 0.0), (10.6, 0.005, 1.0)]
+    frames = [10.2, 10.52, 10.61]
+    assert first_command_delay(commands, frames, 10.0, 11.0) == pytest.approx(0.02)

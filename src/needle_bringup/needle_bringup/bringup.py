@@ -9,7 +9,8 @@ profile's files (installed ``config/PKG.yaml`` then ``config/PROFILE/PKG.yaml``)
 then every override file that has a section for it, in the order given: later
 values win. Waits until every node is ready (observed: CAN server listening,
 drives enabled, estimator valid, controller matched) and says so; Ctrl-C or
-SIGTERM stops every node (controller first); a node that exits takes the
+SIGTERM stops every node (controller first); the nodes on the latency path run
+with SCHED_FIFO where the system allows it (``scheduling``; the log says when not); a node that exits takes the
 graph down, as a half graph must not keep running. A rig start whose driver
 values leave the rig's safety bounds (``rig_bounds``) is refused (exit 2).
 """
@@ -22,7 +23,7 @@ from pathlib import Path
 
 import yaml
 
-from . import description, profiles, rig_bounds
+from . import description, profiles, rig_bounds, scheduling
 
 
 def has_section(path: Path, package: str) -> bool:
@@ -75,7 +76,7 @@ def main(argv=None):
     try:
         graph = GraphProcesses(args.profile, args.domain, only=only, ready_timeout=args.ready_timeout,
                                params=lambda spec: node_files(args.profile, spec.package, args.overrides),
-                               say=say)
+                               schedule=scheduling.apply, say=say)
         say(f'graph ready ({args.profile} profile, ROS_DOMAIN_ID={args.domain}); Ctrl-C stops it')
         while not graph.dead():
             time.sleep(0.2)

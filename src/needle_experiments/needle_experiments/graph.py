@@ -8,21 +8,16 @@ overrides (dotted or nested keys) and the trial's own values (seed, CAN port,
 target coil); each trial writes its files, so a trial can be re-run from its
 folder.
 """
-import os
 import time
 from pathlib import Path
 
 import yaml
-from needle_bringup import description, profiles
+from needle_bringup import description, profiles, scheduling
 from needle_bringup.launch import GraphProcesses
 
 from .node_processes import NodeProcess
 
 RECORDER = ('needle_experiments', 'record')
-#: The processes that stand in for hardware timing (the drives, the CAN master) get a
-#: higher CPU priority when permitted, as a rig gives its bus master: a stall of the host
-#: then costs them less (heartbeats, SYNC).
-PRIORITY = {'sim_plant': -10, 'robot_driver': -10}
 
 
 def write_params(folder: Path, overrides: dict, profile: str = 'sim') -> Path:
@@ -40,21 +35,24 @@ class Graph(GraphProcesses):
 
     Node PKG reads ``params/PKG.yaml`` (written by :func:`write_params`); see
     :class:`needle_bringup.launch.GraphProcesses` for the start order and the
-    readiness. ``nodes``: only these packages (default all of the profile).
+    readiness, ``needle_bringup.scheduling`` for the CPU priorities; the start log
+    (starts, scheduling, readiness) is kept in :attr:`log_lines`. ``nodes``: only these
+    packages (default all of the profile).
     """
 
     def __init__(self, params: Path, domain_id: int, logs: Path, bag: Path = None, nodes=None,
                  profile: str = 'sim', ready_timeout: float = 60.0):
         logs.mkdir(parents=True, exist_ok=True)
         self.recorder = None
+        self.log_lines = []
         if bag is not None:
             self.recorder = NodeProcess(*RECORDER, domain_id, args=['-o', str(bag)],
                                         log_path=logs / 'record.log')
         try:
             super().__init__(profile, domain_id, params=lambda spec: [params / f'{spec.package}.yaml'],
                              log=lambda spec: logs / f'{spec.package}.log', only=nodes,
-                             ready_timeout=ready_timeout,
-                             schedule=lambda spec, pid: renice(pid, PRIORITY.get(spec.package, 0)))
+                             ready_timeout=ready_timeout, say=self.log_lines.append,
+                             schedule=scheduling.apply)
         except BaseException:
             if self.recorder is not None:
                 self.recorder.stop()
@@ -67,22 +65,3 @@ class Graph(GraphProcesses):
             time.sleep(0.3)      # let the recorder take the last messages
             codes['record'] = self.recorder.stop()
         return codes
-
-
-def _threads(pid: int):
-    return [int(tid) for tid in os.listdir(f'/proc/{pid}/task')]
-
-
-def renice(pid: int, niceness: int):
-    """Set the niceness of every thread of ``pid`` if this user may; otherwise leave it."""
-    try:
-        for tid in _threads(pid):
-            os.setpriority(os.PRIO_PROCESS, tid, niceness)
-    except (PermissionError, FileNotFoundError, ProcessLookupError):
-        pass
-
-
-def run_when_idle(pid: int):
-    """Every thread of ``pid`` (and those it starts later) to SCHED_IDLE: CPU time nothing else wants."""
-    for tid in _threads(pid):
-        os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))

@@ -1,6 +1,6 @@
 """latency_benchmark: tracker sample -> velocity frame on the CAN bus, and the graph's CPU.
 
-    latency_benchmark [--trials 1 2 ... 9] [--settle 2.0] [--domain N]
+    latency_benchmark [--trials 1 2 ... 9] [--settle 2.0] [--load N] [--domain N]
 
 Runs Table I insertions against the sim plant (no recorder), a fresh graph
 for each, and follows each tracker sample along the event path of
@@ -10,14 +10,20 @@ measurement_age is the sample's stamp), the command the controller publishes
 on that state, and the first RPDO1 frame (0x200 + node id) on the CAN bus
 after that command, with the time the sim plant's bus took it, from the plant's
 CAN trace (``can.trace``, read back after the insertion: no listener on the bus
-adds work while the path runs). Prints p50, p99 and max per hop over all
+adds work while the path runs). ``--load N`` runs N CPU hogs (busy loops at
+normal priority, as viewers and recorders on a rig PC) beside the graph for the
+whole run. Prints, per insertion and worst over all, the delay from the goal's
+first moving command to its RPDO1 frame on the bus; p50, p99 and max per hop over all
 insertions (and writes every sample's figures to latency.csv), the CPU time of
 every node process and of the benchmark's own process over the insertions, as
 a share of one core, and the CAN frame rate; last, the figures against the
 issue's targets (p99 <= 5 ms, graph under 50 % of one core).
 """
 import argparse
+import math
 import os
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -35,7 +41,9 @@ from needle_common.conversions import stamp_to_sec
 from sim_plant.can_server import free_port
 
 from .experiment_config import load
-from .graph import Graph, run_when_idle, write_params
+from needle_bringup.scheduling import run_when_idle
+
+from .graph import Graph, write_params
 from .run_experiment import experiment_path, trial_overrides
 from .trial_client import TrialClient, goal_message
 
@@ -51,7 +59,7 @@ CLK_TCK = os.sysconf('SC_CLK_TCK')
 #: up to 0.5 s after the graph was ready) stalled single chains by up to 214 ms when the
 #: insertion began at once, so the insertion waits this long [s].
 SETTLE = 2.0
-TARGET_P99_MS, TARGET_CPU = 5.0, 0.5     # the issue's targets
+TARGET_P99_MS, TARGET_CPU, TARGET_FIRST_MS = 5.0, 0.5, 20.0     # the issues' targets
 
 
 class Probe:
@@ -138,6 +146,31 @@ def chains(samples, states, commands, frames):
     return np.array(followed), np.array(out).reshape(-1, 4)
 
 
+def first_command_delay(commands, frames, start, end):
+    """Seconds from the first moving command published in [start, end] to the next RPDO1 frame
+    (NaN when there is none)."""
+    moving = sorted(t for t, u1, u2 in commands if start <= t <= end and (u1 != 0.0 or u2 != 0.0))
+    later = np.sort(frames)[np.searchsorted(np.sort(frames), moving[0]):] if moving else []
+    return float(later[0] - moving[0]) if len(later) else float('nan')
+
+
+#: A CPU hog: a busy loop that ends by itself after the given seconds, should the benchmark die.
+HOG = 'import sys, time\nend = time.monotonic() + float(sys.argv[1])\nwhile time.monotonic() < end:\n    pass\n'
+
+
+class Load:
+    """``n`` CPU-hog processes, each ending after ``limit`` s at the latest; :meth:`stop` ends them."""
+
+    def __init__(self, n: int, limit: float):
+        self.procs = [subprocess.Popen([sys.executable, '-c', HOG, str(limit)]) for _ in range(n)]
+
+    def stop(self):
+        """End every hog."""
+        for proc in self.procs:
+            proc.kill()
+            proc.wait()
+
+
 def cpu_seconds(pid):
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / CLK_TCK     # utime + stime
@@ -185,10 +218,12 @@ def insertion(exp, trial, domain_id, out, settle):
     frame_rate = n_frames / wall
     samples, states, commands = probe.records()
     published, lat = chains(samples, states, commands, frames)
-    print(f'insertion to Table I target {trial}: {wall:.1f} s, {result.reason}; {len(samples)} samples, '
+    first = first_command_delay(commands, frames, start, end)
+    print(f'insertion to Table I target {trial}: {wall:.1f} s, {result.reason}; first command -> CAN '
+          f'{first * 1e3:.2f} ms; {len(samples)} samples, '
           f'{len(lat)} followed to the CAN bus (p99 {np.percentile(lat[:, 3], 99) * 1e3:.2f} ms); '
           f'CAN {frame_rate:.0f} frames/s; benchmark CPU {cpu["benchmark (probe, client)"] * 100:.0f} %', flush=True)
-    return published, lat * 1e3, cpu, wall
+    return published, lat * 1e3, cpu, wall, first * 1e3
 
 
 def main(argv=None):
@@ -200,10 +235,19 @@ def main(argv=None):
     ap.add_argument('--out', type=Path, default=Path('/tmp/latency_benchmark'))
     ap.add_argument('--settle', type=float, default=SETTLE,
                     help='seconds from the graph being ready to the insertion (default %(default)s)')
+    ap.add_argument('--load', type=int, default=0, metavar='N',
+                    help='CPU hogs beside the graph, each a busy loop at normal priority (default 0)')
+    ap.add_argument('--load-limit', type=float, default=900.0,
+                    help='seconds after which a hog ends by itself (default %(default)s)')
     args = ap.parse_args(argv)
     exp = load(experiment_path('table1'))
     speed = [host_speed_ms()]
-    runs = [insertion(exp, trial, args.domain, args.out / f'trial_{trial}', args.settle) for trial in args.trials]
+    hogs = Load(args.load, args.load_limit)
+    try:
+        runs = [insertion(exp, trial, args.domain, args.out / f'trial_{trial}', args.settle)
+                for trial in args.trials]
+    finally:
+        hogs.stop()
     speed.append(host_speed_ms())
     lat = np.vstack([r[1] for r in runs])
     walls = np.array([r[3] for r in runs])
@@ -211,7 +255,12 @@ def main(argv=None):
     rows = [np.column_stack([np.full(len(r[0]), t), r[0], r[1]]) for t, r in zip(args.trials, runs)]
     np.savetxt(args.out / 'latency.csv', np.vstack(rows), delimiter=',', header=header, comments='', fmt='%.6f')
     print(f'{len(runs)} insertions, {walls.sum():.1f} s, {len(lat)} samples followed (all in {args.out}/latency.csv); '
-          f'host speed: reference loop {speed[0]:.0f} ms before, {speed[1]:.0f} ms after (quiet host: about 80)')
+          f'host speed: reference loop {speed[0]:.0f} ms before, {speed[1]:.0f} ms after (quiet host: about 80); '
+          f'load: {args.load} CPU hog(s)')
+    firsts = [r[4] for r in runs]
+    worst = max(firsts, key=lambda v: math.inf if math.isnan(v) else v)
+    print(f'  goal\'s first command -> CAN frame: worst {worst:.2f} ms over {len(runs)} insertions '
+          f'({", ".join(f"{v:.1f}" for v in firsts)} ms)')
     for name, col in (('sample -> tip state', 0), ('tip state -> command', 1), ('command -> CAN frame', 2),
                       ('sample -> CAN frame', 3)):
         v = lat[:, col]
@@ -225,7 +274,9 @@ def main(argv=None):
     print(f'  CPU of the graph (estimator + controller + driver) {graph_cpu * 100:.1f} % of one '
           f'core; with the sim plant {sum(cpu[n] for n in rig + ("sim_plant",)) * 100:.1f} %')
     p99 = np.percentile(lat[:, 3], 99)
-    print(f'targets: sample -> CAN frame p99 <= {TARGET_P99_MS:g} ms {"met" if p99 <= TARGET_P99_MS else "NOT met"} '
+    print(f'targets: first command -> CAN frame <= {TARGET_FIRST_MS:g} ms '
+          f'{"met" if worst <= TARGET_FIRST_MS else "NOT met"} ({worst:.2f}); '
+          f'sample -> CAN frame p99 <= {TARGET_P99_MS:g} ms {"met" if p99 <= TARGET_P99_MS else "NOT met"} '
           f'({p99:.2f}); graph < {TARGET_CPU * 100:g} % of one core {"met" if graph_cpu < TARGET_CPU else "NOT met"} '
           f'({graph_cpu * 100:.1f} %)')
     return 0
