@@ -6,6 +6,7 @@ writes its results to ./results there; the curvature calibration writes a
 file the user names or the user configuration directory, never the installed
 profiles.
 """
+
 import os
 import subprocess
 
@@ -18,12 +19,23 @@ from needle_experiments import calibrate_curvature
 from needle_experiments.node_processes import command, ros_env, wait_for
 
 
-def test_a_node_started_elsewhere_merges_its_profile_then_the_user_file(tmp_path, test_node, domain_id):
+def test_a_node_started_elsewhere_merges_its_profile_then_the_user_file(
+    tmp_path, test_node, domain_id
+):
     (tmp_path / 'mine.yaml').write_text(
-        yaml.safe_dump({'needle_controller': {'ros__parameters': {'lambda1': 0.004}}}))
-    files = [*profiles.params_files('sim', 'needle_controller'), 'mine.yaml']   # relative: the cwd's
-    proc = subprocess.Popen(command('needle_controller', 'controller_node', files), cwd=tmp_path,
-                            env=ros_env(domain_id), stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+        yaml.safe_dump({'needle_controller': {'ros__parameters': {'lambda1': 0.004}}})
+    )
+    files = [
+        *profiles.params_files('sim', 'needle_controller'),
+        'mine.yaml',
+    ]  # relative: the cwd's
+    proc = subprocess.Popen(
+        command('needle_controller', 'controller_node', files),
+        cwd=tmp_path,
+        env=ros_env(domain_id),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.STDOUT,
+    )
     try:
         client = test_node.node.create_client(GetParameters, '/needle_controller/get_parameters')
         wait_for(lambda: client.service_is_ready(), 30, what='the controller parameter service')
@@ -37,10 +49,18 @@ def test_a_node_started_elsewhere_merges_its_profile_then_the_user_file(tmp_path
 
 
 @pytest.mark.slow
-def test_an_experiment_run_elsewhere_writes_its_results_to_that_directorys_results(tmp_path, domain_id):
+def test_an_experiment_run_elsewhere_writes_its_results_to_that_directorys_results(
+    tmp_path, domain_id
+):
     exe = profiles.executable('needle_experiments', 'run_experiment')
-    run = subprocess.run([str(exe), 'table1', '--trials', '1', '--domain', str(domain_id)], cwd=tmp_path,
-                         env=ros_env(domain_id), capture_output=True, text=True, timeout=300)
+    run = subprocess.run(
+        [str(exe), 'table1', '--trials', '1', '--domain', str(domain_id)],
+        cwd=tmp_path,
+        env=ros_env(domain_id),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert run.returncode == 0, run.stdout + run.stderr
     assert len(list((tmp_path / 'results').glob('table1-*/trial_01/trial.yaml'))) == 1
 
@@ -65,4 +85,6 @@ def test_the_user_config_dir_follows_xdg_config_home(tmp_path, monkeypatch):
     monkeypatch.delenv(profiles.USER_CONFIG_ENV, raising=False)
     monkeypatch.setenv('XDG_CONFIG_HOME', str(tmp_path))
     assert profiles.user_config_dir() == tmp_path / 'needle_steering'
-    assert os.path.commonpath([profiles.user_config_dir(), profiles.config_dir()]) != str(profiles.config_dir())
+    assert os.path.commonpath([profiles.user_config_dir(), profiles.config_dir()]) != str(
+        profiles.config_dir()
+    )

@@ -4,6 +4,7 @@ The node processes and the readiness probe are replaced by recorders, so
 these tests start nothing: they show which nodes, in which order, with which
 parameter files each start path would start.
 """
+
 import ast
 from pathlib import Path
 
@@ -13,7 +14,7 @@ import yaml
 from needle_bringup import bringup, description, launch, profiles
 from needle_experiments import graph
 
-REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
+REPO = Path(__file__).resolve().parents[1]  # the checkout (tests only)
 
 
 class FakeProcess:
@@ -21,7 +22,9 @@ class FakeProcess:
 
     started = []
 
-    def __init__(self, package, executable, domain_id, params=None, args=(), log_path=None, env=None):
+    def __init__(
+        self, package, executable, domain_id, params=None, args=(), log_path=None, env=None
+    ):
         FakeProcess.started.append((package, executable, [str(p) for p in params or []]))
         self.proc = type('P', (), {'pid': 0})()
 
@@ -89,7 +92,11 @@ def node_executables():
     out = []
     for setup in sorted((REPO / 'src').glob('*/setup.py')):
         for node in ast.walk(ast.parse(setup.read_text())):
-            if isinstance(node, ast.Constant) and isinstance(node.value, str) and ' = ' in node.value:
+            if (
+                isinstance(node, ast.Constant)
+                and isinstance(node.value, str)
+                and ' = ' in node.value
+            ):
                 name = node.value.split(' = ')[0].strip()
                 if name.endswith('_node'):
                     out.append((setup.parent.name, name))
@@ -97,7 +104,9 @@ def node_executables():
 
 
 def test_every_node_executable_of_the_packages_is_in_the_description():
-    assert sorted(node_executables()) == sorted((s.package, s.executable) for s in description.NODES)
+    assert sorted(node_executables()) == sorted(
+        (s.package, s.executable) for s in description.NODES
+    )
 
 
 def test_every_described_node_is_installed_where_ros2_run_looks():
@@ -113,12 +122,16 @@ def test_bringup_gives_a_node_the_profile_then_the_user_overrides_in_that_order(
     base, sim = profiles.params_files('sim', 'needle_estimator')[0], None
     assert files['needle_estimator'] == [str(base), str(user)]
     sim = profiles.params_files('sim', 'robot_driver')
-    assert files['robot_driver'] == [str(p) for p in sim]           # no section for it: not given
+    assert files['robot_driver'] == [str(p) for p in sim]  # no section for it: not given
     assert [Path(p).parent.name for p in sim] == ['config', 'sim']  # shared base, then the profile
 
 
 def test_a_rig_override_that_leaves_the_safety_bounds_is_refused(fakes, tmp_path):
     user = tmp_path / 'slow.yaml'
-    user.write_text(yaml.safe_dump({'robot_driver': {'ros__parameters': {'bus': {'heartbeat_multiplier': 20.0}}}}))
+    user.write_text(
+        yaml.safe_dump(
+            {'robot_driver': {'ros__parameters': {'bus': {'heartbeat_multiplier': 20.0}}}}
+        )
+    )
     assert bringup.main(['rig', str(user)]) == 2
     assert fakes == []

@@ -1,4 +1,4 @@
-"""latency_benchmark.chains and first_command_delay: which CAN frame a tracker sample caused, and the hop latencies."""
+"""latency_benchmark: which CAN frame a sample or a goal's first command caused, and when."""
 import numpy as np
 import pytest
 

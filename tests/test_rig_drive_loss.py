@@ -7,6 +7,7 @@ server's URL). The sim plant's fault injection unplugs the insertion drive
 the bus's own time: from the drive's last heartbeat to the master's quick stop
 (RPDO1 with controlword 0x0002), which it sends when it judges the drive lost.
 """
+
 import can
 import pytest
 import yaml
@@ -31,28 +32,60 @@ def loss_delay(trace, lost_id, other_ids):
     """(last heartbeat of ``lost_id``, first quick stop to any drive after it) on the bus [s]."""
     frames = list(can.LogReader(str(trace)))
     last_beat = max(m.timestamp for m in frames if m.arbitration_id == HEARTBEAT + lost_id)
-    stops = [m.timestamp for m in frames if m.arbitration_id - RPDO1 in (lost_id, *other_ids)
-             and m.timestamp > last_beat and int.from_bytes(m.data[:2], 'little') == QUICK_STOP]
+    stops = [
+        m.timestamp
+        for m in frames
+        if m.arbitration_id - RPDO1 in (lost_id, *other_ids)
+        and m.timestamp > last_beat
+        and int.from_bytes(m.data[:2], 'little') == QUICK_STOP
+    ]
     return last_beat, min(stops)
 
 
-def test_the_rig_driver_quick_stops_within_200_ms_of_a_drive_falling_silent(tmp_path, test_node, domain_id):
+def test_the_rig_driver_quick_stops_within_200_ms_of_a_drive_falling_silent(
+    tmp_path, test_node, domain_id
+):
     port, trace = free_port(), tmp_path / 'can.log'
-    plant = profiles.merge(profiles.load('sim', 'sim_plant'), profiles.nest({
-        'can.port': port, 'can.trace': str(trace), 'fault.kind': 'silent', 'fault.axis': 'insertion'}))
-    driver = profiles.merge(profiles.load('rig', 'robot_driver'),
-                            {'bus': {'interface': 'remote', 'channel': url(port)}})
-    assert rig_bounds.violations(driver) == ["bus.interface = 'remote': the rig uses 'socketcan'",
-                                             f"bus.channel = {url(port)!r}: the rig uses 'can0'"]
-    nodes = [NodeProcess('sim_plant', 'sim_plant_node', domain_id,
-                         params=params_file(tmp_path / 'sim_plant.yaml', 'sim_plant', plant),
-                         log_path=tmp_path / 'sim_plant.log')]
+    plant = profiles.merge(
+        profiles.load('sim', 'sim_plant'),
+        profiles.nest(
+            {
+                'can.port': port,
+                'can.trace': str(trace),
+                'fault.kind': 'silent',
+                'fault.axis': 'insertion',
+            }
+        ),
+    )
+    driver = profiles.merge(
+        profiles.load('rig', 'robot_driver'),
+        {'bus': {'interface': 'remote', 'channel': url(port)}},
+    )
+    assert rig_bounds.violations(driver) == [
+        "bus.interface = 'remote': the rig uses 'socketcan'",
+        f"bus.channel = {url(port)!r}: the rig uses 'can0'",
+    ]
+    nodes = [
+        NodeProcess(
+            'sim_plant',
+            'sim_plant_node',
+            domain_id,
+            params=params_file(tmp_path / 'sim_plant.yaml', 'sim_plant', plant),
+            log_path=tmp_path / 'sim_plant.log',
+        )
+    ]
     readiness = Readiness(domain_id)
     try:
         readiness.wait('can_server', plant, 20.0)
-        nodes.append(NodeProcess('robot_driver', 'driver_node', domain_id,
-                                 params=params_file(tmp_path / 'driver.yaml', 'robot_driver', driver),
-                                 log_path=tmp_path / 'driver.log'))
+        nodes.append(
+            NodeProcess(
+                'robot_driver',
+                'driver_node',
+                domain_id,
+                params=params_file(tmp_path / 'driver.yaml', 'robot_driver', driver),
+                log_path=tmp_path / 'driver.log',
+            )
+        )
         readiness.wait('motion_enabled', driver, 30.0, alive=lambda: all(n.alive() for n in nodes))
         client = test_node.node.create_client(Trigger, '/sim_plant/inject_fault')
         wait_for(client.service_is_ready, 20, what='the fault injection service')
@@ -63,9 +96,13 @@ def test_the_rig_driver_quick_stops_within_200_ms_of_a_drive_falling_silent(tmp_
         readiness.close()
         for node in reversed(nodes):
             node.stop()
-    last_beat, stop = loss_delay(trace, plant['insertion']['node_id'], (plant['rotation']['node_id'],))
+    last_beat, stop = loss_delay(
+        trace, plant['insertion']['node_id'], (plant['rotation']['node_id'],)
+    )
     expected = driver['insertion']['heartbeat_period'] * driver['bus']['heartbeat_multiplier']
-    print(f'\nlast heartbeat -> quick stop {1e3 * (stop - last_beat):.1f} ms '
-          f'(rig: lost after {1e3 * expected:.0f} ms of silence); driver status: {reason}')
+    print(
+        f'\nlast heartbeat -> quick stop {1e3 * (stop - last_beat):.1f} ms '
+        f'(rig: lost after {1e3 * expected:.0f} ms of silence); driver status: {reason}'
+    )
     assert 'heartbeat' in reason
     assert stop - last_beat <= rig_bounds.DRIVE_LOSS_LIMIT

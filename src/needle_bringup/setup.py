@@ -1,4 +1,5 @@
 """needle_bringup: installs the repository's config/ (the profiles' source) into share/."""
+
 import os
 from collections import defaultdict
 
@@ -33,9 +34,11 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
-    description='The sim and rig parameter profiles, the description of the graph, and its bring-up.',
+    description='The sim and rig parameter profiles, the graph description, and its bring-up.',
     license='Apache-2.0',
-    entry_points={'console_scripts': [
-        'bringup = needle_bringup.bringup:main',
-    ]},
+    entry_points={
+        'console_scripts': [
+            'bringup = needle_bringup.bringup:main',
+        ]
+    },
 )

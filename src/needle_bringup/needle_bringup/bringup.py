@@ -10,10 +10,12 @@ then every override file that has a section for it, in the order given: later
 values win. Waits until every node is ready (observed: CAN server listening,
 drives enabled, estimator valid, controller matched) and says so; Ctrl-C or
 SIGTERM stops every node (controller first); the nodes on the latency path run
-with SCHED_FIFO where the system allows it (``scheduling``; the log says when not); a node that exits takes the
-graph down, as a half graph must not keep running. A rig start whose driver
+with SCHED_FIFO where the system allows it (``scheduling``; the log says when
+not); a node that exits takes the graph down, as a half graph must not keep
+running. A rig start whose driver
 values leave the rig's safety bounds (``rig_bounds``) is refused (exit 2).
 """
+
 import argparse
 import os
 import signal
@@ -27,31 +29,43 @@ from . import description, profiles, rig_bounds, scheduling
 
 
 def has_section(path: Path, package: str) -> bool:
-    """The parameter file ``path`` has a section for node ``package`` (or for every node)."""
+    """Tell whether the file ``path`` has a section for node ``package`` (or every node)."""
     raw = yaml.safe_load(Path(path).read_text()) or {}
     return any(key in raw for key in (package, '/' + package, '/**'))
 
 
 def node_files(profile: str, package: str, overrides) -> list:
-    """The parameter files node ``package`` reads in ``profile`` with the user's ``overrides``."""
-    return [*profiles.params_files(profile, package), *[o for o in overrides if has_section(o, package)]]
+    """List the files node ``package`` reads in ``profile`` with the user's ``overrides``."""
+    return [
+        *profiles.params_files(profile, package),
+        *[o for o in overrides if has_section(o, package)],
+    ]
 
 
 def say(line: str):
-    """A line of bring-up's log."""
+    """Print a line of bring-up's log."""
     print(f'bringup: {line}', flush=True)
 
 
 def main(argv=None):
     """Entry point of ``bringup``."""
     from .launch import GraphProcesses
+
     ap = argparse.ArgumentParser(prog='bringup', description=__doc__.split('\n\n')[0])
     ap.add_argument('profile', choices=profiles.PROFILES)
-    ap.add_argument('overrides', nargs='*', type=Path, help='parameter files read after the profile')
-    ap.add_argument('--nodes', help='only these packages, comma-separated (default: all of the profile)')
+    ap.add_argument(
+        'overrides', nargs='*', type=Path, help='parameter files read after the profile'
+    )
+    ap.add_argument(
+        '--nodes', help='only these packages, comma-separated (default: all of the profile)'
+    )
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0))
-    ap.add_argument('--ready-timeout', type=float, default=60.0,
-                    help='seconds each node may take to become ready (default %(default)s)')
+    ap.add_argument(
+        '--ready-timeout',
+        type=float,
+        default=60.0,
+        help='seconds each node may take to become ready (default %(default)s)',
+    )
     args = ap.parse_args(argv)
     for path in args.overrides:
         if not path.is_file():
@@ -59,24 +73,35 @@ def main(argv=None):
     only = args.nodes.split(',') if args.nodes else None
     specs = [s for s in description.nodes(args.profile) if only is None or s.package in only]
     if only and len(specs) != len(only):
-        sys.exit(f'bringup: --nodes {args.nodes}: the {args.profile} profile has '
-                 f'{", ".join(s.package for s in description.nodes(args.profile))}')
+        sys.exit(
+            f'bringup: --nodes {args.nodes}: the {args.profile} profile has '
+            f'{", ".join(s.package for s in description.nodes(args.profile))}'
+        )
     if args.profile == 'rig' and any(s.package == 'robot_driver' for s in specs):
-        driver = profiles.load('rig', 'robot_driver',
-                               [o for o in args.overrides if has_section(o, 'robot_driver')])
+        driver = profiles.load(
+            'rig', 'robot_driver', [o for o in args.overrides if has_section(o, 'robot_driver')]
+        )
         problems = rig_bounds.violations(driver)
         if problems:
-            print('bringup: the rig profile leaves its safety bounds:\n  ' + '\n  '.join(problems),
-                  file=sys.stderr)
+            print(
+                'bringup: the rig profile leaves its safety bounds:\n  ' + '\n  '.join(problems),
+                file=sys.stderr,
+            )
             return 2
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     signal.signal(signal.SIGTERM, signal.default_int_handler)
     graph = None
     code = 0
     try:
-        graph = GraphProcesses(args.profile, args.domain, only=only, ready_timeout=args.ready_timeout,
-                               params=lambda spec: node_files(args.profile, spec.package, args.overrides),
-                               schedule=scheduling.apply, say=say)
+        graph = GraphProcesses(
+            args.profile,
+            args.domain,
+            only=only,
+            ready_timeout=args.ready_timeout,
+            params=lambda spec: node_files(args.profile, spec.package, args.overrides),
+            schedule=scheduling.apply,
+            say=say,
+        )
         say(f'graph ready ({args.profile} profile, ROS_DOMAIN_ID={args.domain}); Ctrl-C stops it')
         while not graph.dead():
             time.sleep(0.2)

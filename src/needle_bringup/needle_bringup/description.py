@@ -8,6 +8,7 @@ plant's CAN server), the others start at once and bring-up then waits until
 every node is ready, in order. Readiness is observed (``needle_bringup.readiness``),
 never slept for.
 """
+
 from dataclasses import dataclass
 from typing import Tuple
 
@@ -17,11 +18,11 @@ from .profiles import PROFILES
 READY_CHECKS = {
     'can_server': "the sim plant's CAN server listens on 127.0.0.1:can.port",
     'motion_enabled': '/robot/driver_status says motion_enabled (node active, every drive '
-                      'OPERATION_ENABLED)',
+    'OPERATION_ENABLED)',
     'tip_state_valid': '/estimator/tip_state says valid (the tracker delivers samples the '
-                       'filter fuses)',
+    'filter fuses)',
     'controller_matched': "the controller's Steer action server is up and it subscribes to the "
-                          'tip state, the joints and the driver status, each with a publisher',
+    'tip state, the joints and the driver status, each with a publisher',
 }
 
 
@@ -32,33 +33,41 @@ class NodeSpec:
     package: str
     executable: str
     profiles: Tuple[str, ...]
-    ready: str                  # a key of READY_CHECKS
-    gate: bool = False          # the next node starts only once this one is ready
+    ready: str  # a key of READY_CHECKS
+    gate: bool = False  # the next node starts only once this one is ready
     latency_path: bool = False  # on the tracker sample -> CAN frame path: real-time priority
     stands_for_hardware: bool = False  # simulates hardware timing: raised priority
-    lifecycle: str = ''         # how the node reaches its working state
+    lifecycle: str = ''  # how the node reaches its working state
 
 
 NODES = (
-    NodeSpec('sim_plant', 'sim_plant_node', ('sim',), 'can_server', gate=True,
-             stands_for_hardware=True),
-    NodeSpec('robot_driver', 'driver_node', PROFILES, 'motion_enabled', latency_path=True,
-             lifecycle='lifecycle node with autostart: configures and activates itself, '
-                       'retrying every second until active'),
+    NodeSpec(
+        'sim_plant', 'sim_plant_node', ('sim',), 'can_server', gate=True, stands_for_hardware=True
+    ),
+    NodeSpec(
+        'robot_driver',
+        'driver_node',
+        PROFILES,
+        'motion_enabled',
+        latency_path=True,
+        lifecycle='lifecycle node with autostart: configures and activates itself, '
+        'retrying every second until active',
+    ),
     NodeSpec('needle_estimator', 'estimator_node', PROFILES, 'tip_state_valid', latency_path=True),
-    NodeSpec('needle_controller', 'controller_node', PROFILES, 'controller_matched',
-             latency_path=True),
+    NodeSpec(
+        'needle_controller', 'controller_node', PROFILES, 'controller_matched', latency_path=True
+    ),
 )
 # The tracker node (NDI Aurora, rig profile, latency path) joins here once it exists.
 
 
 def nodes(profile: str) -> Tuple[NodeSpec, ...]:
-    """The nodes of ``profile`` in start order."""
+    """Return the nodes of ``profile`` in start order."""
     if profile not in PROFILES:
         raise ValueError(f'profile {profile!r}: one of {", ".join(PROFILES)}')
     return tuple(n for n in NODES if profile in n.profiles)
 
 
 def node(package: str) -> NodeSpec:
-    """The description of the node of ``package``."""
+    """Return the description of the node of ``package``."""
     return next(n for n in NODES if n.package == package)

@@ -4,6 +4,7 @@ Bring-up and the experiment runner's graph both use :class:`GraphProcesses`,
 so both start exactly the nodes of ``description.nodes(profile)``, in its
 order, with its readiness checks.
 """
+
 from typing import Callable, Dict, Iterable, List, Optional
 
 from . import description
@@ -16,16 +17,25 @@ class GraphProcesses:
     """The nodes of ``profile`` (or of ``only``, a subset of its packages) as processes.
 
     ``params(spec)`` gives the parameter files of a node in the order it reads
-    them; ``log(spec)`` its log file (default INHERIT: this process's output). ``schedule(spec, pid)``
-    may set the process's CPU scheduling and returns a line for the log.
+    them; ``log(spec)`` its log file (default INHERIT: this process's output);
+    ``schedule(spec, pid)`` may set the process's CPU scheduling and returns a
+    line for the log.
     Construction returns once every node is ready, unless ``ready_timeout`` is
     None (only the gates are waited for); it raises TimeoutError or
     RuntimeError (a node died) after stopping the nodes it started.
     """
 
-    def __init__(self, profile: str, domain_id: int, params: Callable, log: Callable = lambda spec: INHERIT,
-                 only: Optional[Iterable[str]] = None, ready_timeout: Optional[float] = 60.0,
-                 schedule: Callable = lambda spec, pid: '', say: Callable = lambda line: None):
+    def __init__(
+        self,
+        profile: str,
+        domain_id: int,
+        params: Callable,
+        log: Callable = lambda spec: INHERIT,
+        only: Optional[Iterable[str]] = None,
+        ready_timeout: Optional[float] = 60.0,
+        schedule: Callable = lambda spec, pid: '',
+        say: Callable = lambda line: None,
+    ):
         self.specs = [s for s in description.nodes(profile) if only is None or s.package in only]
         self.procs: Dict[str, NodeProcess] = {}
         self.files: Dict[str, List] = {}
@@ -33,7 +43,7 @@ class GraphProcesses:
         try:
             self._start(params, log, ready_timeout, schedule, say, domain_id, readiness)
         except BaseException:
-            self.stop()         # no half graph left behind
+            self.stop()  # no half graph left behind
             raise
         finally:
             readiness.close()
@@ -42,8 +52,13 @@ class GraphProcesses:
         """Start the nodes in order, waiting for the gates, then for every node."""
         for spec in self.specs:
             self.files[spec.package] = list(params(spec))
-            proc = NodeProcess(spec.package, spec.executable, domain_id,
-                               params=self.files[spec.package], log_path=log(spec))
+            proc = NodeProcess(
+                spec.package,
+                spec.executable,
+                domain_id,
+                params=self.files[spec.package],
+                log_path=log(spec),
+            )
             self.procs[spec.package] = proc
             say(f'started {spec.package}/{spec.executable} (pid {proc.proc.pid})')
             line = schedule(spec, proc.proc.pid)
@@ -56,21 +71,26 @@ class GraphProcesses:
                 self._wait(readiness, spec, ready_timeout, say)
 
     def node_params(self, package: str) -> dict:
-        """The merged nested parameters the node of ``package`` was started with."""
+        """Return the merged nested parameters the node of ``package`` was started with."""
         out = {}
         for path in self.files[package]:
             out = merge(out, file_params(path, package))
         return out
 
     def _wait(self, readiness, spec, timeout, say):
-        readiness.wait(spec.ready, self.node_params(spec.package), timeout,
-                       alive=lambda: not self.dead())
+        readiness.wait(
+            spec.ready, self.node_params(spec.package), timeout, alive=lambda: not self.dead()
+        )
         say(f'{spec.package} ready: {description.READY_CHECKS[spec.ready]}')
 
     def dead(self) -> List[str]:
-        """Packages whose node exited."""
+        """List the packages whose node exited."""
         return [name for name, p in self.procs.items() if not p.alive()]
 
     def stop(self) -> Dict[str, int]:
         """Stop the nodes in reverse start order (controller first); their exit codes."""
-        return {s.package: self.procs[s.package].stop() for s in reversed(self.specs) if s.package in self.procs}
+        return {
+            s.package: self.procs[s.package].stop()
+            for s in reversed(self.specs)
+            if s.package in self.procs
+        }

@@ -7,6 +7,7 @@ caller's ``ROS_DOMAIN_ID``; parameter files are passed in the order given, as
 ROS merges them. Nothing is found through the checkout. No rclpy import: tests
 and the experiment runner share it.
 """
+
 import os
 import shutil
 import signal
@@ -26,9 +27,15 @@ def ros_env(domain_id: int, base=None) -> dict:
 
 
 def command(package, name, params=None, args=()) -> list:
-    """The command line that starts node ``package``/``name`` with the parameter files ``params``."""
-    files = [] if params is None else [params] if isinstance(params, (str, os.PathLike)) else list(params)
-    ros_args = ['--ros-args', *[a for f in files for a in ('--params-file', str(f))]] if files else []
+    """Build the command line of node ``package``/``name`` with the parameter files ``params``."""
+    files = (
+        []
+        if params is None
+        else [params] if isinstance(params, (str, os.PathLike)) else list(params)
+    )
+    ros_args = (
+        ['--ros-args', *[a for f in files for a in ('--params-file', str(f))]] if files else []
+    )
     if shutil.which('ros2'):
         return ['ros2', 'run', package, name, *args, *ros_args]
     return [str(executable(package, name)), *args, *ros_args]
@@ -41,15 +48,21 @@ INHERIT = '-'
 class NodeProcess:
     """One node process; output goes to ``log_path`` (or is captured, or inherited: INHERIT)."""
 
-    def __init__(self, package, executable, domain_id, params=None, args=(), log_path=None, env=None):
+    def __init__(
+        self, package, executable, domain_id, params=None, args=(), log_path=None, env=None
+    ):
         """Start ``package``/``executable`` with ``params`` (a file, a list of files, or None)."""
         self.name = f'{package}/{executable}'
         cmd = command(package, executable, params, args)
         inherit = log_path == INHERIT
         self._log = open(log_path, 'wb') if log_path and not inherit else None
         self.proc = subprocess.Popen(
-            cmd, env=ros_env(domain_id, env), stdin=subprocess.DEVNULL,
-            stdout=None if inherit else self._log or subprocess.PIPE, stderr=subprocess.STDOUT)
+            cmd,
+            env=ros_env(domain_id, env),
+            stdin=subprocess.DEVNULL,
+            stdout=None if inherit else self._log or subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+        )
 
     def alive(self) -> bool:
         return self.proc.poll() is None
@@ -72,7 +85,7 @@ class NodeProcess:
         return self.stop(signal.SIGKILL)
 
     def output(self) -> str:
-        """Captured output (only when no log_path was given and the process ended)."""
+        """Return what the process printed (only without log_path, once it ended)."""
         return self.proc.stdout.read().decode(errors='replace') if self.proc.stdout else ''
 
 

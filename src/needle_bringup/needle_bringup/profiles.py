@@ -8,6 +8,7 @@ earlier one. Each default is written once, in one of those files. The files
 are installed from the repository's top-level ``config/`` into
 ``share/needle_bringup/config/`` (setup.py).
 """
+
 import copy
 import os
 from pathlib import Path
@@ -23,15 +24,19 @@ USER_CONFIG_ENV = 'NEEDLE_CONFIG_HOME'
 
 
 def _index_prefix(package: str) -> Path:
-    """The install prefix of ``package`` from the ament index on AMENT_PREFIX_PATH."""
+    """Find the install prefix of ``package`` in the ament index on AMENT_PREFIX_PATH."""
     try:
         from ament_index_python.packages import get_package_prefix
     except ImportError:
         for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
-            marker = Path(prefix) / 'share' / 'ament_index' / 'resource_index' / 'packages' / package
+            marker = (
+                Path(prefix) / 'share' / 'ament_index' / 'resource_index' / 'packages' / package
+            )
             if prefix and marker.is_file():
                 return Path(prefix)
-        raise LookupError(f'package {package!r} not found on AMENT_PREFIX_PATH (source the workspace)')
+        raise LookupError(
+            f'package {package!r} not found on AMENT_PREFIX_PATH (source the workspace)'
+        )
     return Path(get_package_prefix(package))
 
 
@@ -41,26 +46,28 @@ def share_dir(package: str = PACKAGE) -> Path:
 
 
 def executable(package: str, name: str) -> Path:
-    """The installed executable lib/PACKAGE/NAME (where ``ros2 run`` looks)."""
+    """Return the installed executable lib/PACKAGE/NAME (where ``ros2 run`` looks)."""
     return _index_prefix(package) / 'lib' / package / name
 
 
 def config_dir() -> Path:
-    """The installed copy of the repository's config/."""
+    """Return the installed copy of the repository's config/."""
     return share_dir() / 'config'
 
 
 def experiment_file(name: str) -> Path:
-    """An experiment definition by name (installed config/experiments/NAME.yaml)."""
+    """Return an experiment definition by name (installed config/experiments/NAME.yaml)."""
     return config_dir() / 'experiments' / f'{name}.yaml'
 
 
 def params_files(profile: str, package: str, root: Path = None) -> List[Path]:
-    """The parameter files of ``package`` in ``profile``, in the order a node reads them."""
+    """List the parameter files of ``package`` in ``profile``, in the order a node reads them."""
     if profile not in PROFILES:
         raise ValueError(f'profile {profile!r}: one of {", ".join(PROFILES)}')
     root = config_dir() if root is None else root
-    files = [p for p in (root / f'{package}.yaml', root / profile / f'{package}.yaml') if p.is_file()]
+    files = [
+        p for p in (root / f'{package}.yaml', root / profile / f'{package}.yaml') if p.is_file()
+    ]
     if not files:
         raise LookupError(f'no parameter file of {package} in profile {profile} under {root}')
     return files
@@ -90,13 +97,13 @@ def merge(base: dict, extra: dict) -> dict:
 
 
 def file_params(path: Path, package: str) -> dict:
-    """The nested ``ros__parameters`` of node ``package`` in one file ({} when it has none)."""
+    """Return the nested ``ros__parameters`` of node ``package`` in one file ({} if none)."""
     raw = yaml.safe_load(Path(path).read_text()) or {}
     return (raw.get(package) or {}).get(PARAMS_KEY) or {}
 
 
 def load(profile: str, package: str, overrides=(), root: Path = None) -> dict:
-    """The merged nested parameters of ``package`` in ``profile``, then ``overrides`` files."""
+    """Merge the nested parameters of ``package`` in ``profile``, then ``overrides`` files."""
     params = {}
     for path in [*params_files(profile, package, root), *overrides]:
         params = merge(params, file_params(path, package))
@@ -104,7 +111,7 @@ def load(profile: str, package: str, overrides=(), root: Path = None) -> dict:
 
 
 def flatten(params: dict, prefix: str = '') -> dict:
-    """{'a': {'b': 1}} -> {'a.b': 1}, as ROS names nested parameters."""
+    """Flatten {'a': {'b': 1}} to {'a.b': 1}, as ROS names nested parameters."""
     out = {}
     for key, value in params.items():
         name = f'{prefix}{key}'
@@ -116,7 +123,11 @@ def flatten(params: dict, prefix: str = '') -> dict:
 
 
 def user_config_dir() -> Path:
-    """$NEEDLE_CONFIG_HOME, else $XDG_CONFIG_HOME/needle_steering, else ~/.config/needle_steering."""
+    """Return the user's configuration directory.
+
+    $NEEDLE_CONFIG_HOME, else $XDG_CONFIG_HOME/needle_steering, else
+    ~/.config/needle_steering.
+    """
     if os.environ.get(USER_CONFIG_ENV):
         return Path(os.environ[USER_CONFIG_ENV])
     base = os.environ.get('XDG_CONFIG_HOME') or Path.home() / '.config'

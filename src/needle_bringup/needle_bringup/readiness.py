@@ -5,6 +5,7 @@ thread, that keeps the latest DriverStatus and TipState and asks the ROS graph
 who publishes and subscribes; :meth:`Readiness.check` evaluates one check of
 ``description.READY_CHECKS`` and says what it still waits for.
 """
+
 import threading
 import time
 
@@ -22,8 +23,9 @@ CONTROLLER_INPUTS = (topics.TIP_STATE, topics.JOINT_STATES, topics.DRIVER_STATUS
 
 
 def can_server_listening(port: int) -> bool:
-    """The sim plant's CAN server accepts connections on 127.0.0.1:``port``."""
+    """Tell whether the sim plant's CAN server accepts connections on 127.0.0.1:``port``."""
     from sim_plant.can_server import listening
+
     return listening(port)
 
 
@@ -54,19 +56,21 @@ class Readiness:
         while self.context.ok():
             try:
                 self._executor.spin_once(timeout_sec=0.05)
-            except Exception:   # the context closed while waiting
+            except Exception:  # the context closed while waiting
                 break
 
     def subscribes(self, node_name: str, topic: str) -> bool:
         """``node_name`` has a subscription on ``topic``."""
-        return any(i.node_name == node_name for i in self.node.get_subscriptions_info_by_topic(topic))
+        return any(
+            i.node_name == node_name for i in self.node.get_subscriptions_info_by_topic(topic)
+        )
 
     def published(self, topic: str) -> bool:
         """``topic`` has a publisher."""
         return bool(self.node.get_publishers_info_by_topic(topic))
 
     def check(self, name: str, params: dict) -> str:
-        """'' when check ``name`` holds for the node with nested ``params``; else what it waits for."""
+        """Return '' when check ``name`` holds for a node with ``params``, else what it awaits."""
         if name == 'can_server':
             port = params['can']['port']
             return '' if can_server_listening(port) else f'CAN server on 127.0.0.1:{port}'
@@ -90,8 +94,11 @@ class Readiness:
         raise KeyError(f'no readiness check {name!r}')
 
     def wait(self, name: str, params: dict, timeout: float, alive=lambda: True) -> None:
-        """Until check ``name`` holds; TimeoutError naming what it waits for, or RuntimeError
-        when ``alive()`` turns false (a node died)."""
+        """Wait until check ``name`` holds.
+
+        Raises TimeoutError naming what it waits for, or RuntimeError
+        when ``alive()`` turns false (a node died).
+        """
         end = time.monotonic() + timeout
         while True:
             missing = self.check(name, params)

@@ -4,6 +4,7 @@
 outside its bound; bring-up refuses a rig start while the list is not empty,
 and a test keeps the installed rig profile inside them.
 """
+
 from typing import List
 
 #: A lost drive (no heartbeat) must be noticed within this [s].
@@ -27,17 +28,24 @@ def violations(params: dict) -> List[str]:
     multiplier = float(bus.get('heartbeat_multiplier', 0.0))
     master = float(bus.get('master_heartbeat_period', 0.0))
     if multiplier < 2.0:
-        out.append(f'bus.heartbeat_multiplier = {multiplier!r} < 2: one late heartbeat reads as a lost drive')
+        out.append(
+            f'bus.heartbeat_multiplier = {multiplier!r} < 2: '
+            'one late heartbeat reads as a lost drive'
+        )
     for name in DRIVES:
         drive = params.get(name, {})
         loss = float(drive.get('heartbeat_period', 0.0)) * multiplier
         if not 0.0 < loss <= DRIVE_LOSS_LIMIT:
-            out.append(f'{name}.heartbeat_period * bus.heartbeat_multiplier = {loss:.3f} s: a lost drive '
-                       f'must be noticed within (0, {DRIVE_LOSS_LIMIT}] s')
+            out.append(
+                f'{name}.heartbeat_period * bus.heartbeat_multiplier = {loss:.3f} s: a lost drive '
+                f'must be noticed within (0, {DRIVE_LOSS_LIMIT}] s'
+            )
         consumer = float(drive.get('consumer_heartbeat_timeout', 0.0))
         if not 2.0 * master <= consumer <= MASTER_LOSS_LIMIT:
-            out.append(f'{name}.consumer_heartbeat_timeout = {consumer!r} s: must lie in '
-                       f'[2 * bus.master_heartbeat_period = {2.0 * master:.3f}, {MASTER_LOSS_LIMIT}] s')
+            out.append(
+                f'{name}.consumer_heartbeat_timeout = {consumer!r} s: must lie in '
+                f'[2 * bus.master_heartbeat_period = {2.0 * master:.3f}, {MASTER_LOSS_LIMIT}] s'
+            )
     timeout = float(params.get('command_timeout', 0.0))
     if not 0.0 < timeout <= COMMAND_TIMEOUT_LIMIT:
         out.append(f'command_timeout = {timeout!r} s: must lie in (0, {COMMAND_TIMEOUT_LIMIT}] s')

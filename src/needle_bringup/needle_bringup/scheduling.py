@@ -6,6 +6,7 @@ recorders, which must not delay a command), processes that stand for hardware
 CAP_SYS_NICE, an RLIMIT_RTPRIO of 0) the process keeps the policy it has and
 the returned sentence says so, for the log.
 """
+
 import os
 
 #: SCHED_FIFO priority of the latency path: above the default threads, below the
@@ -55,11 +56,16 @@ def apply(spec, pid: int) -> str:
         return f'{spec.package}: {why}; {fallback}; default scheduling'
     if spec.stands_for_hardware:
         why = renice(pid, RAISED_NICE)
-        return f'{spec.package}: ' + (why + '; default scheduling' if why else f'nice {RAISED_NICE}')
+        return f'{spec.package}: ' + (
+            why + '; default scheduling' if why else f'nice {RAISED_NICE}'
+        )
     return f'{spec.package}: default scheduling'
 
 
 def run_when_idle(pid: int):
-    """Every thread of ``pid`` (and those it starts later) to SCHED_IDLE: CPU time nothing else wants."""
+    """Put every thread of ``pid`` (and those it starts later) on SCHED_IDLE.
+
+    It then gets only CPU time nothing else wants.
+    """
     for tid in threads(pid):
         os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))

@@ -1,4 +1,5 @@
 """The installed profiles: complete, declared, and the rig's safety values in bounds."""
+
 import copy
 import importlib
 
@@ -9,7 +10,7 @@ from needle_common import param_files
 
 
 def rig_driver():
-    """The rig profile's merged driver parameters, as installed."""
+    """Return the rig profile's merged driver parameters, as installed."""
     return profiles.load('rig', 'robot_driver')
 
 
@@ -28,16 +29,20 @@ def test_the_rig_profile_notices_a_lost_drive_within_200_ms():
         assert p[drive]['heartbeat_period'] * p['bus']['heartbeat_multiplier'] <= 0.2
 
 
-@pytest.mark.parametrize('path, value', [
-    (('bus', 'heartbeat_multiplier'), 20.0),
-    (('bus', 'heartbeat_multiplier'), 1.5),
-    (('insertion', 'heartbeat_period'), 0.1),
-    (('rotation', 'consumer_heartbeat_timeout'), 0.5),
-    (('insertion', 'consumer_heartbeat_timeout'), 0.08),
-    (('bus', 'interface'), 'remote'),
-    (('bus', 'channel'), 'can1'),
-    (('command_timeout', ), 0.5),
-], ids=lambda v: '.'.join(v) if isinstance(v, tuple) else repr(v))
+@pytest.mark.parametrize(
+    'path, value',
+    [
+        (('bus', 'heartbeat_multiplier'), 20.0),
+        (('bus', 'heartbeat_multiplier'), 1.5),
+        (('insertion', 'heartbeat_period'), 0.1),
+        (('rotation', 'consumer_heartbeat_timeout'), 0.5),
+        (('insertion', 'consumer_heartbeat_timeout'), 0.08),
+        (('bus', 'interface'), 'remote'),
+        (('bus', 'channel'), 'can1'),
+        (('command_timeout',), 0.5),
+    ],
+    ids=lambda v: '.'.join(v) if isinstance(v, tuple) else repr(v),
+)
 def test_a_rig_value_out_of_bounds_is_named(path, value):
     p = copy.deepcopy(rig_driver())
     node = p
@@ -53,15 +58,25 @@ def test_the_sim_profile_is_outside_the_rig_bounds():
 
 
 @pytest.mark.parametrize('profile', profiles.PROFILES)
-@pytest.mark.parametrize('package, names', [
-    ('robot_driver', 'robot_driver.parameters'), ('needle_estimator', 'needle_estimator.parameters'),
-    ('needle_controller', 'needle_controller.parameters'), ('sim_plant', 'sim_plant.parameters')])
+@pytest.mark.parametrize(
+    'package, names',
+    [
+        ('robot_driver', 'robot_driver.parameters'),
+        ('needle_estimator', 'needle_estimator.parameters'),
+        ('needle_controller', 'needle_controller.parameters'),
+        ('sim_plant', 'sim_plant.parameters'),
+    ],
+)
 def test_every_profile_file_holds_only_declared_parameters(profile, package, names):
     module = importlib.import_module(names)
-    declared = {p.name for p in getattr(module, 'SPEC')} | {p.name for p in getattr(module, 'NODE_SPEC', [])}
+    declared = {p.name for p in getattr(module, 'SPEC')} | {
+        p.name for p in getattr(module, 'NODE_SPEC', [])
+    }
     try:
         files = profiles.params_files(profile, package)
     except LookupError:
         pytest.skip(f'{package} is not in the {profile} profile')
-    problems = [q for path in files for q in param_files.file_problems(str(path), '/' + package, declared)]
+    problems = [
+        q for path in files for q in param_files.file_problems(str(path), '/' + package, declared)
+    ]
     assert problems == []

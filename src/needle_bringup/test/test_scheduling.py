@@ -1,4 +1,5 @@
-"""Scheduling of the described nodes: real-time on the latency path where allowed, said when not."""
+"""Scheduling of the described nodes: real time on the latency path where allowed, else said."""
+
 import os
 import subprocess
 
@@ -9,7 +10,7 @@ from needle_bringup import description, scheduling
 
 @pytest.fixture
 def child():
-    """A sleeping child process to schedule."""
+    """Start a sleeping child process to schedule."""
     proc = subprocess.Popen(['sleep', '30'])
     yield proc.pid
     proc.kill()
@@ -18,7 +19,10 @@ def child():
 
 def test_the_latency_path_is_the_driver_the_estimator_and_the_controller():
     assert {s.package for s in description.NODES if s.latency_path} == {
-        'robot_driver', 'needle_estimator', 'needle_controller'}
+        'robot_driver',
+        'needle_estimator',
+        'needle_controller',
+    }
 
 
 def test_a_latency_path_node_gets_sched_fifo_or_the_log_says_why_not(child):
@@ -29,9 +33,12 @@ def test_a_latency_path_node_gets_sched_fifo_or_the_log_says_why_not(child):
         assert 'refused' in line
 
 
-def test_a_refused_real_time_policy_falls_back_to_a_raised_nice_level_and_says_so(child, monkeypatch):
+def test_a_refused_real_time_policy_falls_back_to_a_raised_nice_level_and_says_so(
+    child, monkeypatch
+):
     def refuse(*args):
         raise PermissionError(1, 'Operation not permitted')
+
     monkeypatch.setattr(os, 'sched_setscheduler', refuse)
     monkeypatch.setattr(os, 'setpriority', lambda *args: None)
     line = scheduling.apply(description.node('needle_estimator'), child)

@@ -436,7 +436,8 @@ class ControllerNode(Node):
         if subscribers == 0:
             return f'nobody subscribes to {topics.NEEDLE_COMMAND} yet'
         if self._cmd_pub.get_subscription_count() < subscribers:
-            return f'the command publisher has not matched every subscriber of {topics.NEEDLE_COMMAND} yet'
+            return (f'the command publisher has not matched every subscriber of '
+                    f'{topics.NEEDLE_COMMAND} yet')
         return ''
 
     def _start(self, handle, now):

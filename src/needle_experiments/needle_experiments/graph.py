@@ -21,7 +21,7 @@ RECORDER = ('needle_experiments', 'record')
 
 
 def write_params(folder: Path, overrides: dict, profile: str = 'sim') -> Path:
-    """The installed ``profile`` + ``overrides[PKG]`` -> folder/PKG.yaml for every node; returns folder."""
+    """Write the installed ``profile`` + ``overrides[PKG]`` to folder/PKG.yaml per node; return folder."""
     folder.mkdir(parents=True, exist_ok=True)
     for spec in description.nodes(profile):
         pkg = spec.package
@@ -49,7 +49,8 @@ class Graph(GraphProcesses):
             self.recorder = NodeProcess(*RECORDER, domain_id, args=['-o', str(bag)],
                                         log_path=logs / 'record.log')
         try:
-            super().__init__(profile, domain_id, params=lambda spec: [params / f'{spec.package}.yaml'],
+            super().__init__(profile, domain_id,
+                             params=lambda spec: [params / f'{spec.package}.yaml'],
                              log=lambda spec: logs / f'{spec.package}.log', only=nodes,
                              ready_timeout=ready_timeout, say=self.log_lines.append,
                              schedule=scheduling.apply)

@@ -155,11 +155,12 @@ def first_command_delay(commands, frames, start, end):
 
 
 #: A CPU hog: a busy loop that ends by itself after the given seconds, should the benchmark die.
-HOG = 'import sys, time\nend = time.monotonic() + float(sys.argv[1])\nwhile time.monotonic() < end:\n    pass\n'
+HOG = ('import sys, time\nend = time.monotonic() + float(sys.argv[1])\n'
+       'while time.monotonic() < end:\n    pass\n')
 
 
 class Load:
-    """``n`` CPU-hog processes, each ending after ``limit`` s at the latest; :meth:`stop` ends them."""
+    """``n`` CPU-hog processes, each ending after ``limit`` s at the latest, or at :meth:`stop`."""
 
     def __init__(self, n: int, limit: float):
         self.procs = [subprocess.Popen([sys.executable, '-c', HOG, str(limit)]) for _ in range(n)]
@@ -219,7 +220,8 @@ def insertion(exp, trial, domain_id, out, settle):
     samples, states, commands = probe.records()
     published, lat = chains(samples, states, commands, frames)
     first = first_command_delay(commands, frames, start, end)
-    print(f'insertion to Table I target {trial}: {wall:.1f} s, {result.reason}; first command -> CAN '
+    print(f'insertion to Table I target {trial}: {wall:.1f} s, {result.reason}; '
+          f'first command -> CAN '
           f'{first * 1e3:.2f} ms; {len(samples)} samples, '
           f'{len(lat)} followed to the CAN bus (p99 {np.percentile(lat[:, 3], 99) * 1e3:.2f} ms); '
           f'CAN {frame_rate:.0f} frames/s; benchmark CPU {cpu["benchmark (probe, client)"] * 100:.0f} %', flush=True)
@@ -236,7 +238,7 @@ def main(argv=None):
     ap.add_argument('--settle', type=float, default=SETTLE,
                     help='seconds from the graph being ready to the insertion (default %(default)s)')
     ap.add_argument('--load', type=int, default=0, metavar='N',
-                    help='CPU hogs beside the graph, each a busy loop at normal priority (default 0)')
+                    help='CPU hogs beside the graph, busy loops at normal priority (default 0)')
     ap.add_argument('--load-limit', type=float, default=900.0,
                     help='seconds after which a hog ends by itself (default %(default)s)')
     args = ap.parse_args(argv)
@@ -255,11 +257,12 @@ def main(argv=None):
     rows = [np.column_stack([np.full(len(r[0]), t), r[0], r[1]]) for t, r in zip(args.trials, runs)]
     np.savetxt(args.out / 'latency.csv', np.vstack(rows), delimiter=',', header=header, comments='', fmt='%.6f')
     print(f'{len(runs)} insertions, {walls.sum():.1f} s, {len(lat)} samples followed (all in {args.out}/latency.csv); '
-          f'host speed: reference loop {speed[0]:.0f} ms before, {speed[1]:.0f} ms after (quiet host: about 80); '
-          f'load: {args.load} CPU hog(s)')
+          f'host speed: reference loop {speed[0]:.0f} ms before, {speed[1]:.0f} ms after '
+          f'(quiet host: about 80); load: {args.load} CPU hog(s)')
     firsts = [r[4] for r in runs]
     worst = max(firsts, key=lambda v: math.inf if math.isnan(v) else v)
-    print(f'  goal\'s first command -> CAN frame: worst {worst:.2f} ms over {len(runs)} insertions '
+    print(f'  goal\'s first command -> CAN frame: worst {worst:.2f} ms over {len(runs)} '
+          f'insertions '
           f'({", ".join(f"{v:.1f}" for v in firsts)} ms)')
     for name, col in (('sample -> tip state', 0), ('tip state -> command', 1), ('command -> CAN frame', 2),
                       ('sample -> CAN frame', 3)):
@@ -276,7 +279,8 @@ def main(argv=None):
     p99 = np.percentile(lat[:, 3], 99)
     print(f'targets: first command -> CAN frame <= {TARGET_FIRST_MS:g} ms '
           f'{"met" if worst <= TARGET_FIRST_MS else "NOT met"} ({worst:.2f}); '
-          f'sample -> CAN frame p99 <= {TARGET_P99_MS:g} ms {"met" if p99 <= TARGET_P99_MS else "NOT met"} '
+          f'sample -> CAN frame p99 <= {TARGET_P99_MS:g} ms '
+          f'{"met" if p99 <= TARGET_P99_MS else "NOT met"} '
           f'({p99:.2f}); graph < {TARGET_CPU * 100:g} % of one core {"met" if graph_cpu < TARGET_CPU else "NOT met"} '
           f'({graph_cpu * 100:.1f} %)')
     return 0

@@ -110,7 +110,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(prog='run_experiment', description=__doc__.split('\n\n')[0])
     ap.add_argument('experiment', help='name in config/experiments/ or a YAML file')
     ap.add_argument('--out', type=Path,
-                    help='results folder (default ./results/NAME-YYYYmmdd-HHMMSS of the working directory)')
+                    help='results folder (default ./results/NAME-YYYYmmdd-HHMMSS, in the working '
+                         'directory)')
     ap.add_argument('--trials', help='which trials, e.g. 1,3-5 (default all)')
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) or 42)
     args = ap.parse_args(argv)
