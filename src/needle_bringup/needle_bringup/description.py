@@ -36,7 +36,7 @@ class NodeSpec:
     ready: str  # a key of READY_CHECKS
     gate: bool = False  # the next node starts only once this one is ready
     latency_path: bool = False  # on the tracker sample -> CAN frame path: real-time priority
-    stands_for_hardware: bool = False  # simulates hardware timing: raised priority
+    stands_for_hardware: bool = False  # simulates hardware timing: real time, above the path
     lifecycle: str = ''  # how the node reaches its working state
 
 

@@ -1,10 +1,12 @@
 """CPU scheduling of the graph's processes, as bring-up and the experiment graph apply it.
 
 Nodes on the latency path get SCHED_FIFO (a rig PC also runs viewers and
-recorders, which must not delay a command), processes that stand for hardware
-(the sim plant's drives) a raised nice level; where the system refuses (no
-CAP_SYS_NICE, an RLIMIT_RTPRIO of 0) the process keeps the policy it has and
-the returned sentence says so, for the log.
+recorders, which must not delay a command); processes that stand for hardware
+(the sim plant's drives and bus) get SCHED_FIFO above them, as real drives keep
+their timing whatever the PC does (starved, they miss heartbeats and the graph
+measures the simulator, not itself). Where the system refuses (no
+CAP_SYS_NICE, an RLIMIT_RTPRIO of 0) the process gets nice -10 or keeps its
+policy, and the returned sentence says so, for the log.
 """
 
 import os
@@ -12,7 +14,9 @@ import os
 #: SCHED_FIFO priority of the latency path: above the default threads, below the
 #: kernel's own real-time threads (50 for threaded IRQs).
 RT_PRIORITY = 20
-#: Nice level of the processes that stand for hardware, and the fallback of the latency path.
+#: SCHED_FIFO priority of the processes that stand for hardware: above the latency path.
+HARDWARE_RT_PRIORITY = 30
+#: Nice level where SCHED_FIFO is refused.
 RAISED_NICE = -10
 
 
@@ -46,20 +50,16 @@ def realtime(pid: int, priority: int = RT_PRIORITY) -> str:
 
 def apply(spec, pid: int) -> str:
     """Schedule the process ``pid`` of node ``spec`` (a description.NodeSpec); a log line."""
-    if spec.latency_path:
-        why = realtime(pid)
-        if not why:
-            return f'{spec.package}: SCHED_FIFO priority {RT_PRIORITY}'
-        fallback = renice(pid, RAISED_NICE)
-        if not fallback:
-            return f'{spec.package}: {why}; nice {RAISED_NICE} instead'
-        return f'{spec.package}: {why}; {fallback}; default scheduling'
-    if spec.stands_for_hardware:
-        why = renice(pid, RAISED_NICE)
-        return f'{spec.package}: ' + (
-            why + '; default scheduling' if why else f'nice {RAISED_NICE}'
-        )
-    return f'{spec.package}: default scheduling'
+    if not (spec.latency_path or spec.stands_for_hardware):
+        return f'{spec.package}: default scheduling'
+    priority = HARDWARE_RT_PRIORITY if spec.stands_for_hardware else RT_PRIORITY
+    why = realtime(pid, priority)
+    if not why:
+        return f'{spec.package}: SCHED_FIFO priority {priority}'
+    fallback = renice(pid, RAISED_NICE)
+    if not fallback:
+        return f'{spec.package}: {why}; nice {RAISED_NICE} instead'
+    return f'{spec.package}: {why}; {fallback}; default scheduling'
 
 
 def run_when_idle(pid: int):

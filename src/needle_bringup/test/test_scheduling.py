@@ -45,6 +45,15 @@ def test_a_refused_real_time_policy_falls_back_to_a_raised_nice_level_and_says_s
     assert 'SCHED_FIFO 20 refused' in line and f'nice {scheduling.RAISED_NICE} instead' in line
 
 
-def test_a_node_off_the_latency_path_keeps_the_default_policy(child):
-    scheduling.apply(description.node('sim_plant'), child)
+def test_the_simulated_hardware_runs_above_the_latency_path_where_allowed(child):
+    line = scheduling.apply(description.node('sim_plant'), child)
+    if os.sched_getscheduler(child) == os.SCHED_FIFO:
+        assert os.sched_getparam(child).sched_priority > scheduling.RT_PRIORITY
+    else:
+        assert 'refused' in line
+
+
+def test_a_node_neither_on_the_latency_path_nor_hardware_keeps_the_default_policy(child):
+    spec = description.NodeSpec('viewer', 'viewer_node', ('sim',), 'tip_state_valid')
+    assert scheduling.apply(spec, child) == 'viewer: default scheduling'
     assert os.sched_getscheduler(child) == os.SCHED_OTHER
