@@ -1,4 +1,4 @@
-"""Parameters of the simulated plant node (config/sim_plant.yaml), SI units."""
+"""Parameters of the simulated plant node (config/sim/sim_plant.yaml), SI units."""
 import math
 from pathlib import Path
 
