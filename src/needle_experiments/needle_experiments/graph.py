@@ -1,107 +1,68 @@
-"""The graph of one trial: parameter files, the four node processes, the recorder.
+"""The graph of one trial: parameter files, the node processes, the recorder.
 
-Parameters start from config/PKG.yaml and take the experiment's overrides
-(dotted or nested keys) and the trial's own values (seed, CAN port, target
-coil); each trial writes its files, so a trial can be re-run from its folder.
-The nodes start in the order of ros2_ws/bringup_sim.sh: sim_plant first, as it
-hosts the CAN server the driver connects to.
+Which nodes, in which order, how each is known to be ready and how it is
+scheduled come from the graph description (``needle_bringup.description``),
+as for bring-up. Parameters start from the installed profile
+(``needle_bringup.profiles``, sim by default) and take the experiment's
+overrides (dotted or nested keys) and the trial's own values (seed, CAN port,
+target coil); each trial writes its files, so a trial can be re-run from its
+folder.
 """
-import copy
-import os
 import time
 from pathlib import Path
 
 import yaml
-from sim_plant.can_server import listening
+from needle_bringup import description, profiles, scheduling
+from needle_bringup.launch import GraphProcesses
 
-from .node_processes import REPO, NodeProcess, wait_for
+from .node_processes import NodeProcess
 
-NODES = [('sim_plant', 'sim_plant_node'), ('robot_driver', 'driver_node'),
-         ('needle_estimator', 'estimator_node'), ('needle_controller', 'controller_node')]
 RECORDER = ('needle_experiments', 'record')
-#: The processes that stand in for hardware timing (the drives, the CAN master) get a
-#: higher CPU priority when permitted, as a rig gives its bus master: a stall of the host
-#: then costs them less (heartbeats, SYNC).
-PRIORITY = {'sim_plant': -10, 'robot_driver': -10}
 
 
-def _nest(flat: dict) -> dict:
-    """{'a.b': 1} -> {'a': {'b': 1}} (nested input passes through)."""
-    out = {}
-    for key, value in flat.items():
-        node = out
-        *parents, leaf = key.split('.')
-        for part in parents:
-            node = node.setdefault(part, {})
-        node[leaf] = _nest(value) if isinstance(value, dict) else value
-    return out
-
-
-def _merge(base: dict, extra: dict) -> dict:
-    out = copy.deepcopy(base)
-    for key, value in extra.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = value
-    return out
-
-
-def write_params(folder: Path, overrides: dict) -> Path:
-    """config/PKG.yaml + ``overrides[PKG]`` -> folder/PKG.yaml for every node; returns folder."""
+def write_params(folder: Path, overrides: dict, profile: str = 'sim') -> Path:
+    """Write the installed ``profile`` + ``overrides[PKG]`` to folder/PKG.yaml per node; return folder."""
     folder.mkdir(parents=True, exist_ok=True)
-    for pkg, _ in NODES:
-        raw = yaml.safe_load((REPO / 'config' / f'{pkg}.yaml').read_text())
-        params = _merge(raw[pkg]['ros__parameters'], _nest(overrides.get(pkg, {})))
+    for spec in description.nodes(profile):
+        pkg = spec.package
+        params = profiles.merge(profiles.load(profile, pkg), profiles.nest(overrides.get(pkg, {})))
         (folder / f'{pkg}.yaml').write_text(yaml.safe_dump({pkg: {'ros__parameters': params}}, sort_keys=False))
     return folder
 
 
-class Graph:
-    """The four nodes of the graph as separate processes, plus an optional recorder."""
+class Graph(GraphProcesses):
+    """The description's nodes of ``profile`` as separate processes, plus an optional recorder.
 
-    def __init__(self, params: Path, domain_id: int, logs: Path, bag: Path = None, can_port: int = None,
-                 nodes=NODES):
+    Node PKG reads ``params/PKG.yaml`` (written by :func:`write_params`); see
+    :class:`needle_bringup.launch.GraphProcesses` for the start order and the
+    readiness, ``needle_bringup.scheduling`` for the CPU priorities; the start log
+    (starts, scheduling, readiness) is kept in :attr:`log_lines`. ``nodes``: only these
+    packages (default all of the profile).
+    """
+
+    def __init__(self, params: Path, domain_id: int, logs: Path, bag: Path = None, nodes=None,
+                 profile: str = 'sim', ready_timeout: float = 60.0):
         logs.mkdir(parents=True, exist_ok=True)
-        self.procs = {}
         self.recorder = None
+        self.log_lines = []
         if bag is not None:
             self.recorder = NodeProcess(*RECORDER, domain_id, args=['-o', str(bag)],
                                         log_path=logs / 'record.log')
-        for pkg, exe in nodes:
-            self.procs[pkg] = NodeProcess(pkg, exe, domain_id, params=params / f'{pkg}.yaml',
-                                          log_path=logs / f'{pkg}.log')
-            renice(self.procs[pkg].proc.pid, PRIORITY.get(pkg, 0))
-            if pkg == 'sim_plant' and can_port:
-                wait_for(lambda: listening(can_port), 20, what=f'the sim CAN server on 127.0.0.1:{can_port}')
-
-    def dead(self):
-        """Names of nodes that exited."""
-        return [name for name, p in self.procs.items() if not p.alive()]
+        try:
+            super().__init__(profile, domain_id,
+                             params=lambda spec: [params / f'{spec.package}.yaml'],
+                             log=lambda spec: logs / f'{spec.package}.log', only=nodes,
+                             ready_timeout=ready_timeout, say=self.log_lines.append,
+                             schedule=scheduling.apply)
+        except BaseException:
+            if self.recorder is not None:
+                self.recorder.stop()
+            raise
 
     def stop(self) -> dict:
         """Stop the nodes (controller first, plant last), then the recorder; exit codes."""
-        codes = {name: self.procs[name].stop() for name, _ in reversed(NODES) if name in self.procs}
+        codes = super().stop()
         if self.recorder is not None:
             time.sleep(0.3)      # let the recorder take the last messages
             codes['record'] = self.recorder.stop()
         return codes
-
-
-def _threads(pid: int):
-    return [int(tid) for tid in os.listdir(f'/proc/{pid}/task')]
-
-
-def renice(pid: int, niceness: int):
-    """Set the niceness of every thread of ``pid`` if this user may; otherwise leave it."""
-    try:
-        for tid in _threads(pid):
-            os.setpriority(os.PRIO_PROCESS, tid, niceness)
-    except (PermissionError, FileNotFoundError, ProcessLookupError):
-        pass
-
-
-def run_when_idle(pid: int):
-    """Every thread of ``pid`` (and those it starts later) to SCHED_IDLE: CPU time nothing else wants."""
-    for tid in _threads(pid):
-        os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))
