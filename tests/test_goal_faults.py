@@ -91,19 +91,23 @@ def test_a_future_stamped_sample_is_dropped_and_moves_nothing(table1_trial, tmp_
 
 def test_a_burst_of_offset_samples_reinitialises_nothing_and_the_goal_ends_on_target(
         table1_trial, tmp_path):
-    trial = table1_trial()
-    trial.wait_depth(0.02)
-    # 100 within about 20 ms, stamped 20 ms ahead (within future_tolerance) so that none is
-    # older than the tracker's samples: at most one of those falls among them, so at least 49
-    # come in a row, past max_consecutive_rejections (20)
-    publish_samples(trial, [[10.0, 0.0, 0.05]] * 100, ahead=0.02, gap=0.0002)
+    """30 samples 10 m off within 60 ms, sent while the sim tracker is silent (so that they come
+    in a row): the estimator rejects them, reacquires (state invalid) and resumes with the
+    tracker's next sample; it never re-initialises on them."""
+    trial = table1_trial(sim_plant={'tracker.silent_from': 4.0, 'tracker.silent_for': 0.5})
+    received = []
+    trial.client.node.create_subscription(TrackerSample, topics.TRACKER_SAMPLE,
+                                          lambda m: received.append(time.time()), 100)
+    trial.wait_depth(0.015)
+    wait_for(lambda: received and time.time() - received[-1] > 0.1, 10, what='the tracker silent')
+    publish_samples(trial, [[10.0, 0.0, 0.05]] * 30, gap=0.002)
     result = trial.result()
     trial.close()
     bag = read_bag(tmp_path / 'bag', TOPICS + (topics.DIAGNOSTICS,))
     counts = estimator_counts(bag)
     print(f"estimator: {counts['rejected']} rejected, {counts['dropped']} dropped (older than its "
           f"state), {counts['reinitialisations']} re-initialisations")
-    assert int(counts['rejected']) >= 90 and int(counts['reinitialisations']) == 0
+    assert int(counts['rejected']) >= 30 and int(counts['reinitialisations']) == 0
     log = (trial.logs / 'needle_estimator.log').read_text()
     assert 'samples rejected in a row: tip state invalid' in log and 're-initialised' not in log
     assert far_valid_states(bag) == []
