@@ -539,13 +539,14 @@ def test_a_goal_is_not_started_while_the_drives_are_disabled(controller):
 @pytest.mark.parametrize('pause, code', [
     (False, R.REASON_PASSED_TARGET), (True, R.REASON_ESTIMATE_UNRELIABLE)], ids=['no hold', 'a hold'])
 def test_a_hold_within_the_settle_time_makes_the_result_unreliable(controller, pause, code):
-    """settle_time 4 s: a goal of 4.6 s or more succeeds; held 3 s into it, the 1.6 s (up to
-    about 3 s on a loaded host, where the plant waits for each reply) left do not."""
+    """settle_time 4 s: a goal of 4.6 s or more succeeds; held on invalid states 3 s into it,
+    the 1.6 s (up to about 3 s on a loaded host, where the plant waits for each reply) left do
+    not. (A state that is merely late does not unsettle: see the stale-state test.)"""
     h, handle = steering(controller, 3.0, settle_time=4.0)
     if pause:
-        h.plant.pause()
-        time.sleep(STATE_TIMEOUT + 0.2)
-        h.plant.start()
+        h.plant.corrupt = 'invalid'                        # the estimator says: not valid
+        time.sleep(0.2)
+        h.plant.corrupt = None
     res = h.result(handle)
     print(f'\n{res.result.reason}')
     assert res.result.reason_code == code, res.result.reason

@@ -690,7 +690,8 @@ def test_lost_rpdos_the_drive_follows_the_current_command_within_two_sync_period
     """0.3 s of lost RPDOs while the watchdog zeroes the command: the insertion drive runs on,
     the following monitor halts both axes, and the first RPDO after the window (the master's
     current command: quick stop, zero) reaches the drive within 2 SYNC periods of its end."""
-    r = rig(bus={'heartbeat_multiplier': 10.0}).start()
+    r = rig(bus={'heartbeat_multiplier': 10.0}, insertion={'following_time': 0.1},
+            rotation={'following_time': 0.1}).start()        # the rig's monitor timing
     insertion, rotation = r.drives
     r.move()
     end = insertion.drop_rpdos(0.3)
@@ -795,12 +796,20 @@ def test_a_mode_change_mid_run_halts_both_axes_within_100_ms(rig):
 
 
 def test_sdo_answers_200_ms_late_keep_status_at_rate_and_services_answer_within_100_ms(rig):
-    r = rig(**TOLERANT)
+    """Each service's client is used once first, so that DDS discovery of its reply path is not
+    in the figures; then the drives answer SDOs 200 ms late and a recover's set-up takes seconds,
+    during which every service answers at once and the status goes on at its rate."""
+    r = rig(**TOLERANT).start()
+    for service in ('halt', 'enable', 'recover'):
+        since = time.monotonic()
+        assert r.trigger(service).success
+        if service != 'halt':
+            assert r.setup_outcome(since).success
     for d in r.drives:
         d.set_sdo_delay(0.2)
     t_start = time.monotonic()
-    r.start(wait_active=False)
-    r.wait_status('insertion drive', lambda s: 'set-up step' in s.message, timeout=10.0)
+    assert r.trigger('recover').success
+    r.wait_status('insertion drive', lambda s: 'set-up step' in s.message, timeout=10.0, since=t_start)
     answers = []
     for service in ('enable', 'recover', 'halt'):
         if service == 'halt':
@@ -808,8 +817,8 @@ def test_sdo_answers_200_ms_late_keep_status_at_rate_and_services_answer_within_
         t0 = time.monotonic()
         res = r.trigger(service)
         answers.append((service, time.monotonic() - t0, res.success, res.message))
-    # the halt stopped that set-up (after the SDO in flight): an enable starts another, answered
-    # at once as well (a recover would be refused: no heartbeat before the set-up writes 0x1017)
+    # the halt stopped that set-up (after the SDO in flight): an enable starts another,
+    # answered at once as well
     wait_reason(r, 'set-up stopped', t_start, timeout=2.0)
     t_rec = time.monotonic()
     res = r.trigger('enable')
@@ -817,8 +826,8 @@ def test_sdo_answers_200_ms_late_keep_status_at_rate_and_services_answer_within_
     outcome = r.setup_outcome(t_rec, timeout=30.0)
     took = time.monotonic() - t_rec
     t_end = time.monotonic()
-    diag = [t for t, _ in list(r.diagnostics) if t_start + 3 <= t <= t_end]
-    status = [t for t, _ in list(r.driver_status) if t_start + 3 <= t <= t_end]
+    diag = [t for t, _ in list(r.diagnostics) if t_start <= t <= t_end]
+    status = [t for t, _ in list(r.driver_status) if t_start <= t <= t_end]
     diag_gap = max(b - a for a, b in zip(diag, diag[1:]))
     status_gap = max(b - a for a, b in zip(status, status[1:]))
     for name, dt, ok, msg in answers:
