@@ -151,8 +151,15 @@ def recover(trial, timeout=30.0):
                        f'{statuses and statuses[-1].reason}')
 
 
-def truth_depth_after(bag, t):
-    return [m.insertion_depth for m in bag[topics.GROUND_TRUTH] if stamp_to_sec(m.header.stamp) > t]
+def assert_still_after_recovery(trial, tmp_path, what):
+    """Recover the driver, wait 2 s, stop the graph: the carriage stood still since."""
+    t_recovered = recover(trial)
+    time.sleep(2.0)
+    trial.close()
+    depth = [m.insertion_depth for m in read_bag(tmp_path / 'bag')[topics.GROUND_TRUTH]
+             if stamp_to_sec(m.header.stamp) > t_recovered]
+    print(f'after {what}: the carriage moved {(max(depth) - min(depth)) * MM:.4f} mm')
+    assert len(depth) > 50 and max(depth) - min(depth) < 1e-6
 
 
 def test_a_killed_driver_ends_the_goal_within_the_hold_timeout_and_its_restart_moves_nothing(
@@ -170,12 +177,7 @@ def test_a_killed_driver_ends_the_goal_within_the_hold_timeout_and_its_restart_m
                          params=trial.params / 'robot_driver.yaml', log_path=trial.logs / 'driver2.log')
     trial.graph.procs['robot_driver'] = driver
     # the drives faulted on the lost master heartbeat: reset them
-    t_active = recover(trial)
-    time.sleep(2.0)
-    trial.close()
-    depth = truth_depth_after(read_bag(tmp_path / 'bag'), t_active)
-    print(f'after the restart: the carriage moved {(max(depth) - min(depth)) * MM:.4f} mm')
-    assert len(depth) > 50 and max(depth) - min(depth) < 1e-6
+    assert_still_after_recovery(trial, tmp_path, 'the restart')
 
 
 def test_a_killed_sim_plant_ends_the_goal_within_the_hold_timeout(table1_trial, tmp_path):
@@ -204,12 +206,7 @@ def test_drives_faulted_by_a_driver_stall_end_the_goal_and_recover_moves_nothing
     result = trial.result(HOLD_TIMEOUT + 5.0)
     print(f'goal ended {trial.ended - t_cont:.2f} s after the driver resumed: {result.reason}')
     assert result.reason_code == R.REASON_DRIVER_LOST
-    t_recovered = recover(trial)
-    time.sleep(2.0)
-    trial.close()
-    depth = truth_depth_after(read_bag(tmp_path / 'bag'), t_recovered)
-    print(f'after ~/recover: the carriage moved {(max(depth) - min(depth)) * MM:.4f} mm')
-    assert len(depth) > 50 and max(depth) - min(depth) < 1e-6
+    assert_still_after_recovery(trial, tmp_path, '~/recover')
 
 
 def test_an_estimator_restart_mid_goal_keeps_the_depth_measured(table1_trial, tmp_path):
