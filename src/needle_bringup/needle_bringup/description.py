@@ -37,6 +37,7 @@ class NodeSpec:
     gate: bool = False  # the next node starts only once this one is ready
     latency_path: bool = False  # on the tracker sample -> CAN frame path: real-time priority
     stands_for_hardware: bool = False  # simulates hardware timing: real time, above the path
+    guards_motion: bool = False  # its heartbeat keeps the drives enabled: above the rest of the path
     lifecycle: str = ''  # how the node reaches its working state
 
 
@@ -50,6 +51,7 @@ NODES = (
         PROFILES,
         'motion_enabled',
         latency_path=True,
+        guards_motion=True,
         lifecycle='lifecycle node with autostart: configures and activates itself, '
         'retrying every second until active',
     ),

@@ -14,6 +14,10 @@ import os
 #: SCHED_FIFO priority of the latency path: above the default threads, below the
 #: kernel's own real-time threads (50 for threaded IRQs).
 RT_PRIORITY = 20
+#: SCHED_FIFO priority of the node whose heartbeat keeps the drives enabled (the driver):
+#: above the rest of the latency path, whose CPU-bound start-up (imports) at the same
+#: FIFO priority would otherwise keep it off both cores past the drives' heartbeat timeout.
+MOTION_GUARD_RT_PRIORITY = 25
 #: SCHED_FIFO priority of the processes that stand for hardware: above the latency path.
 HARDWARE_RT_PRIORITY = 30
 #: Nice level where SCHED_FIFO is refused.
@@ -52,7 +56,8 @@ def apply(spec, pid: int) -> str:
     """Schedule the process ``pid`` of node ``spec`` (a description.NodeSpec); a log line."""
     if not (spec.latency_path or spec.stands_for_hardware):
         return f'{spec.package}: default scheduling'
-    priority = HARDWARE_RT_PRIORITY if spec.stands_for_hardware else RT_PRIORITY
+    priority = (HARDWARE_RT_PRIORITY if spec.stands_for_hardware
+                else MOTION_GUARD_RT_PRIORITY if spec.guards_motion else RT_PRIORITY)
     why = realtime(pid, priority)
     if not why:
         return f'{spec.package}: SCHED_FIFO priority {priority}'

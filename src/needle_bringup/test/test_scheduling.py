@@ -26,9 +26,20 @@ def test_the_latency_path_is_the_driver_the_estimator_and_the_controller():
 
 
 def test_a_latency_path_node_gets_sched_fifo_or_the_log_says_why_not(child):
+    line = scheduling.apply(description.node('needle_estimator'), child)
+    if os.sched_getscheduler(child) == os.SCHED_FIFO:
+        assert line == f'needle_estimator: SCHED_FIFO priority {scheduling.RT_PRIORITY}'
+    else:
+        assert 'refused' in line
+
+
+def test_the_driver_runs_above_the_rest_of_the_latency_path_where_allowed(child):
+    """Its heartbeat keeps the drives enabled: the others' CPU-bound start-up at the same FIFO
+    priority must not keep it off the cores."""
     line = scheduling.apply(description.node('robot_driver'), child)
     if os.sched_getscheduler(child) == os.SCHED_FIFO:
-        assert line == f'robot_driver: SCHED_FIFO priority {scheduling.RT_PRIORITY}'
+        assert scheduling.RT_PRIORITY < os.sched_getparam(child).sched_priority \
+            < scheduling.HARDWARE_RT_PRIORITY
     else:
         assert 'refused' in line
 

@@ -68,13 +68,20 @@ class TrialClient(BackgroundNode):
         """Send ``goal`` (Steer.Goal); return its result, or raise TimeoutError.
 
         A goal refused as NOT_READY (the controller has no fresh tip state yet, or
-        the drives are not enabled: the graph is still coming up) is sent again, up
-        to ``attempts`` times.
+        the drives are not enabled: the graph is still coming up), or whose acceptance
+        does not come within 5 s, is sent again, up to ``attempts`` times.
         """
         feedback = (lambda fb: on_feedback(fb.feedback)) if on_feedback else None
-        for _ in range(attempts):
-            handle = self._wait(self.client.send_goal_async(goal, feedback_callback=feedback), 10.0,
-                                'goal acceptance')
+        for attempt in range(attempts):
+            try:
+                handle = self._wait(self.client.send_goal_async(goal, feedback_callback=feedback),
+                                    5.0, 'goal acceptance')
+            except TimeoutError:
+                # the first request after discovery can lose its reply while the server's reply
+                # path is still being matched; a goal accepted unseen is preempted by the next
+                if attempt == attempts - 1:
+                    raise
+                continue
             if not handle.accepted:
                 raise RuntimeError('the controller rejected the goal')
             result = self._wait(handle.get_result_async(), timeout, 'the goal result').result

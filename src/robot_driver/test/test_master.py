@@ -220,7 +220,9 @@ def test_silent_drive_is_lost_halts_the_other_axis_and_stops_by_itself(rig):
     limit = rig.cfg.bus.heartbeat_multiplier * rig.cfg.rotation.heartbeat_period
     assert limit - 2 * rig.cfg.rotation.heartbeat_period <= time.monotonic() - silenced <= limit + 0.2
     rig.wait_for(lambda: insertion.state is State.QUICK_STOP_ACTIVE, what='insertion halted')
-    rig.wait_for(lambda: rotation.state is State.FAULT, what='rotation stopped on the lost master heartbeat')
+    # the drives' clock is a thread of this process: a stall of it delays their consumer heartbeat
+    rig.wait_for(lambda: rotation.state is State.FAULT, timeout=5.0,
+                 what='rotation stopped on the lost master heartbeat')
     rig.wait_for(lambda: stopped([insertion.velocity, rotation.velocity]), what='both axes stopped')
     with pytest.raises(DriveError, match='no heartbeat'):
         rig.master.recover()
