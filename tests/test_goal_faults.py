@@ -210,6 +210,10 @@ def test_drives_faulted_by_a_driver_stall_end_the_goal_and_recover_moves_nothing
 
 
 def test_an_estimator_restart_mid_goal_keeps_the_depth_measured(table1_trial, tmp_path):
+    """The goal's depth is the drives' joint, so a restarted estimator leaves it right; the
+    goal goes on, or ends ESTIMATE_UNRELIABLE when the new filter's first estimate jumps (it
+    starts from one sample), or aborts while the new estimator is not up yet: never a false
+    success."""
     trial = table1_trial()
     trial.wait_depth(0.03)
     est = trial.graph.procs['needle_estimator']
@@ -218,11 +222,13 @@ def test_an_estimator_restart_mid_goal_keeps_the_depth_measured(table1_trial, tm
         'needle_estimator', 'estimator_node', trial.domain_id,
         params=trial.params / 'needle_estimator.yaml', log_path=trial.logs / 'estimator2.log')
     result = trial.result()
+    time.sleep(0.5)
     trial.close()
     bag = read_bag(tmp_path / 'bag')
-    truth = bag[topics.GROUND_TRUTH]
+    truth = [m for m in bag[topics.GROUND_TRUTH] if stamp_to_sec(m.header.stamp) <= trial.ended]
     travelled = truth[-1].insertion_depth - truth[0].insertion_depth
-    print(f'goal depth {result.insertion_depth * MM:.2f} mm, true {travelled * MM:.2f} mm')
+    print(f'goal depth {result.insertion_depth * MM:.2f} mm, true {travelled * MM:.2f} mm; '
+          f'{result.reason}')
     assert abs(result.insertion_depth - travelled) < 1e-3
     no_false_success(result, bag, trial.goal.target)
 
