@@ -1,7 +1,7 @@
 # Sim profile of the driver, read after config/robot_driver.yaml.
 # The bus is a python-can-remote server on loopback that the sim_plant process
 # hosts (sim_plant can.port). The heartbeat timing is RELAXED for a shared
-# 2-core host, where other engineers' test runs stall a process for several
+# 2-core host, where other test runs and programs stall a process for several
 # hundred milliseconds: with the rig's timing (config/rig/robot_driver.yaml)
 # such a stall reads as a lost drive or a lost master and faults the drives.
 # Never use these values on hardware: a lost drive goes unnoticed for 1 s.
