@@ -90,6 +90,7 @@ STOP_TO_RESULT = {
 }
 SUCCEEDED = (R.REASON_PASSED_TARGET, R.REASON_WITHIN_TOLERANCE, R.REASON_TRAJECTORY_END)
 FEEDBACK_PERIOD = 0.1       # [s]
+JUMP_SIGMAS = 5.0           # position standard deviations of the estimate a jump may add
 DIAGNOSTICS_PERIOD = 1.0    # [s]
 
 
@@ -100,13 +101,16 @@ def _mm(v):
 class _Tip:
     """One received tip state, parsed; ``problem`` says why it is not usable (None = usable)."""
 
-    __slots__ = ('stamp', 'r', 'p', 'depth', 'theta', 'curvature', 'problem')
+    __slots__ = ('stamp', 'r', 'p', 'depth', 'theta', 'curvature', 'position_sigma', 'problem')
 
     def __init__(self, msg):
         self.stamp = stamp_to_sec(msg.header.stamp)
         q = msg.pose.orientation
         qn = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
         self.depth, self.theta, self.curvature = msg.insertion_depth, msg.theta, msg.curvature
+        c = msg.covariance
+        spread = c[0] + c[7] + c[14]                   # trace of the position block [m^2]
+        self.position_sigma = math.sqrt(spread) if math.isfinite(spread) and spread > 0 else 0.0
         self.problem = None
         if not msg.valid:
             self.problem = 'tip state invalid (valid == false)'
@@ -352,11 +356,14 @@ class ControllerNode(Node):
         moved = np.linalg.norm(tip.p - previous_p)
         inserted = min(abs(tip.depth - previous_depth), reach)
         g.previous = (tip.stamp, tip.p, tip.depth)
-        if moved - inserted > self.params['max_unexplained_jump']:
+        # a fused sample may correct the estimate by a few of its own standard deviations
+        allowed = self.params['max_unexplained_jump'] + JUMP_SIGMAS * tip.position_sigma
+        if moved - inserted > allowed:
             self._finish(g, R.REASON_ESTIMATE_UNRELIABLE,
                          f'estimate unreliable: the tip estimate moved {moved * 1e3:.3f} mm with '
-                         f'{inserted * 1e3:.3f} mm of insertion (max_unexplained_jump '
-                         f"{self.params['max_unexplained_jump'] * 1e3:g} mm)", now)
+                         f'{inserted * 1e3:.3f} mm of insertion (allowed {allowed * 1e3:.3f} mm: '
+                         f"max_unexplained_jump {self.params['max_unexplained_jump'] * 1e3:g} mm + "
+                         f'{JUMP_SIGMAS:g} sigma of the estimate)', now)
             return
         e = tip_error(tip.r, tip.p, p_d)
         g.controller.set_measured(tip.depth - g.depth0, tip.theta - g.theta0)
