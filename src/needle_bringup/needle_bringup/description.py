@@ -35,7 +35,7 @@ class NodeSpec:
     profiles: Tuple[str, ...]
     ready: str  # a key of READY_CHECKS
     gate: bool = False  # the next node starts only once this one is ready
-    latency_path: bool = False  # on the tracker sample -> CAN frame path: real-time priority
+    latency_path: bool = False  # on the tracker sample -> CAN frame path: raised priority
     stands_for_hardware: bool = False  # simulates hardware timing: real time, above the path
     guards_motion: bool = False  # its heartbeat keeps the drives enabled: above the rest of the path
     lifecycle: str = ''  # how the node reaches its working state

@@ -1,7 +1,8 @@
 """CPU scheduling of the graph's processes, as bring-up and the experiment graph apply it.
 
-Nodes on the latency path get SCHED_FIFO (a rig PC also runs viewers and
-recorders, which must not delay a command); processes that stand for hardware
+The driver gets SCHED_FIFO (a rig PC also runs viewers and recorders, which
+must not delay its heartbeat or a command), the rest of the latency path a
+raised nice level (see :func:`apply`); processes that stand for hardware
 (the sim plant's drives and bus) get SCHED_FIFO above them, as real drives keep
 their timing whatever the PC does (starved, they miss heartbeats and the graph
 measures the simulator, not itself). Where the system refuses (no
@@ -11,12 +12,8 @@ policy, and the returned sentence says so, for the log.
 
 import os
 
-#: SCHED_FIFO priority of the latency path: above the default threads, below the
-#: kernel's own real-time threads (50 for threaded IRQs).
-RT_PRIORITY = 20
 #: SCHED_FIFO priority of the node whose heartbeat keeps the drives enabled (the driver):
-#: above the rest of the latency path, whose CPU-bound start-up (imports) at the same
-#: FIFO priority would otherwise keep it off both cores past the drives' heartbeat timeout.
+#: above the default threads, below the kernel's own real-time threads (50 for threaded IRQs).
 MOTION_GUARD_RT_PRIORITY = 25
 #: SCHED_FIFO priority of the processes that stand for hardware: above the latency path.
 HARDWARE_RT_PRIORITY = 30
@@ -39,7 +36,7 @@ def renice(pid: int, niceness: int) -> str:
     return ''
 
 
-def realtime(pid: int, priority: int = RT_PRIORITY) -> str:
+def realtime(pid: int, priority: int) -> str:
     """SCHED_FIFO at ``priority`` for every thread of ``pid``; '' or why not.
 
     Threads started later inherit the policy of the thread that starts them.
@@ -53,11 +50,20 @@ def realtime(pid: int, priority: int = RT_PRIORITY) -> str:
 
 
 def apply(spec, pid: int) -> str:
-    """Schedule the process ``pid`` of node ``spec`` (a description.NodeSpec); a log line."""
+    """Schedule the process ``pid`` of node ``spec`` (a description.NodeSpec); a log line.
+
+    The rest of the latency path (estimator, controller) gets the raised nice level, not
+    SCHED_FIFO: their CPU-bound start-up (imports, about a second) at SCHED_FIFO keeps every
+    SCHED_OTHER thread, the kernel's among them, off both cores; the simulated bus then
+    stalled and the drives missed the master's heartbeat.
+    """
     if not (spec.latency_path or spec.stands_for_hardware):
         return f'{spec.package}: default scheduling'
-    priority = (HARDWARE_RT_PRIORITY if spec.stands_for_hardware
-                else MOTION_GUARD_RT_PRIORITY if spec.guards_motion else RT_PRIORITY)
+    if not (spec.stands_for_hardware or spec.guards_motion):
+        why = renice(pid, RAISED_NICE)
+        return f'{spec.package}: nice {RAISED_NICE}' if not why else \
+            f'{spec.package}: {why}; default scheduling'
+    priority = HARDWARE_RT_PRIORITY if spec.stands_for_hardware else MOTION_GUARD_RT_PRIORITY
     why = realtime(pid, priority)
     if not why:
         return f'{spec.package}: SCHED_FIFO priority {priority}'

@@ -25,21 +25,22 @@ def test_the_latency_path_is_the_driver_the_estimator_and_the_controller():
     }
 
 
-def test_a_latency_path_node_gets_sched_fifo_or_the_log_says_why_not(child):
+def test_the_estimator_and_controller_get_a_raised_nice_level_not_real_time(child):
+    """At SCHED_FIFO their CPU-bound start-up starves the kernel's SCHED_OTHER threads."""
     line = scheduling.apply(description.node('needle_estimator'), child)
-    if os.sched_getscheduler(child) == os.SCHED_FIFO:
-        assert line == f'needle_estimator: SCHED_FIFO priority {scheduling.RT_PRIORITY}'
+    assert os.sched_getscheduler(child) == os.SCHED_OTHER
+    if os.getpriority(os.PRIO_PROCESS, child) == scheduling.RAISED_NICE:
+        assert line == f'needle_estimator: nice {scheduling.RAISED_NICE}'
     else:
         assert 'refused' in line
 
 
-def test_the_driver_runs_above_the_rest_of_the_latency_path_where_allowed(child):
-    """Its heartbeat keeps the drives enabled: the others' CPU-bound start-up at the same FIFO
-    priority must not keep it off the cores."""
+def test_the_driver_runs_real_time_where_allowed(child):
+    """Its heartbeat keeps the drives enabled."""
     line = scheduling.apply(description.node('robot_driver'), child)
     if os.sched_getscheduler(child) == os.SCHED_FIFO:
-        assert scheduling.RT_PRIORITY < os.sched_getparam(child).sched_priority \
-            < scheduling.HARDWARE_RT_PRIORITY
+        assert os.sched_getparam(child).sched_priority == scheduling.MOTION_GUARD_RT_PRIORITY
+        assert line == f'robot_driver: SCHED_FIFO priority {scheduling.MOTION_GUARD_RT_PRIORITY}'
     else:
         assert 'refused' in line
 
@@ -52,14 +53,15 @@ def test_a_refused_real_time_policy_falls_back_to_a_raised_nice_level_and_says_s
 
     monkeypatch.setattr(os, 'sched_setscheduler', refuse)
     monkeypatch.setattr(os, 'setpriority', lambda *args: None)
-    line = scheduling.apply(description.node('needle_estimator'), child)
-    assert 'SCHED_FIFO 20 refused' in line and f'nice {scheduling.RAISED_NICE} instead' in line
+    line = scheduling.apply(description.node('robot_driver'), child)
+    assert f'SCHED_FIFO {scheduling.MOTION_GUARD_RT_PRIORITY} refused' in line
+    assert f'nice {scheduling.RAISED_NICE} instead' in line
 
 
 def test_the_simulated_hardware_runs_above_the_latency_path_where_allowed(child):
     line = scheduling.apply(description.node('sim_plant'), child)
     if os.sched_getscheduler(child) == os.SCHED_FIFO:
-        assert os.sched_getparam(child).sched_priority > scheduling.RT_PRIORITY
+        assert os.sched_getparam(child).sched_priority > scheduling.MOTION_GUARD_RT_PRIORITY
     else:
         assert 'refused' in line
 
