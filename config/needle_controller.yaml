@@ -22,6 +22,6 @@ needle_controller:
     driver_timeout: 0.5        # driver status (10 Hz) or joint states older than this: hold, counted [s]
     success_tolerance: 0.001   # e_z <= 0 succeeds only with ||e|| within this (or bound (14)) [m]
     settle_time: 0.25          # success needs valid states without a hold this long before the end [s]
-    max_unexplained_jump: 0.001  # tip estimate moving this much beyond the insertion -> goal aborted [m]
+    max_unexplained_jump: 0.003  # tip estimate moving this much (+ 5 sigma) beyond the insertion -> goal aborted [m]
     tolerance: 0.0             # point goals stop at ||e|| <= this [m]; 0 = stop only at e_z <= 0 (Sec. V-F)
     max_insertion_depth: 0.15  # insertion depth limit of any goal, from its start [m]

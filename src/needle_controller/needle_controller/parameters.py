@@ -37,7 +37,7 @@ SPEC = [
           min_exclusive=True),
     Param('settle_time', 0.25, 'a goal succeeds only if its tip states were valid without a hold this long '
           'before the end', 's', min=0.0, max=5.0),
-    Param('max_unexplained_jump', 0.001, 'a tip estimate that moves this much (plus 5 of its position '
+    Param('max_unexplained_jump', 0.003, 'a tip estimate that moves this much (plus 5 of its position '
           'standard deviations) further than the insertion between two states aborts the goal', 'm',
           min=0.0, max=0.05, min_exclusive=True),
     Param('tolerance', 0.0, 'default stop tolerance on ||e|| of point goals; 0 = stop only at e_z <= 0', 'm',
