@@ -208,10 +208,11 @@ class Rig:
         """``~/recover`` and its outcome (the service answers at once; the set-up runs beside it):
         (success, message). Repeated when the SDO set-up timed out (a stall of this host)."""
         for _ in range(attempts):
+            since = time.monotonic()
             res = self.trigger('recover')
             if not res.success:
                 return res
-            outcome = self.setup_outcome(time.monotonic())
+            outcome = self.setup_outcome(since)
             if outcome.success or 'SDO' not in outcome.message:
                 return outcome
             print(f'~/recover: {outcome.message} (host stall?): repeated')
@@ -221,11 +222,13 @@ class Rig:
         """The outcome of the set-up started at ``since``, from DriverStatus: motion enabled, or
         the set-up failed."""
         def done():
-            started = False                 # what came before this set-up shows is an older outcome
+            # the driver publishes 'set-up running' as a set-up starts; anything before it, even
+            # received after ``since``, is an older outcome (a status sent just before the call)
+            started = False
             for t, m in list(self.driver_status):
                 if t < since:
                     continue
-                started = started or m.motion_enabled or 'set-up running' in m.reason
+                started = started or 'set-up running' in m.reason
                 if started and (m.motion_enabled or 'set-up failed' in m.reason and
                                 'set-up running' not in m.reason):
                     return m

@@ -6,6 +6,9 @@ server's URL). The sim plant's fault injection unplugs the insertion drive
 (``silent``: no heartbeat, no frame). Measured on the plant's CAN trace, in
 the bus's own time: from the drive's last heartbeat to the master's quick stop
 (RPDO1 with controlword 0x0002), which it sends when it judges the drive lost.
+Both processes get the scheduling bring-up gives them: at the rig's 150 ms of
+heartbeat silence a default-scheduled driver, stalled by the host, faults the
+drives during their set-up.
 """
 
 import can
@@ -13,7 +16,7 @@ import pytest
 import yaml
 from std_srvs.srv import Trigger
 
-from needle_bringup import profiles, rig_bounds
+from needle_bringup import description, profiles, rig_bounds, scheduling
 from needle_bringup.readiness import Readiness
 from needle_experiments.node_processes import NodeProcess, wait_for
 from sim_plant.can_server import free_port, url
@@ -26,6 +29,13 @@ HEARTBEAT, RPDO1 = 0x700, 0x200
 def params_file(path, package, params):
     path.write_text(yaml.safe_dump({package: {'ros__parameters': params}}))
     return path
+
+
+def start(package, executable, domain_id, params, log_path):
+    """The node process, scheduled as ``needle_bringup.scheduling`` schedules it on a rig."""
+    node = NodeProcess(package, executable, domain_id, params=params, log_path=log_path)
+    print(scheduling.apply(description.node(package), node.proc.pid))
+    return node
 
 
 def loss_delay(trace, lost_id, other_ids):
@@ -66,24 +76,24 @@ def test_the_rig_driver_quick_stops_within_200_ms_of_a_drive_falling_silent(
         f"bus.channel = {url(port)!r}: the rig uses 'can0'",
     ]
     nodes = [
-        NodeProcess(
+        start(
             'sim_plant',
             'sim_plant_node',
             domain_id,
-            params=params_file(tmp_path / 'sim_plant.yaml', 'sim_plant', plant),
-            log_path=tmp_path / 'sim_plant.log',
+            params_file(tmp_path / 'sim_plant.yaml', 'sim_plant', plant),
+            tmp_path / 'sim_plant.log',
         )
     ]
     readiness = Readiness(domain_id)
     try:
         readiness.wait('can_server', plant, 20.0)
         nodes.append(
-            NodeProcess(
+            start(
                 'robot_driver',
                 'driver_node',
                 domain_id,
-                params=params_file(tmp_path / 'driver.yaml', 'robot_driver', driver),
-                log_path=tmp_path / 'driver.log',
+                params_file(tmp_path / 'driver.yaml', 'robot_driver', driver),
+                tmp_path / 'driver.log',
             )
         )
         readiness.wait('motion_enabled', driver, 30.0, alive=lambda: all(n.alive() for n in nodes))
