@@ -14,6 +14,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ControllerStatus.msg"
   "msg/DriverStatus.msg"
   "msg/TrajectoryPoint.msg"
+  "msg/Registration.msg"
   "action/Steer.action"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
