@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from needle_experiments.node_processes import NodeProcess
+from needle_experiments.node_processes import NodeProcess, wait_for
 
 REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 
@@ -43,10 +43,14 @@ def test_colcon_installed_executable(pkg, exe):
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 @pytest.mark.parametrize('pkg, exe', NODES)
-def test_starts_and_stops_cleanly(pkg, exe, sig, domain_id, tmp_path):
+def test_starts_and_stops_cleanly(pkg, exe, sig, domain_id, tmp_path, test_node):
+    """Once its node is on the ROS graph (its signal handlers are set from then on), a signal
+    ends the process with exit code 0."""
     log = tmp_path / 'node.log'
     node = NodeProcess(pkg, exe, domain_id, log_path=log)
-    time.sleep(2.0)
+    wait_for(lambda: not node.alive() or set(test_node.node.get_node_names()) - {'test_probe'},
+             30.0, what=f'{pkg}/{exe} on the ROS graph')
+    time.sleep(1.0)
     assert node.alive(), log.read_text()
     assert node.stop(sig) == 0, log.read_text()
 

@@ -2,7 +2,7 @@
 import time
 
 from needle_steering_msgs.action import Steer
-from needle_steering_msgs.msg import TipState, TrajectoryPoint
+from needle_steering_msgs.msg import ControllerStatus, TipState, TrajectoryPoint
 from rclpy.action import ActionClient
 
 from needle_common import topics
@@ -41,11 +41,22 @@ class TrialClient(BackgroundNode):
     def __init__(self, domain_id):
         super().__init__('experiment_runner', domain_id)
         self.state = None
+        self.controller = None      # (receive time, ControllerStatus)
         self.node.create_subscription(TipState, topics.TIP_STATE, self._on_state, STREAM)
+        self.node.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS, self._on_status, STREAM)
         self.client = ActionClient(self.node, Steer, topics.STEER_ACTION)
 
     def _on_state(self, msg):
         self.state = msg
+
+    def _on_status(self, msg):
+        self.controller = (time.monotonic(), msg)
+
+    def _goal_active(self, max_age=0.5):
+        """The controller reports a goal active (steering or holding), freshly."""
+        if self.controller is None or time.monotonic() - self.controller[0] > max_age:
+            return False
+        return self.controller[1].state in (ControllerStatus.STATE_STEERING, ControllerStatus.STATE_HOLDING)
 
     def wait_ready(self, timeout=60.0, alive=lambda: True, recorded=()):
         """Until the estimator publishes valid states, the controller subscribes, its action server
@@ -69,19 +80,25 @@ class TrialClient(BackgroundNode):
 
         A goal refused as NOT_READY (the controller has no fresh tip state yet, or
         the drives are not enabled: the graph is still coming up), or whose acceptance
-        does not come within 5 s, is sent again, up to ``attempts`` times.
+        does not come within 5 s while the controller reports no goal active (the
+        request was lost), is sent again, up to ``attempts`` times. Its acceptance late
+        while the controller steers is waited for: sending again would preempt the goal
+        the needle is already following.
         """
         feedback = (lambda fb: on_feedback(fb.feedback)) if on_feedback else None
         for attempt in range(attempts):
+            future = self.client.send_goal_async(goal, feedback_callback=feedback)
             try:
-                handle = self._wait(self.client.send_goal_async(goal, feedback_callback=feedback),
-                                    5.0, 'goal acceptance')
+                handle = self._wait(future, 5.0, 'goal acceptance')
             except TimeoutError:
                 # the first request after discovery can lose its reply while the server's reply
-                # path is still being matched; a goal accepted unseen is preempted by the next
-                if attempt == attempts - 1:
+                # path is still being matched
+                if self._goal_active():
+                    handle = self._wait(future, timeout, 'goal acceptance')
+                elif attempt == attempts - 1:
                     raise
-                continue
+                else:
+                    continue
             if not handle.accepted:
                 raise RuntimeError('the controller rejected the goal')
             result = self._wait(handle.get_result_async(), timeout, 'the goal result').result
