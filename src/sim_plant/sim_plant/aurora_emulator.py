@@ -22,6 +22,8 @@ restarts the frame numbers) and TSTOP; TX and BX while tracking, reply option
 MISSING). A command before INIT answers ERROR10, one in the wrong mode ERROR0C
 (TX before TSTART), an unknown one, or a reply format the instance does not
 offer, ERROR01. Wired Aurora coils occupy their handles by themselves.
+ndicapi 3.7.6 checks a binary CRC on the ERROR text that answers a BX, so
+its caller sees a bad reply CRC (0x0100) there, not the error code.
 """
 import math
 import re
@@ -59,15 +61,16 @@ class CoilReading:
 class AuroraFault:
     """A fault of the unit for ``duration`` s from its injection.
 
-    coil_missing: the coils of ``handles`` (empty: all) MISSING. out_of_volume:
-    port status 0x40, the transform only with reply option 0800. partly_out_of_volume:
-    port status 0x80, transform kept. crc_errors: a seeded ``fraction`` of the
-    replies with a wrong CRC. silent: commands read and neither executed nor
-    answered. repeated_frames: the frame number stays that of the frame at the
-    injection, with new readings (or the same, ``same_data``). field_generator:
-    disconnected, system status 0x20 and every coil MISSING. slow_replies: each
-    reply sent ``delay`` s late. link_closed: the device vanishes for the
-    duration (the pty layer's, :meth:`aurora_pty.AuroraPty.inject`).
+    The coil faults hit the coils of ``handles`` (empty: all). coil_missing:
+    MISSING. out_of_volume: port status 0x40, the transform only with reply
+    option 0800. partly_out_of_volume: port status 0x80, the transform kept.
+    crc_errors: a seeded ``fraction`` of the replies with a wrong CRC. silent:
+    commands read, neither executed nor answered. repeated_frames: the frame
+    number stays that of the frame at the injection, with new readings (or the
+    same, ``same_data``). field_generator: disconnected, system status 0x20 (so
+    the facts file; ndicapi.h names the bit a hardware change), every coil
+    MISSING. slow_replies: each reply ``delay`` s late. link_closed: the device
+    vanishes for the duration (the pty layer's: :meth:`AuroraPty.inject`).
     """
 
     kind: str
@@ -162,7 +165,8 @@ class AuroraEmulator:
         if fault.kind == 'link_closed':
             raise ValueError('link_closed is the pty layer\'s fault (AuroraPty.inject)')
         with self._lock:
-            self._faults.append(_Active(fault, now, self._current(now)))
+            frozen = self._current(now) if fault.kind == 'repeated_frames' else None
+            self._faults.append(_Active(fault, now, frozen))
 
     def reply_delay(self, now: float) -> float:
         """Return the seconds a reply made at ``now`` waits (slow_replies; else 0)."""

@@ -1,6 +1,6 @@
 """NDI combined-API framing: CRC-16/ARC, error codes, status bits, TX and BX records.
 
-Facts from /work/shared/ndi-aurora.md (checked against ndicapi 3.7.6): a reply
+Facts from ../shared/ndi-aurora.md (checked against ndicapi 3.7.6): a reply
 is its body, 4 upper-case hex CRC digits and CR; the CRC is CRC-16/ARC
 (reflected polynomial 0xA001, initial 0, no final XOR) over the body. A BX
 reply is binary: ``C4 A5``, u16 body length, u16 CRC of those 4 bytes, the
