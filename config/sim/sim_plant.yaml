@@ -49,4 +49,26 @@ sim_plant:
       sdo_delay: 0.2              # slow_sdo: every SDO answered this late [s]
       mode: 1                     # mode_change: mode of operation switched to (1 profile position)
       at_time: -1.0               # [s] after the insertion starts; < 0 only by service
+    aurora:                       # NDI Aurora emulator on a pty (the tracker on the wire)
+      enabled: false
+      device: ''                  # symlink to the pty for the tracker node; '' none
+      reply_formats: tx_bx        # tx_bx | tx | bx (the other answers ERROR01)
+      tip_handle: 10              # port handle 0x0A
+      target_handle: 11           # port handle 0x0B
+      field_generator:            # frame aurora in needle_base
+        position: [0.1, -0.15, 0.1]   # [m]
+        rpy: [0.4, -0.3, 2.0]     # roll, pitch, yaw [rad]; R = Rz Ry Rx
+      coil_axis: z                # local axis of the reported quaternion along the coil
+      target_axis: [0.0, 0.0, 1.0]  # target coil axis in needle_base
+      seed: 1                     # coil roll, crc_errors draws
+      fault:
+        kind: none                # none | coil_missing | out_of_volume | partly_out_of_volume |
+                                  # crc_errors | silent | repeated_frames | field_generator |
+                                  # slow_replies | link_closed
+        at_time: -1.0             # [s] after the insertion starts; < 0 never by time
+        duration: 0.5             # [s]
+        coil: both                # tip | target | both (coil faults)
+        crc_fraction: 0.5         # crc_errors: share of replies with a wrong CRC
+        delay: 0.3                # slow_replies: each reply this late [s]
+        same_data: false          # repeated_frames: the readings repeat too
     ground_truth_rate: 100.0      # [Hz]

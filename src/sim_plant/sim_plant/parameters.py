@@ -7,10 +7,30 @@ from can.io.logger import MESSAGE_WRITERS
 
 from needle_common.param_spec import Param
 
+from .aurora_emulator import FAULT_KINDS
+from .aurora_frame import COIL_AXES, DEFAULT_POSITION, DEFAULT_RPY
+
 
 def _vector3(value):
     ok = isinstance(value, (list, tuple)) and len(value) == 3 and all(np.isfinite(value))
     return None if ok else 'must be three finite numbers'
+
+
+def _direction(value):
+    return _vector3(value) or (None if np.linalg.norm(value) > 0 else 'must not be zero')
+
+
+def _link_path(value):
+    if value == '':
+        return None
+    path = Path(value)
+    if not path.is_absolute():
+        return 'must be an absolute path'
+    if not path.parent.is_dir():
+        return f'folder {path.parent} does not exist'
+    if path.exists() and not path.is_symlink():
+        return 'exists and is not a symlink'
+    return None
 
 
 def _trace_file(value):
@@ -81,5 +101,36 @@ SPEC = [
           min=-128, max=127),
     Param('fault.at_time', -1.0, 'inject the fault this long after the insertion starts (< 0: only by service)',
           's'),
+    # the tracker on the wire: an NDI Aurora emulator (combined API) on a pty; SI but on the wire
+    Param('aurora.enabled', False, 'serve an emulated NDI Aurora on a pty for the tracker node'),
+    Param('aurora.device', '', "symlink kept pointing at the emulator's pty (the tracker node's "
+          'device path); empty: none', check=_link_path),
+    Param('aurora.reply_formats', 'tx_bx', 'reply formats offered (the other answers ERROR01)',
+          choices=('tx_bx', 'tx', 'bx')),
+    Param('aurora.tip_handle', 10, 'port handle of the tip coil', min=1, max=255),
+    Param('aurora.target_handle', 11, 'port handle of the target coil', min=1, max=255),
+    Param('aurora.field_generator.position', list(DEFAULT_POSITION),
+          'origin of the field generator frame aurora in needle_base', 'm', check=_vector3),
+    Param('aurora.field_generator.rpy', list(DEFAULT_RPY),
+          'roll, pitch, yaw of aurora relative to needle_base (R = Rz Ry Rx)', 'rad',
+          check=_vector3),
+    Param('aurora.coil_axis', 'z', 'local axis of the reported quaternion along the coil',
+          choices=tuple(COIL_AXES)),
+    Param('aurora.target_axis', [0.0, 0.0, 1.0], 'axis of the target coil in needle_base',
+          check=_direction),
+    Param('aurora.seed', 1, 'seed of the coil roll and of the replies a crc_errors fault hits',
+          min=0),
+    Param('aurora.fault.kind', 'none', 'Aurora fault to inject (aurora_emulator.AuroraFault)',
+          choices=('none',) + FAULT_KINDS + ('link_closed',)),
+    Param('aurora.fault.at_time', -1.0, 'inject it this long after the insertion starts '
+          '(< 0: never by time)', 's'),
+    Param('aurora.fault.duration', 0.5, 'length of the fault', 's', min=0.0),
+    Param('aurora.fault.coil', 'both', 'coil_missing, out_of_volume, partly_out_of_volume: '
+          'the coil hit', choices=('tip', 'target', 'both')),
+    Param('aurora.fault.crc_fraction', 0.5, 'crc_errors: share of the replies with a wrong CRC',
+          min=0.0, max=1.0),
+    Param('aurora.fault.delay', 0.3, 'slow_replies: how late each reply comes', 's', min=0.0,
+          max=10.0),
+    Param('aurora.fault.same_data', False, 'repeated_frames: the readings repeat too'),
     Param('ground_truth_rate', 100.0, 'rate of /sim_plant/ground_truth', 'Hz', min=1.0, max=1000.0),
 ]
