@@ -1,0 +1,88 @@
+"""When each tracker frame was measured, from the times its replies arrived.
+
+The Aurora measures frames periodically (about 40 Hz) and numbers them; the
+number need not step by one per frame. A frame's reply arrives after its
+measurement by a delay that is never negative and jitters (waiting for the
+next poll, transmission, host scheduling). So the receive times lie on or
+above the line ``t = a + T n`` of the measurement times over frame numbers
+``n``, and the frames received soonest lie on it: the clock fits that lower
+envelope over a sliding window, the line below every point that minimises
+the summed offsets (a linear programme whose optimum is the edge of the
+points' lower convex hull above their mean frame number). The host clock's
+drift against the Aurora's is absorbed in ``T``.
+
+The window restarts when the counter does not increase (a restarted
+counter) and when a frame arrives earlier than the fit allows by more than
+``reset_tolerance`` (a counter or clock jump); :meth:`FrameClock.reset`
+restarts it too (a link reopened). The first frames of a window are stamped
+from few points, with an error up to their delays.
+"""
+from collections import deque
+from typing import Optional, Tuple
+
+
+class FrameClock:
+    """Measurement-time estimates of numbered periodic frames, in the receive times' clock."""
+
+    def __init__(self, window: float = 5.0, reset_tolerance: float = 0.005):
+        """Fit over the frames received within ``window`` s of the newest."""
+        if not window > 0.0 or not reset_tolerance > 0.0:
+            raise ValueError('window and reset_tolerance must be positive')
+        self.window, self.reset_tolerance = window, reset_tolerance
+        self.resets = 0
+        self._points = deque()              # (frame number, receive time), numbers increasing
+        self._line: Optional[Tuple[int, float, float]] = None   # (n0, t at n0, period)
+
+    @property
+    def period(self) -> Optional[float]:
+        """Return the time per frame number of the current fit [s]; None below two frames."""
+        return self._line[2] if len(self._points) >= 2 else None
+
+    def reset(self) -> None:
+        """Forget the window (the counter restarts, e.g. the link was reopened)."""
+        self._points.clear()
+        self._line = None
+
+    def stamp(self, frame_number: int, receive_time: float) -> float:
+        """Estimate when frame ``frame_number``, its reply in at ``receive_time``, was measured.
+
+        Feed each frame once, at its first reply; the estimate is never later than
+        ``receive_time``.
+        """
+        points = self._points
+        if points and (frame_number <= points[-1][0]
+                       or receive_time < self._at(frame_number) - self.reset_tolerance):
+            self.reset()
+            self.resets += 1
+        points.append((frame_number, receive_time))
+        while receive_time - points[0][1] > self.window:
+            points.popleft()
+        self._fit()
+        return min(self._at(frame_number), receive_time)
+
+    def _at(self, frame_number: int) -> float:
+        """Return the fitted measurement time of ``frame_number``."""
+        n0, t0, period = self._line
+        return t0 + period * (frame_number - n0)
+
+    def _fit(self) -> None:
+        points = self._points
+        n0, t0 = points[0]
+        if len(points) == 1:
+            self._line = (n0, t0, self._line[2] if self._line else 0.0)
+            return
+        hull = []                           # lower convex hull, left to right
+        for n, t in points:
+            x, y = n - n0, t - t0
+            while len(hull) >= 2:
+                (x1, y1), (x2, y2) = hull[-2], hull[-1]
+                if (x2 - x1) * (y - y1) - (y2 - y1) * (x - x1) > 0.0:
+                    break                   # a left turn: hull[-1] stays
+                hull.pop()
+            hull.append((x, y))
+        mean = sum(n - n0 for n, _ in points) / len(points)
+        for (x1, y1), (x2, y2) in zip(hull, hull[1:]):
+            if x2 >= mean:
+                break
+        period = (y2 - y1) / (x2 - x1)
+        self._line = (n0, t0 + y1 - period * x1, period)
