@@ -1,6 +1,9 @@
 """Topic, action and frame names of the graph (docs/architecture.md)."""
 TRACKER_SAMPLE = '/tracker/tip_sample'
 TRACKER_TARGET = '/tracker/target'
+TRACKER_RAW_SAMPLE = '/tracker/raw_sample'
+TRACKER_RAW_TARGET = '/tracker/raw_target'
+TRACKER_REGISTRATION = '/tracker/registration'
 JOINT_STATES = '/robot/joint_states'
 DRIVER_STATUS = '/robot/driver_status'
 TIP_STATE = '/estimator/tip_state'
@@ -12,5 +15,6 @@ GROUND_TRUTH = '/sim_plant/ground_truth'
 DIAGNOSTICS = '/diagnostics'
 
 BASE_FRAME = 'needle_base'
+TRACKER_FRAME = 'aurora'
 INSERTION_JOINT = 'insertion'
 ROTATION_JOINT = 'rotation'
