@@ -1,0 +1,352 @@
+"""ROS node of the NDI Aurora: AuroraLink, FrameClock and the registration wired to topics.
+
+A polling thread (ndicapy releases the GIL while it waits) opens the link,
+polls every ``poll_period`` and, on a link failure, closes it and opens it
+again every ``reconnect_period``; nothing is published from a failed
+exchange. Each new frame (its frame number changed; a repeat is not one)
+gives, stamped with the frame clock's measurement time (not the host time
+after the read):
+
+- ``/tracker/raw_sample`` (TrackerSample, frame aurora): the tip coil;
+  ``visible`` false (position and tangent NaN) when the coil is missing, out
+  of volume or otherwise void;
+- ``/tracker/raw_target`` (PointStamped, aurora): the target coil, if a
+  ``target_handle`` is set and the coil is visible;
+- once registered, the same in needle_base on ``/tracker/tip_sample`` and
+  ``/tracker/target``.
+
+``~/register`` (std_srvs/Trigger) averages the next ``registration.samples``
+visible tip samples (Sec. IX-B), with the latest joints of
+``/robot/joint_states``, and publishes the Registration on
+``/tracker/registration`` (transient local); it answers with the figures, or
+refuses naming the cause (not connected, no fresh joint state, joints moved,
+too few samples in ``registration.duration``, a spread above its limit).
+``/diagnostics`` at 1 Hz: connected or why not, status bits by name, counts
+of frames, repeats and failures by kind, reconnections.
+"""
+import math
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PointStamped, Quaternion, Transform
+from needle_steering_msgs.msg import Registration, TrackerSample
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from needle_common import topics
+from needle_common.conversions import point, sec_to_stamp, stamp_to_sec, vector3
+from needle_common.node_main import MULTI_THREADED, main_for
+from needle_common.param_spec import ConfigError
+from needle_common.qos import LATCHED, STREAM
+from needle_common.ros_params import declare
+from needle_model.so3 import quat_from_matrix
+
+from . import tracker_status as ts
+from .aurora_link import (AuroraLink, CrcError, DeviceGone, ErrorReply, LinkConfig, LinkError,
+                          LinkTimeout, SetupError)
+from .frame_clock import FrameClock
+from .parameters import SPEC
+from .registration import RegistrationError, RestLimits, register
+
+NODE_NAME = 'needle_tracker'
+
+#: Counter of each kind of link failure, for diagnostics.
+FAILURES = ((LinkTimeout, 'timeouts'), (CrcError, 'crc_errors'), (ErrorReply, 'error_replies'),
+            (DeviceGone, 'device_errors'), (SetupError, 'setup_errors'))
+
+
+class Refusal(Exception):
+    """Why ~/register is refused."""
+
+
+class _Collection:
+    """Visible tip samples gathered for one registration."""
+
+    def __init__(self, wanted: int):
+        self.wanted, self.positions, self.tangents = wanted, [], []
+        self.last_stamp = math.nan
+        self.done = threading.Event()
+
+
+class TrackerNode(Node):
+    """needle_tracker: NDI Aurora -> TrackerSample (aurora; needle_base once registered)."""
+
+    def __init__(self):
+        super().__init__(NODE_NAME)
+        p = self.params = declare(self, SPEC)
+        tip, target = p['tip_handle'], p['target_handle']
+        if target == tip:
+            raise ConfigError(f"parameter 'target_handle' = {target}: the tip coil's handle")
+        self.tip, self.target = tip, target
+        self.link = AuroraLink(LinkConfig(p['device'], (tip, target) if target else (tip,),
+                                          p['baud'], p['coil_axis'], p['reply_format']))
+        self.clock = FrameClock(p['frame_clock.window'], p['frame_clock.reset_tolerance'])
+        self.limits = RestLimits(p['registration.samples'], p['registration.max_position_spread'],
+                                 p['registration.max_tangent_spread'])
+        self.registration = None
+        self.counts = dict.fromkeys(['frames', 'repeated_frames', 'reconnections']
+                                    + [name for _, name in FAILURES], 0)
+        self.reason = 'not opened yet'
+        self.last_frame = None
+        self.last_number = None
+        self.connected_once = False
+        self.joints = None                  # (stamp [s], insertion [m], rotation [rad])
+        self.collection = None
+        self.lock = threading.Lock()
+
+        self.raw_pub = self.create_publisher(TrackerSample, topics.TRACKER_RAW_SAMPLE, STREAM)
+        self.raw_target_pub = self.create_publisher(PointStamped, topics.TRACKER_RAW_TARGET,
+                                                    STREAM)
+        self.sample_pub = self.create_publisher(TrackerSample, topics.TRACKER_SAMPLE, STREAM)
+        self.target_pub = self.create_publisher(PointStamped, topics.TRACKER_TARGET, STREAM)
+        self.registration_pub = self.create_publisher(Registration, topics.TRACKER_REGISTRATION,
+                                                      LATCHED)
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STREAM)
+        self.create_subscription(JointState, topics.JOINT_STATES, self.on_joints, STREAM)
+        # the service waits for samples: a group of its own keeps joint states coming meanwhile
+        self.create_service(Trigger, '~/register', self.on_register,
+                            callback_group=MutuallyExclusiveCallbackGroup())
+        self.create_timer(1.0, self.publish_diagnostics)
+        self.stop = threading.Event()
+        self.poller = threading.Thread(target=self.poll_loop, name='aurora_poll', daemon=True)
+        self.poller.start()
+
+    # --- the polling thread -------------------------------------------------------------
+
+    def poll_loop(self):
+        """Open, poll and reopen the link until the node shuts down."""
+        p = self.params
+        next_open = time.monotonic()
+        while not self.stop.is_set():
+            if not self.link.is_open:
+                if self.stop.wait(max(0.0, next_open - time.monotonic())):
+                    break
+                next_open = time.monotonic() + p['reconnect_period']
+                self.open_link()
+                continue
+            start = time.monotonic()
+            try:
+                frame = self.link.poll()
+            except LinkError as exc:
+                self.failed(exc, 'link lost')
+                next_open = time.monotonic() + p['reconnect_period']
+                continue
+            self.on_frame(frame)
+            self.stop.wait(max(0.0, start + p['poll_period'] - time.monotonic()))
+
+    def failed(self, exc: LinkError, what: str):
+        for kind, name in FAILURES:
+            if isinstance(exc, kind):
+                self.counts[name] += 1
+        self.reason = f'{what}: {exc}'
+        self.get_logger().warning(
+            f"{self.reason}; reopening every {self.params['reconnect_period']:g} s",
+            throttle_duration_sec=10.0)
+
+    def open_link(self):
+        try:
+            self.link.open()
+        except LinkError as exc:
+            self.failed(exc, f"cannot connect to {self.params['device']}")
+            return
+        self.clock.reset()
+        self.last_number = None
+        if self.connected_once:
+            self.counts['reconnections'] += 1
+        self.connected_once = True
+        self.reason = 'connected'
+        p = self.params
+        self.get_logger().info(f"tracking on {p['device']} ({p['reply_format'].upper()}, "
+                               f"{p['baud']} Bd)")
+
+    def on_frame(self, frame):
+        self.last_frame = frame
+        number = frame.frame_number
+        if number is None:
+            return                          # no configured coil reported (all disabled)
+        if number == self.last_number:
+            self.counts['repeated_frames'] += 1
+            return
+        self.last_number = number
+        self.counts['frames'] += 1
+        measured = self.clock.stamp(number, frame.receive_monotonic) \
+            - self.params['frame_clock.latency']
+        stamp = sec_to_stamp(measured + frame.receive_wall - frame.receive_monotonic)
+        tip = frame.coils[self.tip]
+        target = frame.coils.get(self.target)
+        target = target if target is not None and target.visible else None
+        reg = self.registration
+        self.raw_pub.publish(self.sample(stamp, topics.TRACKER_FRAME, tip.position, tip.axis,
+                                         tip, number))
+        if target:
+            self.raw_target_pub.publish(self.target_point(stamp, topics.TRACKER_FRAME,
+                                                          target.position))
+        if reg is not None:
+            self.sample_pub.publish(self.sample(stamp, topics.BASE_FRAME,
+                                                *reg.sample(tip.position, tip.axis), tip, number))
+            if target:
+                self.target_pub.publish(self.target_point(stamp, topics.BASE_FRAME,
+                                                          reg.point(target.position)))
+        with self.lock:
+            c = self.collection
+            if c is not None and tip.visible and not c.done.is_set():
+                c.positions.append(tip.position)
+                c.tangents.append(tip.axis)
+                c.last_stamp = stamp_to_sec(stamp)
+                if len(c.positions) >= c.wanted:
+                    c.done.set()
+
+    @staticmethod
+    def sample(stamp, frame_id, position, tangent, coil, number) -> TrackerSample:
+        msg = TrackerSample(position=point(position), tangent=vector3(tangent),
+                            rms_error=float(coil.rms_error), visible=coil.visible,
+                            frame_number=number & 0xFFFFFFFF)
+        msg.header.stamp, msg.header.frame_id = stamp, frame_id
+        return msg
+
+    @staticmethod
+    def target_point(stamp, frame_id, position) -> PointStamped:
+        msg = PointStamped(point=point(position))
+        msg.header.stamp, msg.header.frame_id = stamp, frame_id
+        return msg
+
+    # --- registration ---------------------------------------------------------------------
+
+    def now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def on_joints(self, msg: JointState):
+        names = list(msg.name)
+        try:
+            i, r = names.index(topics.INSERTION_JOINT), names.index(topics.ROTATION_JOINT)
+            joints = (stamp_to_sec(msg.header.stamp), float(msg.position[i]),
+                      float(msg.position[r]))
+        except (ValueError, IndexError):
+            self.get_logger().error(
+                f'joint state without {topics.INSERTION_JOINT}/{topics.ROTATION_JOINT} '
+                f'positions: names {names}, {len(msg.position)} positions',
+                throttle_duration_sec=5.0)
+            return
+        if all(map(math.isfinite, joints)):
+            self.joints = joints
+
+    def fresh_joints(self):
+        """Return the latest (insertion, rotation) joints; Refusal when there is none fresh."""
+        limit = self.params['registration.max_joint_age']
+        if self.joints is None:
+            raise Refusal(f'no joint state on {topics.JOINT_STATES}')
+        age = self.now() - self.joints[0]
+        if age > limit:
+            raise Refusal(f'the latest joint state on {topics.JOINT_STATES} is {age:.3f} s old '
+                          f'(registration.max_joint_age {limit:g} s)')
+        return self.joints[1:]
+
+    def on_register(self, request, response):
+        try:
+            reg, stamp = self.take_registration()
+        except Refusal as exc:
+            response.success, response.message = False, f'registration refused: {exc}'
+            self.get_logger().warning(response.message)
+            return response
+        self.registration = reg
+        self.registration_pub.publish(self.registration_message(reg, stamp))
+        response.success = True
+        response.message = (
+            f'registered from {reg.samples} samples: position spread '
+            f'{reg.position_spread * 1e3:.3f} mm, tangent spread {reg.tangent_spread:.4f} rad; '
+            f'origin {reg.origin.round(5).tolist()} m, axis '
+            f'{reg.rotation[:, 2].round(4).tolist()} in aurora; insertion '
+            f'{reg.insertion_joint:.4f} m, rotation {reg.rotation_joint:.4f} rad, '
+            f'bevel offset {reg.bevel_offset:.4f} rad')
+        self.get_logger().info(response.message)
+        return response
+
+    def take_registration(self):
+        """Average the next visible tip samples at rest: (Registration, stamp), or Refusal."""
+        p = self.params
+        with self.lock:
+            if self.collection is not None:
+                raise Refusal('a registration is being taken already')
+            if not self.link.is_open:
+                raise Refusal(f'tracker not connected ({self.reason})')
+            start = self.fresh_joints()
+            c = self.collection = _Collection(p['registration.samples'])
+        try:
+            done = c.done.wait(p['registration.duration'])
+        finally:
+            with self.lock:
+                self.collection = None
+        if not done:
+            tip = self.last_frame.coils[self.tip].state if self.last_frame else 'no frame'
+            raise Refusal(f"{len(c.positions)} of {c.wanted} visible tip samples within "
+                          f"{p['registration.duration']:g} s (tip coil: {tip})")
+        insertion, rotation = self.fresh_joints()
+        moved = (abs(insertion - start[0]), abs(rotation - start[1]))
+        if moved[0] > self.limits.max_position_spread or moved[1] > self.limits.max_tangent_spread:
+            raise Refusal(f'the joints moved meanwhile: insertion by {moved[0]:.5f} m, rotation '
+                          f'by {moved[1]:.4f} rad: the needle is not at rest')
+        try:
+            reg = register(c.positions, c.tangents, rotation, insertion, p['bevel_offset'],
+                           self.limits)
+        except RegistrationError as exc:
+            raise Refusal(str(exc)) from None
+        return reg, c.last_stamp
+
+    @staticmethod
+    def registration_message(reg, stamp: float) -> Registration:
+        x, y, z, w = quat_from_matrix(reg.rotation)
+        msg = Registration(child_frame_id=topics.BASE_FRAME,
+                           transform=Transform(translation=vector3(reg.origin),
+                                               rotation=Quaternion(x=x, y=y, z=z, w=w)),
+                           samples=reg.samples, position_spread=reg.position_spread,
+                           tangent_spread=reg.tangent_spread,
+                           insertion_joint=reg.insertion_joint,
+                           rotation_joint=reg.rotation_joint, bevel_offset=reg.bevel_offset)
+        msg.header.stamp, msg.header.frame_id = sec_to_stamp(stamp), topics.TRACKER_FRAME
+        return msg
+
+    # --- diagnostics and shutdown -----------------------------------------------------------
+
+    def publish_diagnostics(self):
+        status = DiagnosticStatus(name='needle_tracker: aurora',
+                                  hardware_id=self.params['device'])
+        frame = self.last_frame if self.link.is_open else None
+        tip = frame.coils[self.tip] if frame else None
+        if not self.link.is_open:
+            status.level, status.message = DiagnosticStatus.ERROR, f'not connected: {self.reason}'
+        elif tip is None:
+            status.level, status.message = DiagnosticStatus.WARN, 'connected, no frame yet'
+        elif not tip.visible:
+            status.level, status.message = DiagnosticStatus.WARN, f'tip coil {tip.state}'
+        elif self.registration is None:
+            status.level, status.message = DiagnosticStatus.WARN, \
+                'tracking, not registered: no needle_base samples'
+        else:
+            status.level, status.message = DiagnosticStatus.OK, 'tracking'
+        values = {'connected': self.link.is_open, 'reason': self.reason,
+                  'reply_format': self.params['reply_format'],
+                  'registered': self.registration is not None, **self.counts,
+                  'frame_clock_resets': self.clock.resets,
+                  'frame_period': self.clock.period, 'last_frame_number': self.last_number}
+        if frame:
+            values['system_status'] = ts.system_text(frame.system_status)
+            for handle, coil in frame.coils.items():
+                role = 'tip' if handle == self.tip else 'target'
+                values[f'{role}_coil'] = coil.state
+                values[f'{role}_port_status'] = ts.port_text(coil.port_status)
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        arr = DiagnosticArray(status=[status])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self.diag_pub.publish(arr)
+
+    def on_shutdown(self):
+        self.stop.set()
+        self.poller.join(timeout=10.0)      # at most one ndicapi timeout (5 s)
+        if not self.poller.is_alive():
+            self.link.close()
+
+
+main = main_for(TrackerNode, NODE_NAME, SPEC, executor=MULTI_THREADED)
