@@ -12,10 +12,13 @@ points' lower convex hull above their mean frame number). The host clock's
 drift against the Aurora's is absorbed in ``T``.
 
 The window restarts when the counter does not increase (a restarted
-counter) and when a frame arrives earlier than the fit allows by more than
-``reset_tolerance`` (a counter or clock jump); :meth:`FrameClock.reset`
-restarts it too (a link reopened). The first frames of a window are stamped
-from few points, with an error up to their delays.
+counter), on :meth:`FrameClock.reset` (a link reopened) and when a frame
+arrives earlier than the fit allows by more than ``reset_tolerance`` (a
+counter or clock jump). A young window (spanning less than half its length)
+fits its slope poorly, so it keeps the period of the last mature one and
+fits only the offset, the least of its points'; after a jump, which may have
+changed the counter's rate, it fits both from its own points, and its first
+frames are stamped with an error up to their delays.
 """
 from collections import deque
 from typing import Optional, Tuple
@@ -32,6 +35,7 @@ class FrameClock:
         self.resets = 0
         self._points = deque()              # (frame number, receive time), numbers increasing
         self._line: Optional[Tuple[int, float, float]] = None   # (n0, t at n0, period)
+        self._mature_period: Optional[float] = None
 
     @property
     def period(self) -> Optional[float]:
@@ -50,10 +54,13 @@ class FrameClock:
         ``receive_time``.
         """
         points = self._points
-        if points and (frame_number <= points[-1][0]
-                       or receive_time < self._at(frame_number) - self.reset_tolerance):
+        if points and frame_number <= points[-1][0]:
             self.reset()
             self.resets += 1
+        elif points and receive_time < self._at(frame_number) - self.reset_tolerance:
+            self.reset()
+            self.resets += 1
+            self._mature_period = None
         points.append((frame_number, receive_time))
         while receive_time - points[0][1] > self.window:
             points.popleft()
@@ -68,8 +75,11 @@ class FrameClock:
     def _fit(self) -> None:
         points = self._points
         n0, t0 = points[0]
-        if len(points) == 1:
-            self._line = (n0, t0, self._line[2] if self._line else 0.0)
+        mature = points[-1][1] - t0 >= self.window / 2
+        if not mature and (self._mature_period is not None or len(points) == 1):
+            period = self._mature_period or (self._line[2] if self._line else 0.0)
+            offset = min(t - t0 - period * (n - n0) for n, t in points)
+            self._line = (n0, t0 + offset, period)
             return
         hull = []                           # lower convex hull, left to right
         for n, t in points:
@@ -86,3 +96,5 @@ class FrameClock:
                 break
         period = (y2 - y1) / (x2 - x1)
         self._line = (n0, t0 + y1 - period * x1, period)
+        if mature:
+            self._mature_period = period

@@ -66,9 +66,12 @@ def test_recovers_from_a_new_counter(how):
     stamps(clock, a[0], a[2])
     if how == 'link reopened':
         clock.reset()
-    err = stamps(clock, b[0], b[2]) - b[1]
-    assert np.percentile(np.abs(err[200:]), 99) < 0.3e-3, how
-    assert np.all(np.abs(err[5:]) < 35e-3), how        # within the delays from the first frames
+    err = np.abs(stamps(clock, b[0], b[2]) - b[1])
+    assert np.percentile(err[200:], 99) < 0.5e-3, how
+    if how == 'counter jumped':                         # the rate may have changed: fitted anew
+        assert np.all(err[5:] < 35e-3), how             # within the delays of the first frames
+    else:                                               # the period kept, the offset fitted
+        assert np.percentile(err[10:], 99) < 1e-3 and np.all(err[3:] < 3e-3), how
     assert clock.resets == (0 if how == 'link reopened' else 1)
 
 
