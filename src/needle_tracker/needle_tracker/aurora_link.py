@@ -5,7 +5,8 @@ a serial break and ``INIT:`` again: it may still run at the baud of an earlier
 session), ``COMM`` at the configured baud (ndicapi switches the host after
 OKAY), ``PHSR:02`` -> ``PINIT`` each, ``PHSR:03`` -> ``PENA:hhD`` (dynamic)
 each, the configured handles must be among ``PHSR:04`` (enabled), then
-``TSTART:80`` (frame counter from zero).
+``TSTART:80`` (frame counter from zero) and one poll, which a unit that does
+not offer the configured reply format refuses.
 
 Poll (:meth:`AuroraLink.poll`): one ``TX:0801`` or ``BX:0801`` (transforms and
 status, out-of-volume transforms too); both clocks are read as soon as the
@@ -115,6 +116,10 @@ class Frame:
     frame_number: Optional[int]   # the highest of the coils'; None when none has one
     coils: Dict[int, Coil]
 
+    def wall(self, monotonic: float) -> float:
+        """Return a time of the monotonic clock on the wall clock, as the two were at receipt."""
+        return monotonic + self.receive_wall - self.receive_monotonic
+
 
 def unextend(raw: int, nbytes: int) -> int:
     """Undo ndicapi's sign extension of a BX status field of ``nbytes`` bytes.
@@ -220,6 +225,13 @@ class AuroraLink:
                              + (', '.join(f'{h:02X}' for h in enabled) or 'none'))
         self._expect('TSTART:80', self._command('TSTART:80'), 'OKAY')
         self._tracking = True
+        poll = POLL_COMMANDS[self.config.reply_format]
+        try:
+            self._command(poll)
+        except (ErrorReply, CrcError) as exc:
+            raise SetupError(f'{poll} refused ({exc}): does the unit offer '
+                             f'{self.config.reply_format.upper()} replies? (ndicapi reads an '
+                             'ERROR reply to BX as a bad CRC)') from None
 
     def _handles(self, kind: str) -> list:
         self._command(f'PHSR:{kind}')

@@ -174,7 +174,7 @@ class TrackerNode(Node):
         self.counts['frames'] += 1
         measured = self.clock.stamp(number, frame.receive_monotonic) \
             - self.params['frame_clock.latency']
-        stamp = sec_to_stamp(measured + frame.receive_wall - frame.receive_monotonic)
+        stamp = sec_to_stamp(frame.wall(measured))
         tip = frame.coils[self.tip]
         target = frame.coils.get(self.target)
         target = target if target is not None and target.visible else None

@@ -150,7 +150,7 @@ def test_connect_sequence_and_a_poll():
     api.frames = {TIP: 9, TARGET: 8}
     link = link_on(api, baud=230400)
     assert api.sent == ['INIT:', 'COMM:A0000', 'PHSR:02', 'PINIT:0A', 'PINIT:0B', 'PHSR:03',
-                        'PENA:0AD', 'PENA:0BD', 'PHSR:04', 'TSTART:80']
+                        'PENA:0AD', 'PENA:0BD', 'PHSR:04', 'TSTART:80', 'TX:0801']
     before = time.monotonic()
     frame = link.poll()
     assert before <= frame.receive_monotonic <= time.monotonic()
@@ -194,6 +194,15 @@ def test_poll_errors_are_typed_and_close_the_link(code, error):
         assert caught.value.code == code
     with pytest.raises(al.DeviceGone):
         link.poll()
+
+
+@pytest.mark.parametrize('code', [0x01, 0x100])
+def test_a_unit_refusing_the_reply_format_fails_the_connect(code):
+    api = FakeNdicapy()
+    api.failures = {'TX:0801': [code]}
+    with pytest.raises(al.SetupError, match='does the unit offer TX replies'):
+        link_on(api)
+    assert api.sent[-2:] == ['TX:0801', 'TSTOP:'] and api.closed == 1
 
 
 def test_a_device_that_cannot_be_opened():

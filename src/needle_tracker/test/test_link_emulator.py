@@ -1,0 +1,162 @@
+"""The link over ndicapy and a real pty, against the wire-level Aurora emulator.
+
+Frames decoded (positions and axes against the field generator's truth), stamps
+against the emulator's true measurement times, TX-only and BX-only units, the
+device vanishing and coming back, and the faults a unit shows.
+"""
+import time
+
+import numpy as np
+import pytest
+
+from needle_tracker import aurora_link as al
+from needle_tracker import tracker_status as ts
+from needle_tracker.frame_clock import FrameClock
+from sim_plant.aurora_emulator import AuroraFault
+
+TIP, TARGET = 0x0A, 0x0B
+COILS = {TIP: (np.zeros(3), np.array([0.0, 0.0, 1.0])),
+         TARGET: (np.array([0.01, -0.015, 0.09]), np.array([0.0, 0.6, 0.8]))}
+POLL = 0.002
+
+
+def open_link(aurora, reply_format):
+    link = al.AuroraLink(al.LinkConfig(str(aurora.pty.link_path), (TIP, TARGET),
+                                       reply_format=reply_format))
+    link.open()
+    return link
+
+
+def new_frames(link, seconds, clock=None):
+    """Poll every POLL s for ``seconds``; return [(frame, stamp [s, wall clock])] of new frames."""
+    clock = clock or FrameClock()
+    out, last, end = [], None, time.monotonic() + seconds
+    while time.monotonic() < end:
+        frame = link.poll()
+        if frame.frame_number != last:
+            last = frame.frame_number
+            out.append((frame, frame.wall(clock.stamp(last, frame.receive_monotonic))))
+        time.sleep(POLL)
+    return out
+
+
+def in_aurora(aurora, handle):
+    """Return the true position [m] and axis of a coil in aurora."""
+    p, axis = aurora.coils[handle]
+    r = aurora.field.rotation
+    return r.T @ (p - aurora.field.position), r.T @ axis
+
+
+@pytest.mark.parametrize('reply_format', ['tx', 'bx'])
+def test_frames_decoded_and_stamped_by_a_unit_offering_one_format(fed_aurora, reply_format):
+    aurora = fed_aurora(COILS, reply_formats=(reply_format.upper(),))
+    link = open_link(aurora, reply_format)
+    frames = new_frames(link, 7.0)
+    link.close()
+    numbers = [f.frame_number for f, _ in frames]
+    assert len(frames) > 0.9 * 7.0 / 0.025 and np.all(np.diff(numbers) > 0)
+    assert 2 in np.diff(numbers)                        # a number skipped is not a lost frame
+    for handle in (TIP, TARGET):
+        coils = [f.coils[handle] for f, _ in frames]
+        assert all(c.visible for c in coils) and all(c.port_status & ts.ENABLED for c in coils)
+        p, axis = in_aurora(aurora, handle)
+        positions = np.array([c.position for c in coils])
+        assert np.linalg.norm(positions.mean(axis=0) - p) < 0.05e-3
+        assert np.abs(positions - p).max() < 0.6e-3    # 0.1 mm noise, 0.01 mm steps
+        assert np.allclose([c.axis for c in coils], axis, atol=1e-3)
+        assert np.allclose([c.rms_error for c in coils], 0.2e-3, atol=1e-6)
+    err = aurora.errors(numbers, [s for _, s in frames])[40:]       # after the first second
+    p99 = np.percentile(np.abs(err), 99)
+    print(f'{reply_format.upper()}: {len(err)} frames, stamp error p99 {p99 * 1e3:.3f} ms, '
+          f'median {np.median(err) * 1e3:+.3f} ms, max {np.abs(err).max() * 1e3:.3f} ms')
+    assert p99 <= 1e-3
+
+    other = 'bx' if reply_format == 'tx' else 'tx'
+    with pytest.raises(al.SetupError, match=f'does the unit offer {other.upper()} replies'):
+        open_link(aurora, other)
+
+
+def test_the_device_vanishes_and_comes_back(fed_aurora):
+    aurora = fed_aurora(COILS)
+    link = open_link(aurora, 'tx')
+    clock = FrameClock()
+    before = new_frames(link, 3.0, clock)             # a mature window: its period is kept
+    aurora.pty.close_link()
+    with pytest.raises(al.DeviceGone):
+        for _ in range(10):
+            link.poll()
+    assert not link.is_open
+    with pytest.raises(al.DeviceGone, match='cannot open'):
+        link.open()
+    aurora.pty.reopen_link()
+    link.open()
+    clock.reset()
+    after = new_frames(link, 2.0, clock)
+    link.close()
+    assert after[0][0].frame_number < 3                 # TSTART:80 restarted the counter
+    assert all(f.coils[TIP].visible for f, _ in after)
+    frames = before + after
+    err = np.abs(aurora.errors([f.frame_number for f, _ in frames], [s for _, s in frames]))
+    after = err[len(before):]
+    p99 = np.percentile(after[40:], 99)
+    print(f'after the reopening: stamp error p99 {p99 * 1e3:.3f} ms from the first second on, '
+          f'max {after[2:].max() * 1e3:.3f} ms from the third frame')
+    assert p99 <= 1e-3 and after[2:].max() < 5e-3      # early: up to the least delay so far
+
+
+def states_during(link, aurora, fault, handle=TIP):
+    """Inject ``fault`` and poll through it; return the coil states seen and the frames."""
+    aurora.pty.inject(fault)
+    frames = [f for f, _ in new_frames(link, fault.duration + 0.1)]
+    return {f.coils[handle].state for f in frames}, frames
+
+
+@pytest.mark.parametrize('reply_format', ['tx', 'bx'])
+def test_faults_of_the_unit(fed_aurora, reply_format):
+    aurora = fed_aurora(COILS)
+    link = open_link(aurora, reply_format)
+
+    seen, frames = states_during(link, aurora, AuroraFault('out_of_volume', 0.3, (TIP,)))
+    assert 'out of volume' in seen and all(f.coils[TARGET].visible for f in frames)
+    out = [f.coils[TIP] for f in frames if not f.coils[TIP].visible]
+    assert all(np.isnan(c.position).all() and c.port_status & ts.OUT_OF_VOLUME for c in out)
+
+    seen, frames = states_during(link, aurora, AuroraFault('partly_out_of_volume', 0.3, (TIP,)))
+    assert 'partly out of volume' in seen
+    part = [f.coils[TIP] for f in frames if not f.coils[TIP].visible]
+    assert all(c.port_status & 0xFF == ts.OCCUPIED | ts.INITIALISED | ts.ENABLED
+               | ts.PARTLY_OUT_OF_VOLUME for c in part)            # BX: no sign extension left
+
+    seen, _ = states_during(link, aurora, AuroraFault('coil_missing', 0.3, (TIP,)))
+    assert al.MISSING in seen and al.VISIBLE in seen
+
+    seen, frames = states_during(link, aurora, AuroraFault('field_generator', 0.3))
+    lost = [f for f in frames if f.system_status & ts.FIELD_GENERATOR_DISCONNECTED]
+    assert lost and all(not c.visible for f in lost for c in f.coils.values())
+
+    aurora.pty.inject(AuroraFault('repeated_frames', 0.3))
+    start = link.poll().frame_number
+    polls = []
+    for _ in range(20):                                 # over 0.2 s, eight frame periods
+        time.sleep(0.01)
+        polls.append(link.poll().frame_number)
+    assert polls == [start] * len(polls)                # the same number: no new frame
+
+    aurora.pty.inject(AuroraFault('crc_errors', 0.3, fraction=1.0))
+    with pytest.raises(al.CrcError):
+        link.poll()
+    assert not link.is_open
+    time.sleep(0.3)
+    link.open()
+    assert link.poll().coils[TIP].visible
+    link.close()
+
+
+def test_a_silent_unit_times_out(fed_aurora):
+    aurora = fed_aurora(COILS)
+    link = open_link(aurora, 'tx')
+    aurora.pty.inject(AuroraFault('silent', 6.0))
+    start = time.monotonic()
+    with pytest.raises(al.LinkTimeout):
+        link.poll()
+    assert 4.0 < time.monotonic() - start < 7.0 and not link.is_open
