@@ -13,15 +13,29 @@ drift against the Aurora's is absorbed in ``T``.
 
 The window restarts when the counter does not increase (a restarted
 counter), on :meth:`FrameClock.reset` (a link reopened) and when a frame
-arrives earlier than the fit allows by more than ``reset_tolerance`` (a
-counter or clock jump). A young window (spanning less than half its length)
-fits its slope poorly, so it keeps the period of the last mature one and
-fits only the offset, the least of its points'; after a jump, which may have
-changed the counter's rate, it fits both from its own points, and its first
-frames are stamped with an error up to their delays.
+arrives earlier than a mature window's fit allows by more than
+``reset_tolerance`` (a counter or clock jump). A window is mature once it
+spans half its length; a young one fits its slope poorly, so it keeps the
+period of the last mature one and fits only the offset, the least of its
+points' (a frame earlier than its fit is the new least). After a jump, which
+may have changed the counter's rate, or before any mature window, it fits
+both from its own points. The first frames of a window are stamped with an
+error up to the least of their delays.
 """
+import random
 from collections import deque
 from typing import Optional, Tuple
+
+
+def poll_wait(period: float, rng: random.Random) -> float:
+    """Return the time from one poll to the next: uniform in [period / 2, 3 period / 2].
+
+    Polls at a fixed period commensurate with the frame period (2 ms and 25 ms)
+    see every frame at the same few phases: the least delay, and with it the
+    envelope, stay up to a poll period above the measurement times. Dithered
+    polls see every phase.
+    """
+    return period * rng.uniform(0.5, 1.5)
 
 
 class FrameClock:
@@ -57,7 +71,8 @@ class FrameClock:
         if points and frame_number <= points[-1][0]:
             self.reset()
             self.resets += 1
-        elif points and receive_time < self._at(frame_number) - self.reset_tolerance:
+        elif (points and self._mature(receive_time)
+              and receive_time < self._at(frame_number) - self.reset_tolerance):
             self.reset()
             self.resets += 1
             self._mature_period = None
@@ -72,10 +87,14 @@ class FrameClock:
         n0, t0, period = self._line
         return t0 + period * (frame_number - n0)
 
+    def _mature(self, now: float) -> bool:
+        """Tell whether the window, up to ``now``, spans half its length."""
+        return now - self._points[0][1] >= self.window / 2
+
     def _fit(self) -> None:
         points = self._points
         n0, t0 = points[0]
-        mature = points[-1][1] - t0 >= self.window / 2
+        mature = self._mature(points[-1][1])
         if not mature and (self._mature_period is not None or len(points) == 1):
             period = self._mature_period or (self._line[2] if self._line else 0.0)
             offset = min(t - t0 - period * (n - n0) for n, t in points)

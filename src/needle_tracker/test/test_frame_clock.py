@@ -3,10 +3,12 @@
 Frames are periodic, numbered with gaps and received late by a jittery delay
 when polled; the counter restarts, the link is reopened, the counter jumps.
 """
+import random
+
 import numpy as np
 import pytest
 
-from needle_tracker.frame_clock import FrameClock
+from needle_tracker.frame_clock import FrameClock, poll_wait
 
 PERIOD = 0.025 * (1 + 80e-6)      # the Aurora's 40 Hz seen through a host clock 80 ppm off
 
@@ -85,6 +87,28 @@ def test_a_gap_longer_than_the_window_keeps_the_rate():
     assert clock.resets == 0
     assert np.all(np.abs(err[after:]) < 2.5e-3)
     assert np.percentile(np.abs(err[after + 40:]), 99) < 0.5e-3
+
+
+def first_replies(waits, n_frames=800, period=0.025, phase=0.0123):
+    """Return (receive, measurement) times of frames every ``period`` s, polled after ``waits``."""
+    t, out = 0.0, []
+    for n in range(n_frames):
+        measured = phase + period * n
+        while t < measured:
+            t += next(waits)
+        out.append(t)
+    return np.array(out), phase + period * np.arange(n_frames)
+
+
+@pytest.mark.parametrize('dithered', [False, True])
+def test_dithered_polls_see_every_phase_of_the_frames(dithered):
+    rng = random.Random(5)
+    waits = iter(lambda: poll_wait(0.002, rng) if dithered else 0.002, None)
+    receive, measured = first_replies(waits)
+    err = stamps(FrameClock(), np.arange(len(receive)), receive)[200:] - measured[200:]
+    print(f"{'dithered' if dithered else 'fixed'} 2 ms polls: median stamp error "
+          f'{np.median(err) * 1e3:.3f} ms')
+    assert (np.median(err) < 0.1e-3) == dithered    # fixed: stuck at the phases the polls see
 
 
 def test_rejects_bad_settings():
