@@ -189,19 +189,24 @@ class AuroraLink:
         """True between a successful :meth:`open` and :meth:`close` or a failure."""
         return self._dev is not None
 
-    def open(self) -> None:
-        """Open the device and run the connect sequence; on failure the link is closed."""
+    def open(self) -> Frame:
+        """Open the device and run the connect sequence; on failure the link is closed.
+
+        Returns the frame of the sequence's poll: the one current when tracking
+        started, measured before the link could see it, so its receive time
+        tells little of when; it is no new frame to a caller.
+        """
         dev = self.api.ndiOpen(self.config.device)
         if dev is None:
             raise DeviceGone(f'cannot open {self.config.device}')
         self._dev = dev
         try:
-            self._connect()
+            return self._connect()
         except LinkError:
             self.close()
             raise
 
-    def _connect(self) -> None:
+    def _connect(self) -> Frame:
         try:
             reply = self._command('INIT:')
         except (LinkTimeout, CrcError, ErrorReply):
@@ -232,6 +237,7 @@ class AuroraLink:
             raise SetupError(f'{poll} refused ({exc}): does the unit offer '
                              f'{self.config.reply_format.upper()} replies? (ndicapi reads an '
                              'ERROR reply to BX as a bad CRC)') from None
+        return self._decode(time.monotonic(), time.time())
 
     def _handles(self, kind: str) -> list:
         self._command(f'PHSR:{kind}')

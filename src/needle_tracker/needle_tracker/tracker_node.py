@@ -1,7 +1,8 @@
 """ROS node of the NDI Aurora: AuroraLink, FrameClock and the registration wired to topics.
 
 A polling thread (ndicapy releases the GIL while it waits) opens the link,
-polls every ``poll_period`` and, on a link failure, closes it and opens it
+polls every ``poll_period`` on average (dithered: ``frame_clock.poll_wait``)
+and, on a link failure, closes it and opens it
 again every ``reconnect_period``; nothing is published from a failed
 exchange. Each new frame (its frame number changed; a repeat is not one)
 gives, stamped with the frame clock's measurement time (not the host time
@@ -25,6 +26,7 @@ too few samples in ``registration.duration``, a spread above its limit).
 of frames, repeats and failures by kind, reconnections.
 """
 import math
+import random
 import threading
 import time
 
@@ -47,7 +49,7 @@ from needle_model.so3 import quat_from_matrix
 from . import tracker_status as ts
 from .aurora_link import (AuroraLink, CrcError, DeviceGone, ErrorReply, LinkConfig, LinkError,
                           LinkTimeout, SetupError)
-from .frame_clock import FrameClock
+from .frame_clock import FrameClock, poll_wait
 from .parameters import SPEC
 from .registration import RegistrationError, RestLimits, register
 
@@ -119,6 +121,7 @@ class TrackerNode(Node):
     def poll_loop(self):
         """Open, poll and reopen the link until the node shuts down."""
         p = self.params
+        rng = random.Random()
         next_open = time.monotonic()
         while not self.stop.is_set():
             if not self.link.is_open:
@@ -135,7 +138,7 @@ class TrackerNode(Node):
                 next_open = time.monotonic() + p['reconnect_period']
                 continue
             self.on_frame(frame)
-            self.stop.wait(max(0.0, start + p['poll_period'] - time.monotonic()))
+            self.stop.wait(max(0.0, start + poll_wait(p['poll_period'], rng) - time.monotonic()))
 
     def failed(self, exc: LinkError, what: str):
         for kind, name in FAILURES:
@@ -148,12 +151,12 @@ class TrackerNode(Node):
 
     def open_link(self):
         try:
-            self.link.open()
+            first = self.link.open()
         except LinkError as exc:
             self.failed(exc, f"cannot connect to {self.params['device']}")
             return
         self.clock.reset()
-        self.last_number = None
+        self.last_number = first.frame_number     # measured before tracking: not published
         if self.connected_once:
             self.counts['reconnections'] += 1
         self.connected_once = True

@@ -148,7 +148,8 @@ def test_connect_sequence_and_a_poll():
     api = FakeNdicapy()
     api.transforms = {TIP: ndi_transform(np.eye(3), (1.0, 2.0, 3.0)), TARGET: 'MISSING'}
     api.frames = {TIP: 9, TARGET: 8}
-    link = link_on(api, baud=230400)
+    link = al.AuroraLink(al.LinkConfig('/dev/fake', (TIP, TARGET), baud=230400), api=api)
+    assert link.open().frame_number == 9                # the opening poll's frame
     assert api.sent == ['INIT:', 'COMM:A0000', 'PHSR:02', 'PINIT:0A', 'PINIT:0B', 'PHSR:03',
                         'PENA:0AD', 'PENA:0BD', 'PHSR:04', 'TSTART:80', 'TX:0801']
     before = time.monotonic()
