@@ -21,10 +21,12 @@ Failures raise a :class:`LinkError` subclass; after one the link is closed
 and must be opened again. ndicapy's quirks dealt with here: handles go in as
 1-byte ``bytes``; in BX replies ndicapi sign-extends each status byte over
 the bytes above it (:func:`unextend`); a BX reply of 128 bytes or more makes
-``ndiCommand`` raise UnicodeDecodeError although ndicapi decoded it. One is
-beyond reach from Python: a BX reply with a bad CRC that is not valid UTF-8
-up to its first NUL byte crashes the process (ndicapy 3.7.6 releases a NULL
-reply); TX is the default format for that reason.
+``ndiCommand`` raise UnicodeDecodeError although ndicapi decoded it; a BX
+command answered ERRORxx fails as a bad CRC (ndicapi checks the text reply's
+CRC as binary). One is beyond reach from Python: a reply, TX or BX, with a
+bad CRC that is not valid UTF-8 up to its first NUL byte crashes the process
+(ndicapy 3.7.6 releases a NULL reply); hence the node runs the link in a
+process of its own (``aurora_worker``).
 """
 import math
 import time

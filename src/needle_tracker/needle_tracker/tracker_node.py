@@ -1,12 +1,12 @@
-"""ROS node of the NDI Aurora: AuroraLink, FrameClock and the registration wired to topics.
+"""ROS node of the NDI Aurora: the link, FrameClock and the registration wired to topics.
 
-A polling thread (ndicapy releases the GIL while it waits) opens the link,
-polls every ``poll_period`` on average (dithered: ``frame_clock.poll_wait``)
-and, on a link failure, closes it and opens it
-again every ``reconnect_period``; nothing is published from a failed
-exchange. Each new frame (its frame number changed; a repeat is not one)
-gives, stamped with the frame clock's measurement time (not the host time
-after the read):
+The link runs in a child process (``aurora_worker``: ndicapy can crash on a
+corrupted reply), which polls every ``poll_period`` on average and, on a
+link failure, reopens the link every ``reconnect_period``; a child that dies
+is started again after ``reconnect_period``. A thread reads its reports;
+nothing is published from a failed exchange. Each new frame (its frame
+number changed; a repeat is not one) gives, stamped with the frame clock's
+measurement time (not the host time after the read):
 
 - ``/tracker/raw_sample`` (TrackerSample, frame aurora): the tip coil;
   ``visible`` false (position and tangent NaN) when the coil is missing, out
@@ -23,12 +23,10 @@ visible tip samples (Sec. IX-B), with the latest joints of
 refuses naming the cause (not connected, no fresh joint state, joints moved,
 too few samples in ``registration.duration``, a spread above its limit).
 ``/diagnostics`` at 1 Hz: connected or why not, status bits by name, counts
-of frames, repeats and failures by kind, reconnections.
+of frames, repeats, failures by kind, reconnections and link process restarts.
 """
 import math
-import random
 import threading
-import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Quaternion, Transform
@@ -47,17 +45,18 @@ from needle_common.ros_params import declare
 from needle_model.so3 import quat_from_matrix
 
 from . import tracker_status as ts
-from .aurora_link import (AuroraLink, CrcError, DeviceGone, ErrorReply, LinkConfig, LinkError,
-                          LinkTimeout, SetupError)
-from .frame_clock import FrameClock, poll_wait
+from .aurora_link import CrcError, DeviceGone, ErrorReply, LinkConfig, LinkTimeout, SetupError
+from .aurora_worker import LinkProcess, WorkerConfig
+from .frame_clock import FrameClock
 from .parameters import SPEC
 from .registration import RegistrationError, RestLimits, register
 
 NODE_NAME = 'needle_tracker'
 
-#: Counter of each kind of link failure, for diagnostics.
-FAILURES = ((LinkTimeout, 'timeouts'), (CrcError, 'crc_errors'), (ErrorReply, 'error_replies'),
-            (DeviceGone, 'device_errors'), (SetupError, 'setup_errors'))
+#: Counter of each kind of link failure (by the name the worker reports), for diagnostics.
+FAILURES = {kind.__name__: name for kind, name in (
+    (LinkTimeout, 'timeouts'), (CrcError, 'crc_errors'), (ErrorReply, 'error_replies'),
+    (DeviceGone, 'device_errors'), (SetupError, 'setup_errors'))}
 
 
 class Refusal(Exception):
@@ -83,15 +82,17 @@ class TrackerNode(Node):
         if target == tip:
             raise ConfigError(f"parameter 'target_handle' = {target}: the tip coil's handle")
         self.tip, self.target = tip, target
-        self.link = AuroraLink(LinkConfig(p['device'], (tip, target) if target else (tip,),
-                                          p['baud'], p['coil_axis'], p['reply_format']))
+        self.worker = LinkProcess(WorkerConfig(
+            LinkConfig(p['device'], (tip, target) if target else (tip,), p['baud'],
+                       p['coil_axis'], p['reply_format']),
+            p['poll_period'], p['reconnect_period']))
         self.clock = FrameClock(p['frame_clock.window'], p['frame_clock.reset_tolerance'])
         self.limits = RestLimits(p['registration.samples'], p['registration.max_position_spread'],
                                  p['registration.max_tangent_spread'])
         self.registration = None
-        self.counts = dict.fromkeys(['frames', 'repeated_frames', 'reconnections']
-                                    + [name for _, name in FAILURES], 0)
-        self.reason = 'not opened yet'
+        self.counts = dict.fromkeys(['frames', 'repeated_frames', 'reconnections',
+                                     'link_process_restarts', *FAILURES.values()], 0)
+        self.connected, self.reason = False, 'not opened yet'
         self.last_frame = None
         self.last_number = None
         self.connected_once = False
@@ -113,68 +114,56 @@ class TrackerNode(Node):
                             callback_group=MutuallyExclusiveCallbackGroup())
         self.create_timer(1.0, self.publish_diagnostics)
         self.stop = threading.Event()
-        self.poller = threading.Thread(target=self.poll_loop, name='aurora_poll', daemon=True)
-        self.poller.start()
+        self.worker_lock = threading.Lock()     # a worker is started only while not stopping
+        self.reader = threading.Thread(target=self.read_reports, name='aurora_link', daemon=True)
+        self.reader.start()
 
-    # --- the polling thread -------------------------------------------------------------
+    # --- the link process's reports ---------------------------------------------------------
 
-    def poll_loop(self):
-        """Open, poll and reopen the link until the node shuts down."""
-        p = self.params
-        rng = random.Random()
-        next_open = time.monotonic()
-        while not self.stop.is_set():
-            if not self.link.is_open:
-                if self.stop.wait(max(0.0, next_open - time.monotonic())):
-                    break
-                next_open = time.monotonic() + p['reconnect_period']
-                self.open_link()
-                continue
-            start = time.monotonic()
-            try:
-                frame = self.link.poll()
-            except LinkError as exc:
-                self.failed(exc, 'link lost')
-                next_open = time.monotonic() + p['reconnect_period']
-                continue
-            self.on_frame(frame)
-            self.stop.wait(max(0.0, start + poll_wait(p['poll_period'], rng) - time.monotonic()))
+    def read_reports(self):
+        """Run the link process and act on its reports; start a new one when it dies."""
+        while True:
+            with self.worker_lock:
+                if self.stop.is_set():
+                    return
+                self.worker.start()
+            report = self.worker.read()
+            while report is not None:
+                getattr(self, 'on_' + report[0])(*report[1:])
+                report = self.worker.read()
+            if self.stop.is_set():
+                return
+            self.connected = False
+            self.counts['link_process_restarts'] += 1
+            self.reason = f'link process {self.worker.ended()}'
+            self.get_logger().error(f"{self.reason}; a new one in "
+                                    f"{self.params['reconnect_period']:g} s")
+            if self.stop.wait(self.params['reconnect_period']):
+                return
 
-    def failed(self, exc: LinkError, what: str):
-        for kind, name in FAILURES:
-            if isinstance(exc, kind):
-                self.counts[name] += 1
-        self.reason = f'{what}: {exc}'
+    def on_failed(self, kind: str, text: str):
+        self.counts[FAILURES[kind]] += 1
+        self.connected, self.reason = False, text
         self.get_logger().warning(
-            f"{self.reason}; reopening every {self.params['reconnect_period']:g} s",
+            f"{text}; reopening every {self.params['reconnect_period']:g} s",
             throttle_duration_sec=10.0)
 
-    def open_link(self):
-        try:
-            first = self.link.open()
-        except LinkError as exc:
-            self.failed(exc, f"cannot connect to {self.params['device']}")
-            return
+    def on_connected(self, first):
         self.clock.reset()
-        self.last_number = first.frame_number     # measured before tracking: not published
+        self.last_frame, self.last_number = first, first.frame_number   # measured before tracking
         if self.connected_once:
             self.counts['reconnections'] += 1
         self.connected_once = True
-        self.reason = 'connected'
+        self.connected, self.reason = True, 'connected'
         p = self.params
         self.get_logger().info(f"tracking on {p['device']} ({p['reply_format'].upper()}, "
                                f"{p['baud']} Bd)")
 
-    def on_frame(self, frame):
-        self.last_frame = frame
+    def on_frame(self, frame, repeats: int):
+        self.last_frame, self.last_number = frame, frame.frame_number
         number = frame.frame_number
-        if number is None:
-            return                          # no configured coil reported (all disabled)
-        if number == self.last_number:
-            self.counts['repeated_frames'] += 1
-            return
-        self.last_number = number
         self.counts['frames'] += 1
+        self.counts['repeated_frames'] += repeats
         measured = self.clock.stamp(number, frame.receive_monotonic) \
             - self.params['frame_clock.latency']
         stamp = sec_to_stamp(frame.wall(measured))
@@ -273,7 +262,7 @@ class TrackerNode(Node):
         with self.lock:
             if self.collection is not None:
                 raise Refusal('a registration is being taken already')
-            if not self.link.is_open:
+            if not self.connected:
                 raise Refusal(f'tracker not connected ({self.reason})')
             start = self.fresh_joints()
             c = self.collection = _Collection(p['registration.samples'])
@@ -316,9 +305,9 @@ class TrackerNode(Node):
     def publish_diagnostics(self):
         status = DiagnosticStatus(name='needle_tracker: aurora',
                                   hardware_id=self.params['device'])
-        frame = self.last_frame if self.link.is_open else None
+        frame = self.last_frame if self.connected else None
         tip = frame.coils[self.tip] if frame else None
-        if not self.link.is_open:
+        if not self.connected:
             status.level, status.message = DiagnosticStatus.ERROR, f'not connected: {self.reason}'
         elif tip is None:
             status.level, status.message = DiagnosticStatus.WARN, 'connected, no frame yet'
@@ -329,7 +318,8 @@ class TrackerNode(Node):
                 'tracking, not registered: no needle_base samples'
         else:
             status.level, status.message = DiagnosticStatus.OK, 'tracking'
-        values = {'connected': self.link.is_open, 'reason': self.reason,
+        values = {'connected': self.connected, 'reason': self.reason,
+                  'link_pid': self.worker.pid,
                   'reply_format': self.params['reply_format'],
                   'registered': self.registration is not None, **self.counts,
                   'frame_clock_resets': self.clock.resets,
@@ -347,9 +337,9 @@ class TrackerNode(Node):
 
     def on_shutdown(self):
         self.stop.set()
-        self.poller.join(timeout=10.0)      # at most one ndicapi timeout (5 s)
-        if not self.poller.is_alive():
-            self.link.close()
+        with self.worker_lock:
+            self.worker.stop()
+        self.reader.join(timeout=2.0)
 
 
 main = main_for(TrackerNode, NODE_NAME, SPEC, executor=MULTI_THREADED)

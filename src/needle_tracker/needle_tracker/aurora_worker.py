@@ -1,0 +1,147 @@
+"""The Aurora link in a process of its own: polling, reopening, new frames only.
+
+ndicapy 3.7.6 crashes its process (it releases a NULL reply) when a reply
+fails its CRC and is not valid UTF-8 up to its first NUL byte, as line noise
+can make one, TX or BX alike. So the node runs the link in a child process
+and starts a new one when it dies: a crash is then one more link failure.
+
+:func:`serve` opens the link, polls every ``poll_period`` on average
+(dithered: ``frame_clock.poll_wait``), reports each new frame (its frame
+number changed) with the count of polls that repeated the one before, and
+after a failure reports it and reopens every ``reconnect_period``. Reports:
+``('connected', frame)`` with the opening poll's frame (no new frame),
+``('frame', frame, repeats)``, ``('failed', kind, text)`` with ``kind`` the
+name of the LinkError subclass. Receive times are time.monotonic(), one clock
+for every process of the host.
+
+``python -m needle_tracker.aurora_worker`` serves with the WorkerConfig
+pickled on its stdin, the reports pickled on its stdout, until its stdin
+closes; :class:`LinkProcess` is the parent's side.
+"""
+import pickle
+import random
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from typing import Optional
+
+from .aurora_link import AuroraLink, LinkConfig, LinkError
+from .frame_clock import poll_wait
+
+
+@dataclass(frozen=True)
+class WorkerConfig:
+    """The link to serve, the mean poll period [s] and the reopening period [s]."""
+
+    link: LinkConfig
+    poll_period: float
+    reconnect_period: float
+
+
+def serve(config: WorkerConfig, report, stopped: threading.Event, link=None) -> None:
+    """Poll and reopen ``link`` (default: an AuroraLink of ``config``) until ``stopped``."""
+    link = link or AuroraLink(config.link)
+    rng = random.Random()
+    last, repeats, next_open = None, 0, time.monotonic()
+    while not stopped.is_set():
+        if not link.is_open:
+            if stopped.wait(max(0.0, next_open - time.monotonic())):
+                break
+            next_open = time.monotonic() + config.reconnect_period
+            try:
+                first = link.open()
+            except LinkError as exc:
+                report(('failed', type(exc).__name__,
+                        f'cannot connect to {config.link.device}: {exc}'))
+                continue
+            last, repeats = first.frame_number, 0
+            report(('connected', first))
+            continue
+        start = time.monotonic()
+        try:
+            frame = link.poll()
+        except LinkError as exc:
+            report(('failed', type(exc).__name__, f'link lost: {exc}'))
+            next_open = time.monotonic() + config.reconnect_period
+            continue
+        if frame.frame_number is None or frame.frame_number == last:
+            repeats += 1
+        else:
+            report(('frame', frame, repeats))
+            last, repeats = frame.frame_number, 0
+        stopped.wait(max(0.0, start + poll_wait(config.poll_period, rng) - time.monotonic()))
+    link.close()
+
+
+class LinkProcess:
+    """The parent's side of the worker: start it, read its reports, stop it."""
+
+    def __init__(self, config: WorkerConfig):
+        """Nothing runs until :meth:`start`."""
+        self.config = config
+        self.proc: Optional[subprocess.Popen] = None
+
+    @property
+    def pid(self) -> Optional[int]:
+        """Return the worker's process id (None before the first start)."""
+        return self.proc.pid if self.proc else None
+
+    def start(self) -> None:
+        """Start a worker (stderr shared with this process)."""
+        self.proc = subprocess.Popen([sys.executable, '-m', __name__], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE)
+        pickle.dump(self.config, self.proc.stdin)
+        self.proc.stdin.flush()
+
+    def read(self):
+        """Return the next report, or None once the worker has ended."""
+        try:
+            return pickle.load(self.proc.stdout)
+        except (EOFError, pickle.UnpicklingError):
+            return None
+
+    def ended(self) -> str:
+        """Wait for the worker to end; return how it did."""
+        code = self.proc.wait()
+        if code < 0:
+            return f'killed by {signal.Signals(-code).name}'
+        return f'exit code {code}'
+
+    def stop(self, timeout: float = 7.0) -> None:
+        """End the worker (its stdin closed; killed after ``timeout`` s); idempotent."""
+        if self.proc is None or self.proc.poll() is not None:
+            return
+        self.proc.stdin.close()
+        try:
+            self.proc.wait(timeout)         # at most one ndicapi timeout (5 s)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+
+
+def main() -> None:
+    """Serve the WorkerConfig pickled on stdin, reports pickled on stdout, until stdin closes."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)    # the parent ends it by closing stdin
+    config = pickle.load(sys.stdin.buffer)
+    out, sys.stdout = sys.stdout.buffer, sys.stderr
+    stopped = threading.Event()
+
+    def watch_stdin():
+        sys.stdin.buffer.read()
+        stopped.set()
+    threading.Thread(target=watch_stdin, daemon=True).start()
+
+    def report(message):
+        try:
+            pickle.dump(message, out, protocol=pickle.HIGHEST_PROTOCOL)
+            out.flush()
+        except BrokenPipeError:
+            stopped.set()
+    serve(config, report, stopped)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,54 @@
+"""The link process against the emulator: reports, reopening by itself, a crash seen."""
+import os
+import signal
+import time
+
+import numpy as np
+
+from needle_tracker.aurora_link import LinkConfig
+from needle_tracker.aurora_worker import LinkProcess, WorkerConfig
+
+TIP = 0x0A
+COILS = {TIP: (np.zeros(3), np.array([0.0, 0.0, 1.0]))}
+
+
+def reports_until(worker, done, timeout=10.0):
+    """Read reports until ``done(report)``; return them all."""
+    out, end = [], time.monotonic() + timeout
+    while time.monotonic() < end:
+        out.append(worker.read())
+        assert out[-1] is not None, f'the worker ended: {worker.ended()}'
+        if done(out[-1]):
+            return out
+    raise AssertionError(f'no such report within {timeout} s: {out[-3:]}')
+
+
+def test_the_link_process_reports_reopens_and_its_crash_is_seen(fed_aurora):
+    aurora = fed_aurora(COILS)
+    worker = LinkProcess(WorkerConfig(LinkConfig(str(aurora.pty.link_path), (TIP,)),
+                                      poll_period=0.002, reconnect_period=0.3))
+    worker.start()
+    try:
+        first = reports_until(worker, lambda r: r[0] == 'connected')[-1][1]
+        frames = reports_until(worker, lambda r: r[0] == 'frame' and r[1].frame_number > 40)
+        frames = [r for r in frames if r[0] == 'frame']
+        numbers = [r[1].frame_number for r in frames]
+        assert numbers[0] > first.frame_number and np.all(np.diff(numbers) > 0)
+        assert sum(r[2] for r in frames) > len(frames)          # 2 ms polls, 25 ms frames
+        assert all(r[1].coils[TIP].visible for r in frames)
+
+        aurora.pty.close_link()
+        failed = reports_until(worker, lambda r: r[0] == 'failed')[-1]
+        # ndicapi takes the empty read of a hung-up pty for a timeout, an EIO for a failure
+        assert failed[1] in ('DeviceGone', 'LinkTimeout') and 'link lost' in failed[2]
+        aurora.pty.reopen_link()
+        reports_until(worker, lambda r: r[0] == 'connected')
+        reports_until(worker, lambda r: r[0] == 'frame')
+
+        os.kill(worker.pid, signal.SIGSEGV)     # as ndicapy crashes on some corrupted replies
+        end = time.monotonic() + 5.0
+        while worker.read() is not None:
+            assert time.monotonic() < end
+        assert worker.ended() == 'killed by SIGSEGV'
+    finally:
+        worker.stop()
