@@ -20,6 +20,8 @@
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>sim_plant</test_depend>
+  <test_depend>needle_bringup</test_depend>
+  <test_depend>needle_experiments</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

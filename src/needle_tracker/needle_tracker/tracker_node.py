@@ -122,6 +122,8 @@ class TrackerNode(Node):
 
     def read_reports(self):
         """Run the link process and act on its reports; start a new one when it dies."""
+        handlers = {'connected': self.on_connected, 'frame': self.on_frame,
+                    'failed': self.on_failed}
         while True:
             with self.worker_lock:
                 if self.stop.is_set():
@@ -129,7 +131,7 @@ class TrackerNode(Node):
                 self.worker.start()
             report = self.worker.read()
             while report is not None:
-                getattr(self, 'on_' + report[0])(*report[1:])
+                handlers[report[0]](*report[1:])
                 report = self.worker.read()
             if self.stop.is_set():
                 return
@@ -161,7 +163,7 @@ class TrackerNode(Node):
 
     def on_frame(self, frame, repeats: int):
         self.last_frame, self.last_number = frame, frame.frame_number
-        number = frame.frame_number
+        number = self.last_number
         self.counts['frames'] += 1
         self.counts['repeated_frames'] += repeats
         measured = self.clock.stamp(number, frame.receive_monotonic) \

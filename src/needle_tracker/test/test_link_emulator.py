@@ -192,3 +192,12 @@ def test_a_silent_unit_times_out(fed_aurora):
     with pytest.raises(al.LinkTimeout):
         link.poll()
     assert 4.0 < time.monotonic() - start < 7.0 and not link.is_open
+
+
+def test_a_unit_that_does_not_answer_init_gets_a_break_and_init_again(fed_aurora):
+    aurora = fed_aurora(COILS)
+    aurora.pty.inject(AuroraFault('silent', 3.0))       # INIT times out (5 s); a pty carries
+    start = time.monotonic()                            # no break: its reply times out too
+    link, _ = open_link(aurora, 'tx')
+    assert 9.0 < time.monotonic() - start < 12.0 and link.poll().coils[TIP].visible
+    link.close()
