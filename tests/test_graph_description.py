@@ -84,7 +84,7 @@ def test_write_params_writes_a_file_for_every_described_node_and_no_other(tmp_pa
 @pytest.mark.parametrize('profile', profiles.PROFILES)
 def test_every_readiness_check_of_the_description_is_waited_for(fakes, profile):
     bringup.main([profile])
-    assert set(FakeReadiness.asked) == {s.ready for s in description.nodes(profile)}
+    assert set(FakeReadiness.asked) == {s.ready_check(profile) for s in description.nodes(profile)}
 
 
 def node_executables():

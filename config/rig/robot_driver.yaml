@@ -24,5 +24,3 @@ robot_driver:
       consumer_heartbeat_timeout: 0.15  # drive stops 150 ms after the master falls silent (0x1016)
     rotation:
       consumer_heartbeat_timeout: 0.15
-# A tracker node (NDI Aurora over a serial port, e.g. /dev/ttyUSB0) does not
-# exist yet; its profile file goes beside this one when it does.

@@ -50,8 +50,7 @@ sim_plant:
       mode: 1                     # mode_change: mode of operation switched to (1 profile position)
       at_time: -1.0               # [s] after the insertion starts; < 0 only by service
     aurora:                       # NDI Aurora emulator on a pty (the tracker on the wire)
-      enabled: false
-      device: ''                  # symlink to the pty for the tracker node; '' none
+      device: /tmp/needle_steering_aurora  # symlink to the pty: the tracker node's device
       reply_formats: tx_bx        # tx_bx | tx | bx (the other answers ERROR01)
       tip_handle: 10              # port handle 0x0A
       target_handle: 11           # port handle 0x0B

@@ -19,8 +19,12 @@ READY_CHECKS = {
     'can_server': "the sim plant's CAN server listens on 127.0.0.1:can.port",
     'motion_enabled': '/robot/driver_status says motion_enabled (node active, every drive '
     'OPERATION_ENABLED)',
+    'tracker_sampling': 'the tracker publishes raw samples on /tracker/raw_sample (its link to '
+    'the Aurora is up)',
     'tip_state_valid': '/estimator/tip_state says valid (the tracker delivers samples the '
     'filter fuses)',
+    'estimator_listening': 'the estimator subscribes to /tracker/tip_sample and the joints, '
+    'each with a publisher (its samples come once the tracker is registered)',
     'controller_matched': "the controller's Steer action server is up and it subscribes to the "
     'tip state, the joints and the driver status, each with a publisher',
 }
@@ -39,12 +43,18 @@ class NodeSpec:
     stands_for_hardware: bool = False  # simulates hardware timing: real time, above the path
     guards_motion: bool = False  # its heartbeat keeps the drives enabled: above the rest of the path
     lifecycle: str = ''  # how the node reaches its working state
+    rig_ready: str = ''  # the readiness check on the rig, where it differs from ``ready``
+
+    def ready_check(self, profile: str) -> str:
+        """Return the key of READY_CHECKS that shows this node ready in ``profile``."""
+        return self.rig_ready if profile == 'rig' and self.rig_ready else self.ready
 
 
 NODES = (
     NodeSpec(
         'sim_plant', 'sim_plant_node', ('sim',), 'can_server', gate=True, stands_for_hardware=True
     ),
+    NodeSpec('needle_tracker', 'tracker_node', PROFILES, 'tracker_sampling', latency_path=True),
     NodeSpec(
         'robot_driver',
         'driver_node',
@@ -55,12 +65,13 @@ NODES = (
         lifecycle='lifecycle node with autostart: configures and activates itself, '
         'retrying every second until active',
     ),
-    NodeSpec('needle_estimator', 'estimator_node', PROFILES, 'tip_state_valid', latency_path=True),
+    # on the rig the estimator's samples wait for the operator's registration (tracker ~/register)
+    NodeSpec('needle_estimator', 'estimator_node', PROFILES, 'tip_state_valid', latency_path=True,
+             rig_ready='estimator_listening'),
     NodeSpec(
         'needle_controller', 'controller_node', PROFILES, 'controller_matched', latency_path=True
     ),
 )
-# The tracker node (NDI Aurora, rig profile, latency path) joins here once it exists.
 
 
 def nodes(profile: str) -> Tuple[NodeSpec, ...]:

@@ -36,6 +36,7 @@ class GraphProcesses:
         schedule: Callable = lambda spec, pid: '',
         say: Callable = lambda line: None,
     ):
+        self.profile = profile
         self.specs = [s for s in description.nodes(profile) if only is None or s.package in only]
         self.procs: Dict[str, NodeProcess] = {}
         self.files: Dict[str, List] = {}
@@ -78,10 +79,9 @@ class GraphProcesses:
         return out
 
     def _wait(self, readiness, spec, timeout, say):
-        readiness.wait(
-            spec.ready, self.node_params(spec.package), timeout, alive=lambda: not self.dead()
-        )
-        say(f'{spec.package} ready: {description.READY_CHECKS[spec.ready]}')
+        check = spec.ready_check(self.profile)
+        readiness.wait(check, self.node_params(spec.package), timeout, alive=lambda: not self.dead())
+        say(f'{spec.package} ready: {description.READY_CHECKS[check]}')
 
     def dead(self) -> List[str]:
         """List the packages whose node exited."""

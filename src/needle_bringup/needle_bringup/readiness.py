@@ -11,7 +11,7 @@ import time
 
 import rclpy
 from needle_steering_msgs.action import Steer
-from needle_steering_msgs.msg import DriverStatus, TipState
+from needle_steering_msgs.msg import DriverStatus, TipState, TrackerSample
 from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
 
@@ -40,6 +40,8 @@ class Readiness:
         self.tip = None
         self.node.create_subscription(DriverStatus, topics.DRIVER_STATUS, self._on_driver, STREAM)
         self.node.create_subscription(TipState, topics.TIP_STATE, self._on_tip, STREAM)
+        self.raw_sample = None
+        self.node.create_subscription(TrackerSample, topics.TRACKER_RAW_SAMPLE, self._on_raw, STREAM)
         self.steer = ActionClient(self.node, Steer, topics.STEER_ACTION)
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self.node)
@@ -51,6 +53,9 @@ class Readiness:
 
     def _on_tip(self, msg):
         self.tip = msg
+
+    def _on_raw(self, msg):
+        self.raw_sample = msg
 
     def _spin(self):
         while self.context.ok():
@@ -82,6 +87,14 @@ class Readiness:
             if self.tip is None:
                 return f'a TipState on {topics.TIP_STATE}'
             return '' if self.tip.valid else 'a valid tip state (tracker samples fused)'
+        if name == 'tracker_sampling':
+            return '' if self.raw_sample is not None else \
+                f'a TrackerSample on {topics.TRACKER_RAW_SAMPLE} (the Aurora link up)'
+        if name == 'estimator_listening':
+            for topic in (topics.TRACKER_SAMPLE, topics.JOINT_STATES):
+                if not (self.subscribes('needle_estimator', topic) and self.published(topic)):
+                    return f'the estimator subscribed to {topic}, with a publisher'
+            return ''
         if name == 'controller_matched':
             if not self.steer.server_is_ready():
                 return f'the Steer action server {topics.STEER_ACTION}'

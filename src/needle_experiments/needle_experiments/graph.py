@@ -20,12 +20,25 @@ from .node_processes import NodeProcess
 RECORDER = ('needle_experiments', 'record')
 
 
+def aurora_link(folder: Path) -> dict:
+    """The sim plant's Aurora link in ``folder``, for the plant and the tracker node: each graph
+    has its own, so that graphs side by side do not share one device."""
+    link = str(folder.resolve() / 'aurora')
+    return {'sim_plant': {'aurora.device': link}, 'needle_tracker': {'device': link}}
+
+
 def write_params(folder: Path, overrides: dict, profile: str = 'sim') -> Path:
-    """Write the installed ``profile`` + ``overrides[PKG]`` to folder/PKG.yaml per node; return folder."""
+    """Write the installed ``profile`` + ``overrides[PKG]`` to folder/PKG.yaml per node; return folder.
+
+    In the sim profile the Aurora link is ``folder/aurora`` (:func:`aurora_link`) unless
+    ``overrides`` name one.
+    """
     folder.mkdir(parents=True, exist_ok=True)
+    links = aurora_link(folder) if profile == 'sim' else {}
     for spec in description.nodes(profile):
         pkg = spec.package
-        params = profiles.merge(profiles.load(profile, pkg), profiles.nest(overrides.get(pkg, {})))
+        params = profiles.merge(profiles.load(profile, pkg), profiles.nest(links.get(pkg, {})))
+        params = profiles.merge(params, profiles.nest(overrides.get(pkg, {})))
         (folder / f'{pkg}.yaml').write_text(yaml.safe_dump({pkg: {'ros__parameters': params}}, sort_keys=False))
     return folder
 

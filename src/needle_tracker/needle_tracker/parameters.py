@@ -46,6 +46,10 @@ SPEC = [
     Param('registration.max_tangent_spread', _R.max_tangent_spread,
           'refused above this RMS angle of the tangents from their mean (not at rest); also '
           'the most the rotation joint may move meanwhile', 'rad', min=0.0, min_exclusive=True),
+    Param('registration.on_start', False,
+          'take the registration by itself once tracking with fresh joints (the sim, where '
+          'every graph starts with the needle at rest at its entry point); on the rig the '
+          'operator calls ~/register with the needle in place'),
     Param('registration.max_joint_age', 0.5,
           'refused when the latest joint state is older than this', 's',
           min=0.0, min_exclusive=True),

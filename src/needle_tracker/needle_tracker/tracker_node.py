@@ -113,6 +113,10 @@ class TrackerNode(Node):
         self.create_service(Trigger, '~/register', self.on_register,
                             callback_group=MutuallyExclusiveCallbackGroup())
         self.create_timer(1.0, self.publish_diagnostics)
+        self.on_start_timer = None
+        if p['registration.on_start']:
+            self.on_start_timer = self.create_timer(
+                0.5, self.register_on_start, callback_group=MutuallyExclusiveCallbackGroup())
         self.stop = threading.Event()
         self.worker_lock = threading.Lock()     # a worker is started only while not stopping
         self.reader = threading.Thread(target=self.read_reports, name='aurora_link', daemon=True)
@@ -240,23 +244,38 @@ class TrackerNode(Node):
 
     def on_register(self, request, response):
         try:
-            reg, stamp = self.take_registration()
+            response.message = self.publish_registration(*self.take_registration())
         except Refusal as exc:
             response.success, response.message = False, f'registration refused: {exc}'
             self.get_logger().warning(response.message)
             return response
+        response.success = True
+        return response
+
+    def register_on_start(self):
+        """Timer (registration.on_start): register once, as soon as a registration is taken."""
+        if self.registration is not None:
+            self.on_start_timer.cancel()
+            return
+        try:
+            self.publish_registration(*self.take_registration())
+        except Refusal as exc:
+            self.get_logger().info(f'registration on start: not yet ({exc})',
+                                   throttle_duration_sec=5.0)
+
+    def publish_registration(self, reg, stamp) -> str:
+        """Use ``reg`` from now on, publish it, log and return what it is."""
         self.registration = reg
         self.registration_pub.publish(self.registration_message(reg, stamp))
-        response.success = True
-        response.message = (
+        text = (
             f'registered from {reg.samples} samples: position spread '
             f'{reg.position_spread * 1e3:.3f} mm, tangent spread {reg.tangent_spread:.4f} rad; '
             f'origin {reg.origin.round(5).tolist()} m, axis '
             f'{reg.rotation[:, 2].round(4).tolist()} in aurora; insertion '
             f'{reg.insertion_joint:.4f} m, rotation {reg.rotation_joint:.4f} rad, '
             f'bevel offset {reg.bevel_offset:.4f} rad')
-        self.get_logger().info(response.message)
-        return response
+        self.get_logger().info(text)
+        return text
 
     def take_registration(self):
         """Average the next visible tip samples at rest: (Registration, stamp), or Refusal."""

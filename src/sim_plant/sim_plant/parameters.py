@@ -102,7 +102,6 @@ SPEC = [
     Param('fault.at_time', -1.0, 'inject the fault this long after the insertion starts (< 0: only by service)',
           's'),
     # the tracker on the wire: an NDI Aurora emulator (combined API) on a pty; SI but on the wire
-    Param('aurora.enabled', False, 'serve an emulated NDI Aurora on a pty for the tracker node'),
     Param('aurora.device', '', "symlink kept pointing at the emulator's pty (the tracker node's "
           'device path); empty: none', check=_link_path),
     Param('aurora.reply_formats', 'tx_bx', 'reply formats offered (the other answers ERROR01)',

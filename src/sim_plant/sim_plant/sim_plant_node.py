@@ -1,17 +1,19 @@
-"""ROS node of the simulated rig: CAN drives, true needle, tracker, target coil.
+"""ROS node of the simulated rig: CAN drives, true needle, an NDI Aurora on a pty, target coil.
 
 Hosts a python-can-remote server on 127.0.0.1 serving a virtual CAN channel
 on which two simulated CiA 402 drives sit; the driver process connects to it
 exactly as it would open socketcan on the rig. A runner thread advances the
 drives in real time; their shaft motion drives the true tip (model (1), true
-curvature unknown to the graph); tracker samples are measured on the true
-pose and published after the tracker's latency, with the target coil's
-sample of the same frame on /tracker/target when it is enabled (the
-estimator filters it for the controller). Ground truth goes to
-/sim_plant/ground_truth (evaluation only: no node of the graph subscribes).
-With ``can.trace`` set, every frame on the bus goes to that file with the time
-it was sent (python-can's Logger; ``.log`` is candump's format), as
-``candump -l`` records a rig's bus; the file is complete once the node stops.
+curvature unknown to the graph). Tracker frames are measured on the true
+pose and, after the tracker's latency, handed to an NDI Aurora emulator
+served on a pty (``aurora.device`` links to it): the tip coil, and the target
+coil of the same frame when it is enabled, as the Aurora reports them in its
+field generator's frame. The tracker node reads that device as it reads a
+real Aurora's serial port. Ground truth goes to /sim_plant/ground_truth
+(evaluation only: no node of the graph subscribes). With ``can.trace`` set,
+every frame on the bus goes to that file with the time it was sent
+(python-can's Logger; ``.log`` is candump's format), as ``candump -l``
+records a rig's bus; the file is complete once the node stops.
 """
 import threading
 import time
@@ -19,18 +21,20 @@ import time
 import can
 import numpy as np
 from geometry_msgs.msg import PointStamped
-from needle_steering_msgs.msg import TipState, TrackerSample
+from needle_steering_msgs.msg import TipState
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from needle_common import topics
-from needle_common.conversions import point, pose, sec_to_stamp, vector3
+from needle_common.conversions import point, pose, sec_to_stamp
 from needle_common.node_main import EVENTS, main_for
 from needle_common.qos import STREAM
 from needle_common.ros_params import declare
 from robot_driver.can_bus import open_bus
 from robot_driver.scaling import AxisScaling
 
+from . import aurora_setup
+from .aurora_pty import AuroraPty
 from .aurora_tracker import TrackerModel
 from .can_server import serve, url
 from .drive_runner import DriveRunner
@@ -66,9 +70,10 @@ class SimPlantNode(Node):
             NeedleDisturbances(p['disturbance.torsion_tau'], p['disturbance.curvature_slope'],
                                p['disturbance.buckle_start'], p['disturbance.buckle_length']),
             target, silence=(p['tracker.silent_from'], p['tracker.silent_for']))
-        self.sample_pub = self.create_publisher(TrackerSample, topics.TRACKER_SAMPLE, STREAM)
+        self.field_generator = aurora_setup.field_generator(p)
+        self.aurora = AuroraPty(aurora_setup.emulator(p), link_path=p['aurora.device'])
+        self.aurora_fault_done = False
         self.truth_pub = self.create_publisher(TipState, topics.GROUND_TRUTH, STREAM)
-        self.target_pub = self.create_publisher(PointStamped, topics.TRACKER_TARGET, STREAM)
         self.target_truth_pub = self.create_publisher(PointStamped, TARGET_TRUTH, STREAM)
         self.lock = threading.Lock()
         self.fault_done = False
@@ -89,10 +94,12 @@ class SimPlantNode(Node):
         }
         self.runner = DriveRunner(list(self.drives.values()), period=p['step_period'], on_step=self.on_step)
         self.create_service(Trigger, '~/inject_fault', self.on_inject_fault)
+        self.create_service(Trigger, '~/inject_tracker_fault', self.on_inject_tracker_fault)
         self.create_timer(1.0 / p['ground_truth_rate'], self.publish_truth)
         self.runner.start()
         self.get_logger().info(f"CAN server on {url(p['can.port'])} (virtual channel {channel}); "
-                               f"true curvature {p['true_curvature']:.4f} 1/m")
+                               f"true curvature {p['true_curvature']:.4f} 1/m; Aurora on {self.aurora.path}"
+                               + (f" (link {p['aurora.device']})" if p['aurora.device'] else ''))
 
     def on_step(self, dt, velocities):
         """Runner thread: integrate the tip over the drives' sub-steps, publish due samples."""
@@ -103,21 +110,22 @@ class SimPlantNode(Node):
             released = self.rig.released(now)
             start = self.rig.insertion_start
         for s in released:
-            self.publish_sample(s)
-        at = self.params['fault.at_time']
-        if at >= 0 and not self.fault_done and start is not None and now - start >= at:
+            self.to_aurora(s)
+        p = self.params
+        since = None if start is None else now - start
+        if since is not None and 0 <= p['fault.at_time'] <= since and not self.fault_done:
             self.inject_fault()
+        if since is not None and 0 <= p['aurora.fault.at_time'] <= since and not self.aurora_fault_done:
+            self.inject_tracker_fault()
 
-    def publish_sample(self, s):
-        msg = TrackerSample(position=point(s.position), tangent=vector3(s.tangent), visible=s.visible,
-                            rms_error=s.rms_error, frame_number=s.frame_number)
-        msg.header.stamp = sec_to_stamp(s.stamp)
-        msg.header.frame_id = topics.BASE_FRAME
-        self.sample_pub.publish(msg)
-        if self.rig.target is not None and s.visible:
-            target = PointStamped(point=point(self.rig.target_sample(s)))
-            target.header = msg.header
-            self.target_pub.publish(target)
+    def to_aurora(self, s):
+        """Hand the frame of sample ``s`` (needle_base) to the Aurora: tip coil and target coil."""
+        p = self.params
+        readings = {p['aurora.tip_handle']: self.field_generator.sample_reading(s)}
+        if self.rig.target is not None:
+            readings[p['aurora.target_handle']] = self.field_generator.reading(
+                self.rig.target_sample(s), p['aurora.target_axis'], s.visible, s.rms_error)
+        self.aurora.emulator.set_frame(s.frame_number, s.stamp, readings)
 
     def publish_truth(self):
         now = time.time()
@@ -154,6 +162,21 @@ class SimPlantNode(Node):
         self.get_logger().warn(f"fault injected: {kind} on the {p['fault.axis']} drive")
         return kind != 'none'
 
+    def inject_tracker_fault(self):
+        """Apply the configured Aurora fault (aurora.fault.*) on the wire."""
+        self.aurora_fault_done = True
+        fault = aurora_setup.fault(self.params)
+        if fault is None:
+            return False
+        self.aurora.inject(fault)
+        self.get_logger().warn(f'Aurora fault injected: {fault.kind} for {fault.duration:g} s')
+        return True
+
+    def on_inject_tracker_fault(self, request, response):
+        response.success = self.inject_tracker_fault()
+        response.message = f"{self.params['aurora.fault.kind']} for {self.params['aurora.fault.duration']:g} s"
+        return response
+
     def on_inject_fault(self, request, response):
         response.success = self.inject_fault()
         response.message = f"{self.params['fault.kind']} on {self.params['fault.axis']}"
@@ -161,6 +184,7 @@ class SimPlantNode(Node):
 
     def on_shutdown(self):
         self.runner.stop()
+        self.aurora.stop()
         for d in self.drives.values():
             d.close()
         self.server.shutdown()
