@@ -25,3 +25,6 @@ needle_controller:
     max_unexplained_jump: 0.003  # tip estimate moving this much (+ 5 sigma) beyond the insertion -> goal aborted [m]
     tolerance: 0.0             # point goals stop at ||e|| <= this [m]; 0 = stop only at e_z <= 0 (Sec. V-F)
     max_insertion_depth: 0.15  # insertion depth limit of any goal, from its start [m]
+    require_registration: true # refuse goals (NOT_REGISTERED) without a Registration on /tracker/registration
+                               # taken since the previous goal ended (tracker ~/register before each goal;
+                               # targets are in the initial tip frame, Sec. IX-B); the sim profile sets false

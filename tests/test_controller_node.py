@@ -1,10 +1,11 @@
 """The controller node as its own process: steering in closed loop, refusals, stale/NaN states, cancel.
 
-The test process plays estimator, driver and experiment runner: an ideal plant
-(model (1) stepped at 100 Hz with ``needle_model.unicycle.propagate`` and the
-latest received command) publishes TipState on /estimator/tip_state, a fake
-driver publishes its joints and DriverStatus, and an ActionClient sends Steer
-goals. Every test waits for discovery before acting.
+The test process plays estimator, driver, tracker and experiment runner: an
+ideal plant (model (1) stepped at 100 Hz with ``needle_model.unicycle.propagate``
+and the latest received command) publishes TipState on /estimator/tip_state, a
+fake driver publishes its joints and DriverStatus, Registrations are published
+as the tracker does, and an ActionClient sends Steer goals. Every test waits for
+discovery before acting.
 """
 import math
 import threading
@@ -18,16 +19,18 @@ import yaml
 from action_msgs.msg import GoalStatus
 from geometry_msgs.msg import PointStamped
 from rclpy.action import ActionClient
+from rclpy.qos import DurabilityPolicy
 
 from needle_common import topics
 from needle_common.conversions import point, pose, sec_to_stamp, stamp_to_sec, vector3
-from needle_common.qos import STREAM
+from needle_common.qos import LATCHED, STREAM
 from needle_controller.error_bound import error_bound
 from needle_controller.reachability import check_target
 from needle_experiments.node_processes import NodeProcess, wait_for
 from needle_model.unicycle import propagate, tip_error
 from needle_steering_msgs.action import Steer
-from needle_steering_msgs.msg import ControllerStatus, DriverStatus, NeedleCommand, TipState, TrajectoryPoint
+from needle_steering_msgs.msg import (ControllerStatus, DriverStatus, NeedleCommand, Registration,
+                                      TipState, TrajectoryPoint)
 from sensor_msgs.msg import JointState
 
 REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
@@ -154,6 +157,8 @@ class Harness:
 
     def __init__(self, test_node, domain_id, tmp_path, plant_curvature=K, **params):
         values = yaml.safe_load((REPO / 'config' / 'needle_controller.yaml').read_text())
+        # the tests that register say so; the others publish no Registration
+        params = {'require_registration': False, **params}
         values['needle_controller']['ros__parameters'].update(params)
         path = tmp_path / 'controller.yaml'
         path.write_text(yaml.safe_dump(values))
@@ -168,6 +173,7 @@ class Harness:
         self.target_pub = node.create_publisher(PointStamped, topics.CONTROLLER_TARGET, STREAM)
         self.joint_pub = node.create_publisher(JointState, topics.JOINT_STATES, STREAM)
         self.driver_pub = node.create_publisher(DriverStatus, topics.DRIVER_STATUS, STREAM)
+        self.registration_pub = node.create_publisher(Registration, topics.REGISTRATION, LATCHED)
         node.create_subscription(NeedleCommand, topics.NEEDLE_COMMAND,
                                  lambda m: self.commands.append(
                                      (time.time(), m.u1, m.u2, stamp_to_sec(m.header.stamp))), STREAM)
@@ -186,6 +192,19 @@ class Harness:
         except Exception:
             self.close()
             raise
+
+    def register(self, wait=True):
+        """Publish a Registration taken now at the plant's joints, as the tracker does; with
+        ``wait``, until the controller has it."""
+        received = self.log_text().count('registration of')
+        msg = Registration(child_frame_id=topics.BASE_FRAME, samples=20,
+                           insertion_joint=self.plant.depth, rotation_joint=self.plant.theta)
+        msg.header.stamp, msg.header.frame_id = sec_to_stamp(time.time()), 'aurora'
+        msg.transform.rotation.w = 1.0
+        self.registration_pub.publish(msg)
+        if wait:
+            wait_for(lambda: self.log_text().count('registration of') > received, 5,
+                     what='the registration in the controller log')
 
     def latest_command(self):
         return (self.commands[-1][1], self.commands[-1][2]) if self.commands else (0.0, 0.0)
@@ -567,3 +586,43 @@ def test_cross_parameter_rules_stop_the_node_with_exit_2(params, words, domain_i
     code = node.proc.wait(30)
     out = node.output()
     assert code == 2 and all(w in out for w in words), out
+
+
+# --- the registration a goal needs ---------------------------------------------------------------
+
+def test_a_goal_needs_a_registration_taken_since_the_previous_goal(controller):
+    h = controller(require_registration=True, **FAST)
+    sub = next(i for i in h.node.get_subscriptions_info_by_topic(topics.REGISTRATION)
+               if i.node_name == 'needle_controller')
+    assert sub.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL   # a late joiner gets it
+    h.plant.start()
+    time.sleep(0.2)
+    t0 = time.time()
+    res = h.result(h.send(target=TABLE_I_TARGET))
+    r = res.result
+    print(f'\n{r.reason}')
+    assert res.status == GoalStatus.STATUS_ABORTED and r.reason_code == R.REASON_NOT_REGISTERED
+    assert r.reason.startswith('refused: not registered: no registration')
+    assert '/tracker/register' in r.reason
+    st = h.wait_status(lambda s: s.reason == r.reason, what='refusal')
+    assert st.state == ControllerStatus.STATE_REFUSED
+    assert not nonzero(h.commands_between(t0)) and h.plant.depth == 0.0
+    h.register()
+    res = h.result(h.send(target=TABLE_I_TARGET))
+    assert res.status == GoalStatus.STATUS_SUCCEEDED, res.result.reason
+    # the needle moved: the next goal needs a registration taken since
+    ahead = h.plant.p + h.plant.r @ np.array([0.0, -0.005, 0.05])
+    assert check_target(h.plant.error(ahead), K).ok
+    t1, depth1 = time.time(), h.plant.depth
+    res = h.result(h.send(target=ahead))
+    r = res.result
+    print(r.reason)
+    assert r.reason_code == R.REASON_NOT_REGISTERED, r.reason
+    assert 'the needle moved since' in r.reason
+    time.sleep(0.2)
+    assert not nonzero(h.commands_between(t1)) and h.plant.depth == depth1
+    h.register()
+    handle = h.send(target=ahead)
+    h.wait_status(lambda s: s.state == ControllerStatus.STATE_STEERING, what='STEERING')
+    wait_for(handle.cancel_goal_async().done, 5, what='cancel response')
+    assert h.result(handle).result.reason_code == R.REASON_CANCELED

@@ -53,6 +53,11 @@ def test_a_rig_value_out_of_bounds_is_named(path, value):
     assert len(found) >= 1 and any(path[-1] in v for v in found), found
 
 
+def test_the_rig_controller_requires_a_registration_and_the_sim_controller_does_not():
+    assert profiles.load('rig', 'needle_controller')['require_registration'] is True
+    assert profiles.load('sim', 'needle_controller')['require_registration'] is False
+
+
 def test_the_sim_profile_is_outside_the_rig_bounds():
     assert rig_bounds.violations(profiles.load('sim', 'robot_driver'))
 

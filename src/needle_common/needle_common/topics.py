@@ -1,6 +1,8 @@
-"""Topic, action and frame names of the graph (docs/architecture.md)."""
+"""Topic, action, service and frame names of the graph (docs/architecture.md)."""
 TRACKER_SAMPLE = '/tracker/tip_sample'
 TRACKER_TARGET = '/tracker/target'
+REGISTRATION = '/tracker/registration'
+TRACKER_REGISTER = '/tracker/register'
 JOINT_STATES = '/robot/joint_states'
 DRIVER_STATUS = '/robot/driver_status'
 TIP_STATE = '/estimator/tip_state'

@@ -15,11 +15,16 @@ Data flow (docs/architecture.md):
   preempts the active one (which ends ABORTED with REASON_CANCELED, "preempted").
   Goals are always accepted and then refused (aborted, REASON_REFUSED, with the
   reason) when the target is unreachable (6), not finite, behind the tip or
-  past the depth limit, or when there is no valid fresh tip state: the client
-  gets the reason and nothing moves.
+  past the depth limit, when there is no valid fresh tip state (NOT_READY), or
+  without a registration (NOT_REGISTERED, below): the client gets the reason
+  and nothing moves.
 - ``/controller/target`` (PointStamped): new target of a MODE_MOVING_POINT goal.
 - ``/robot/driver_status`` (DriverStatus) and ``/robot/joint_states``: whether
   the drives follow the commands (driver_watch.py).
+- ``/tracker/registration`` (Registration, transient local): with
+  ``require_registration`` a goal is refused NOT_REGISTERED before any motion
+  unless the latest registration was taken after the previous goal ended
+  (registration.py).
 
 A goal whose tip state is stale, not finite or invalid holds (zero command,
 STATE_HOLDING) and resumes with the next fresh state; it aborts after
@@ -36,8 +41,8 @@ Goal outcomes: PASSED_TARGET (within the goal's tolerance, else the
 ``success_tolerance`` or the bound (14) if larger: otherwise MISSED),
 WITHIN_TOLERANCE and TRAJECTORY_END succeed if the tip states were valid
 without a hold over ``settle_time`` before the end (otherwise
-ESTIMATE_UNRELIABLE); DEPTH_LIMIT, REFUSED, NOT_READY, ABORTED, DRIVER_LOST
-and preemption abort; a client's cancel ends CANCELED.
+ESTIMATE_UNRELIABLE); DEPTH_LIMIT, REFUSED, NOT_READY, NOT_REGISTERED, ABORTED,
+DRIVER_LOST and preemption abort; a client's cancel ends CANCELED.
 
 Executors: the node's callbacks (tip state, target, timer) run on the
 EventsExecutor (``needle_common.node_main``: the least CPU per callback). The
@@ -63,11 +68,12 @@ from rclpy.task import Future
 from needle_common import topics
 from needle_common.conversions import frame, stamp_to_sec, vector3, xyz
 from needle_common.node_main import EVENTS, main_for
-from needle_common.qos import STREAM
+from needle_common.qos import LATCHED, STREAM
 from needle_common.ros_params import declare
 from needle_model.unicycle import tip_error
 from needle_steering_msgs.action import Steer
-from needle_steering_msgs.msg import ControllerStatus, DriverStatus, NeedleCommand, TipState
+from needle_steering_msgs.msg import (ControllerStatus, DriverStatus, NeedleCommand, Registration,
+                                      TipState)
 from sensor_msgs.msg import JointState
 
 from .controller import Controller
@@ -76,6 +82,7 @@ from .error_bound import error_bound
 from .laws import RotationLimitedLaw, SlidingModeLaw, TrackingLaw
 from .parameters import SPEC, bound_warning, check_rules
 from .reachability import check_target
+from .registration import RegistrationWatch
 from .sliding_surface import sigma
 from .termination import Stop, StopCriteria
 from .trajectory import Trajectory
@@ -89,6 +96,7 @@ STOP_TO_RESULT = {
     Stop.INVALID_ERROR: (R.REASON_ABORTED, 'aborted: error not finite'),
 }
 SUCCEEDED = (R.REASON_PASSED_TARGET, R.REASON_WITHIN_TOLERANCE, R.REASON_TRAJECTORY_END)
+REFUSED = (R.REASON_REFUSED, R.REASON_NOT_READY, R.REASON_NOT_REGISTERED)   # before any motion
 FEEDBACK_PERIOD = 0.1       # [s]
 JUMP_SIGMAS = 5.0           # position standard deviations of the estimate a jump may add
 DIAGNOSTICS_PERIOD = 1.0    # [s]
@@ -184,6 +192,7 @@ class ControllerNode(Node):
         self._usable_since = None       # node time since the tip states have been usable
         # written by their callbacks without the lock: each replaces one reference
         self._driver = DriverWatch(p['driver_timeout'], p['driver_timeout'])
+        self._registration = RegistrationWatch(topics.BASE_FRAME)
 
         self._cmd_pub = self.create_publisher(NeedleCommand, topics.NEEDLE_COMMAND, STREAM)
         self._status_pub = self.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS, STREAM)
@@ -193,6 +202,7 @@ class ControllerNode(Node):
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, STREAM)
         self.create_subscription(DriverStatus, topics.DRIVER_STATUS, lambda m: self._driver.on_status(
             self._now(), m.motion_enabled, m.reason or m.lifecycle), STREAM)
+        self.create_subscription(Registration, topics.REGISTRATION, self._on_registration, LATCHED)
         self.create_timer(self._period, self._on_timer)
         self._goal_node = Node('needle_controller_goals', context=self.context, start_parameter_services=False)
         self._action = ActionServer(
@@ -262,6 +272,8 @@ class ControllerNode(Node):
         if not g.active:
             return
         g.code, g.reason, g.by_client, g.t_end = code, reason, by_client, now
+        if g.controller is not None:        # the goal started: the needle may have moved
+            self._registration.on_goal_end(now)
         self._zero(now)
         text = f'goal {g.id} ended: {reason}; error {_mm(g.e)}'
         if code in SUCCEEDED:     # one call site per severity: rclpy refuses a change at a call site
@@ -408,6 +420,15 @@ class ControllerNode(Node):
         this node's clock must not make the joints look fresh after they stop."""
         self._driver.on_joints(min(stamp_to_sec(msg.header.stamp), self._now()))
 
+    def _on_registration(self, msg):
+        with self._lock:
+            self._registration.on_registration(stamp_to_sec(msg.header.stamp), msg.child_frame_id)
+        self.get_logger().info(
+            f"registration of '{msg.header.frame_id}' to '{msg.child_frame_id}' received: "
+            f'{msg.samples} samples, spread {msg.position_spread * 1e3:.3f} mm, '
+            f'{math.degrees(msg.tangent_spread):.3f} deg; '
+            f'insertion joint {msg.insertion_joint * 1e3:.1f} mm')
+
     def _on_target(self, msg):
         p_d = xyz(msg.point)
         with self._lock:
@@ -481,10 +502,15 @@ class ControllerNode(Node):
         tolerance = req.tolerance if req.tolerance != 0 else p['tolerance']
         refusal, code = None, R.REASON_REFUSED
         unmatched = self._commands_unmatched()
+        unregistered = self._registration.problem() if p['require_registration'] else None
         if problem or driver or unmatched:
             code = R.REASON_NOT_READY
             refusal = (f'no valid fresh tip state: {problem}' if problem else
                        f'drives not ready: {driver[1]}' if driver else unmatched)
+        elif unregistered:
+            code = R.REASON_NOT_REGISTERED
+            refusal = (f'not registered: {unregistered}; register the tracker '
+                       f'({topics.TRACKER_REGISTER}) with the needle at rest before each goal')
         elif not (math.isfinite(depth_limit) and 0 < depth_limit <= p['max_insertion_depth']):
             refusal = (f'max_insertion_depth {req.max_insertion_depth!r} m not in '
                        f"(0, {p['max_insertion_depth']:g}] m (0 = the controller's limit)")
@@ -622,7 +648,7 @@ class ControllerNode(Node):
                     s.reason = (f'tracking trajectory (22), {g.trajectory.end:.2f} s'
                                 if g.trajectory is not None else f'steering to {_mm(g.target)}')
             else:
-                s.state = (ControllerStatus.STATE_REFUSED if g.code in (R.REASON_REFUSED, R.REASON_NOT_READY)
+                s.state = (ControllerStatus.STATE_REFUSED if g.code in REFUSED
                            else ControllerStatus.STATE_DONE)
                 s.reason = g.reason
             if g.controller is not None:

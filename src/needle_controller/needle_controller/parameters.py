@@ -44,6 +44,10 @@ SPEC = [
           min=0.0, max=0.05),
     Param('max_insertion_depth', 0.15, 'insertion depth limit of any goal', 'm', min=0.0, max=0.5,
           min_exclusive=True),
+    Param('require_registration', True,
+          'refuse a goal (NOT_REGISTERED) unless a Registration of the tracker to needle_base '
+          '(/tracker/registration) was taken after the previous goal ended: targets are in the '
+          'initial tip frame (Sec. IX-B); false where no tracker registers (sim)'),
 ]
 
 # law (19) sampled every dt = 1/rate is stable in the boundary layer only if
