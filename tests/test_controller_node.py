@@ -4,10 +4,14 @@ The test process plays estimator, driver, tracker and experiment runner: an
 ideal plant (model (1) stepped at 100 Hz with ``needle_model.unicycle.propagate``
 and the latest received command) publishes TipState on /estimator/tip_state, a
 fake driver publishes its joints and DriverStatus, Registrations are published
-as the tracker does, and an ActionClient sends Steer goals. Every test waits for
+as the tracker does, and an ActionClient sends Steer goals. The rig tools run
+as their installed executables against the same. Every test waits for
 discovery before acting.
 """
 import math
+import re
+import signal
+import subprocess
 import threading
 import time
 
@@ -20,13 +24,14 @@ from action_msgs.msg import GoalStatus
 from geometry_msgs.msg import PointStamped
 from rclpy.action import ActionClient
 from rclpy.qos import DurabilityPolicy
+from std_srvs.srv import Trigger
 
 from needle_common import topics
 from needle_common.conversions import point, pose, sec_to_stamp, stamp_to_sec, vector3
 from needle_common.qos import LATCHED, STREAM
 from needle_controller.error_bound import error_bound
 from needle_controller.reachability import check_target
-from needle_experiments.node_processes import NodeProcess, wait_for
+from needle_experiments.node_processes import NodeProcess, command, ros_env, wait_for
 from needle_model.unicycle import propagate, tip_error
 from needle_steering_msgs.action import Steer
 from needle_steering_msgs.msg import (ControllerStatus, DriverStatus, NeedleCommand, Registration,
@@ -626,3 +631,82 @@ def test_a_goal_needs_a_registration_taken_since_the_previous_goal(controller):
     h.wait_status(lambda s: s.state == ControllerStatus.STATE_STEERING, what='STEERING')
     wait_for(handle.cancel_goal_async().done, 5, what='cancel response')
     assert h.result(handle).result.reason_code == R.REASON_CANCELED
+
+
+# --- the rig tools as processes against it -------------------------------------------------------
+
+def tool(name, domain_id, *args):
+    """The installed needle_experiments tool ``name`` with ``args``, its output captured."""
+    return subprocess.Popen(command('needle_experiments', name, args=[str(a) for a in args]),
+                            env=ros_env(domain_id), stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def tracker_services(h):
+    """The tracker's ~/register (the tip frame becomes needle_base; a Registration published) and
+    the estimator's ~/reset, as services of the test node; the list of their calls."""
+    calls = []
+
+    def register(_request, response):
+        h.plant.r, h.plant.p = np.eye(3), np.zeros(3)
+        h.register(wait=False)
+        calls.append(('register', time.time()))
+        response.success, response.message = True, 'registered at the tip'
+        return response
+
+    def reset(_request, response):
+        calls.append(('reset', time.time()))
+        response.success = True
+        return response
+    h.node.create_service(Trigger, topics.TRACKER_REGISTER, register)
+    h.node.create_service(Trigger, topics.ESTIMATOR_RESET, reset)
+    return calls
+
+
+def test_send_goal_prints_progress_and_the_result_and_exits_0_on_success(controller, domain_id):
+    h = controller(require_registration=True, **FAST)
+    calls = tracker_services(h)
+    h.plant.start()
+    proc = tool('send_goal', *[domain_id, *TABLE_I_TARGET], '--register', '--rate', 4,
+                '--domain', domain_id)
+    out, err = proc.communicate(timeout=90)
+    print(out, err)
+    assert proc.returncode == 0, err
+    assert [c[0] for c in calls] == ['register', 'reset'] and 'registered at the tip' in out
+    progress = [line for line in out.splitlines() if ' s  depth ' in line]
+    assert len(progress) >= 2 and all(' mm  error ' in p and p.endswith(' deg') for p in progress)
+    assert 'succeeded: PASSED_TARGET: e_z <= 0' in out
+    final = float(re.search(r'final error ([0-9.]+) mm', out).group(1))
+    depth = float(re.search(r'insertion depth ([0-9.]+) mm', out).group(1))
+    assert final < 0.3 and depth == pytest.approx(h.plant.depth * 1e3, abs=0.5)
+
+
+def test_ctrl_c_of_send_goal_cancels_the_goal_and_waits_for_the_confirmation(
+        controller, domain_id):
+    h = controller(**FAST)
+    h.plant.start()
+    proc = tool('send_goal', *[domain_id, *TABLE_I_TARGET], '--domain', domain_id)
+    h.wait_status(lambda s: s.state == ControllerStatus.STATE_STEERING, 30, what='STEERING')
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=30)
+    t_exit = time.time()
+    print(out, err)
+    assert proc.returncode == 1
+    assert 'the controller confirmed the cancel' in err
+    assert 'canceled: CANCELED: canceled by the client' in out
+    st = h.wait_status(lambda s: s.state == ControllerStatus.STATE_DONE, what='DONE')
+    assert 'canceled by the client' in st.reason
+    time.sleep(0.2)
+    assert h.commands_between(t_exit) and not nonzero(h.commands_between(t_exit))
+
+
+def test_send_goal_exits_2_on_bad_arguments_and_3_without_an_action_server(domain_id, tmp_path):
+    runs = {'two coordinates': (['0.01', '0.02'], 2, 'three coordinates X Y Z'),
+            'no such file': (['--file', tmp_path / 'none.csv'], 2, 'No such file'),
+            'no server': (['0', '0', '0.05', '--wait', 1, '--domain', domain_id], 3,
+                          f'no action server {topics.STEER_ACTION} within 1 s')}
+    procs = {name: tool('send_goal', domain_id, *args) for name, (args, _, _) in runs.items()}
+    for name, (_, code, words) in runs.items():
+        _, err = procs[name].communicate(timeout=60)
+        assert procs[name].returncode == code and words in err, (name, err)

@@ -12,7 +12,8 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
-    description='Experiment tooling: recording, echo, bag info, experiment runner and reports.',
+    description='Experiment and rig tooling: recording, echo, bag info, send_goal, '
+                'experiment runner and reports.',
     license='Apache-2.0',
     entry_points={'console_scripts': [
         'calibrate_curvature = needle_experiments.calibrate_curvature:main',
@@ -22,5 +23,6 @@ setup(
         'record = needle_experiments.record_node:main',
         'echo = needle_experiments.echo_node:main',
         'bag_info = needle_experiments.bag_info:main',
+        'send_goal = needle_experiments.send_goal:main',
     ]},
 )

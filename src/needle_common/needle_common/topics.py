@@ -10,6 +10,7 @@ NEEDLE_COMMAND = '/needle/command'
 CONTROLLER_STATUS = '/controller/status'
 CONTROLLER_TARGET = '/controller/target'
 STEER_ACTION = '/controller/steer'
+ESTIMATOR_RESET = '/needle_estimator/reset'
 GROUND_TRUTH = '/sim_plant/ground_truth'
 DIAGNOSTICS = '/diagnostics'
 

@@ -67,7 +67,8 @@ def _vector(value, where):
     return tuple(float(v) for v in value)
 
 
-def _goal(raw, where):
+def goal_from(raw, where) -> Goal:
+    """Check one goal mapping as an experiment lists it; ConfigError names ``where``."""
     if not isinstance(raw, dict):
         raise ConfigError(f'{where} = {raw!r}: must be a mapping')
     unknown = set(raw) - {'target', 'paper_error', 'moving', 'trajectory'}
@@ -108,7 +109,7 @@ def load(path) -> Experiment:
                           'repetitions', 'seed'}
     if unknown:
         raise ConfigError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}")
-    goals = tuple(_goal(g, f'{where}: goals[{i}]') for i, g in enumerate(raw['goals']))
+    goals = tuple(goal_from(g, f'{where}: goals[{i}]') for i, g in enumerate(raw['goals']))
     if not goals:
         raise ConfigError(f'{where}: goals is empty')
     reps = raw.get('repetitions', 1)

@@ -1,12 +1,14 @@
-"""The runner's ROS side: waits for the graph, sends a Steer goal, follows it."""
+"""The runner's ROS side: waits for the graph, registers, sends a Steer goal, follows, cancels."""
+import math
 import time
 
 from needle_steering_msgs.action import Steer
 from needle_steering_msgs.msg import TipState, TrajectoryPoint
 from rclpy.action import ActionClient
+from std_srvs.srv import Trigger
 
 from needle_common import topics
-from needle_common.conversions import point, vector3
+from needle_common.conversions import point, stamp_to_sec, vector3
 from needle_common.qos import STREAM
 
 from .background_node import BackgroundNode
@@ -38,22 +40,29 @@ class TrialClient(BackgroundNode):
     RECORDED = (topics.GROUND_TRUTH, topics.TRACKER_SAMPLE, topics.TIP_STATE, topics.NEEDLE_COMMAND,
                 topics.CONTROLLER_STATUS)
 
-    def __init__(self, domain_id):
-        super().__init__('experiment_runner', domain_id)
+    def __init__(self, domain_id, name='experiment_runner'):
+        super().__init__(name, domain_id)
         self.state = None
+        self._sent = None               # the send-goal future of the latest goal
+        self.status = None              # GoalStatus of the latest result
         self.node.create_subscription(TipState, topics.TIP_STATE, self._on_state, STREAM)
         self.client = ActionClient(self.node, Steer, topics.STEER_ACTION)
 
     def _on_state(self, msg):
         self.state = msg
 
-    def wait_ready(self, timeout=60.0, alive=lambda: True, recorded=()):
-        """Until the estimator publishes valid states, the controller subscribes, its action server
-        is up, and the recorder subscribes to every topic of ``recorded`` (a goal sent before that
-        would be recorded without its start)."""
+    def wait_ready(self, timeout=60.0, alive=lambda: True, recorded=(), after=-math.inf):
+        """Wait until the graph can take a goal; raise TimeoutError after ``timeout`` s.
+
+        That is: the estimator publishes valid states (stamped after ``after`` [s]), the
+        controller subscribes, its action server is up, and the recorder subscribes to every
+        topic of ``recorded`` (a goal sent before that would be recorded without its start).
+        """
         end = time.monotonic() + timeout
         while time.monotonic() < end and alive():
-            if (self.state is not None and self.state.valid and self._subscribed('needle_controller', topics.TIP_STATE)
+            state = self.state
+            if (state is not None and state.valid and stamp_to_sec(state.header.stamp) > after
+                    and self._subscribed('needle_controller', topics.TIP_STATE)
                     and self.client.server_is_ready()
                     and all(self._subscribed(RECORDER, topic) for topic in recorded)):
                 return
@@ -74,8 +83,8 @@ class TrialClient(BackgroundNode):
         feedback = (lambda fb: on_feedback(fb.feedback)) if on_feedback else None
         for attempt in range(attempts):
             try:
-                handle = self._wait(self.client.send_goal_async(goal, feedback_callback=feedback),
-                                    5.0, 'goal acceptance')
+                self._sent = self.client.send_goal_async(goal, feedback_callback=feedback)
+                handle = self._wait(self._sent, 5.0, 'goal acceptance')
             except TimeoutError:
                 # the first request after discovery can lose its reply while the server's reply
                 # path is still being matched; a goal accepted unseen is preempted by the next
@@ -84,11 +93,71 @@ class TrialClient(BackgroundNode):
                 continue
             if not handle.accepted:
                 raise RuntimeError('the controller rejected the goal')
-            result = self._wait(handle.get_result_async(), timeout, 'the goal result').result
+            result = self._result(handle, timeout, 'the goal result')
             if result.reason_code != Steer.Result.REASON_NOT_READY:
                 return result
             time.sleep(0.5)
         return result
+
+    def cancel(self, timeout=5.0):
+        """Cancel the goal :meth:`run` sent last; return its result once the controller confirmed.
+
+        Waits for the goal's acceptance if it is still on its way. Returns None when no goal
+        was accepted; raises TimeoutError when the acceptance, the cancel's answer or the
+        result does not come within ``timeout`` s each.
+        """
+        if self._sent is None:
+            return None
+        handle = self._wait(self._sent, timeout, 'goal acceptance')
+        if not handle.accepted:
+            return None
+        self._wait(handle.cancel_goal_async(), timeout, 'answer to the cancel request')
+        # an answer without the goal (it had ended already) leaves its result as it was
+        return self._result(handle, timeout, 'result of the canceled goal')
+
+    def trigger(self, name, wait=5.0, timeout=30.0):
+        """Call the std_srvs/Trigger service ``name``; its response, None if it does not exist.
+
+        The service counts as absent when it is not found within ``wait`` s; raises
+        TimeoutError when its answer does not come within ``timeout`` s.
+        """
+        client = self.node.create_client(Trigger, name)
+        try:
+            if not client.wait_for_service(timeout_sec=wait):
+                return None
+            return self._wait(client.call_async(Trigger.Request()), timeout, f'answer of {name}')
+        finally:
+            self.node.destroy_client(client)
+
+    def register(self, say=print) -> bool:
+        """Have the tracker take a registration, reset the estimator, wait for its first state.
+
+        Calls ``/tracker/register`` (without that service no registration is taken; said),
+        then the estimator's ``~/reset`` (its filter starts again from the needle at rest),
+        and waits for a valid tip state stamped after the reset. Returns False when the
+        tracker refused (its message said); raises RuntimeError when the reset fails and
+        TimeoutError when no valid state comes.
+        """
+        registered = self.trigger(topics.TRACKER_REGISTER)
+        if registered is None:
+            say(f'no {topics.TRACKER_REGISTER} service: no registration taken (a controller '
+                'that requires one refuses the goal NOT_REGISTERED)')
+        elif not registered.success:
+            say(f'registration failed: {registered.message}')
+            return False
+        else:
+            say(f'registered: {registered.message}')
+        reset = self.trigger(topics.ESTIMATOR_RESET)
+        if reset is None or not reset.success:
+            raise RuntimeError(f'estimator reset ({topics.ESTIMATOR_RESET}) failed: '
+                               f"{'no such service' if reset is None else reset.message}")
+        self.wait_ready(60.0, after=time.time())
+        return True
+
+    def _result(self, handle, timeout, what):
+        response = self._wait(handle.get_result_async(), timeout, what)
+        self.status = response.status
+        return response.result
 
     @staticmethod
     def _wait(future, timeout, what):
