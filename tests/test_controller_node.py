@@ -633,6 +633,25 @@ def test_a_goal_needs_a_registration_taken_since_the_previous_goal(controller):
     assert h.result(handle).result.reason_code == R.REASON_CANCELED
 
 
+# --- one commander at a time ---------------------------------------------------------------------
+
+def test_while_another_node_publishes_commands_the_idle_controller_stands_aside(
+        controller, test_node):
+    h = controller()
+    h.plant.start()
+    time.sleep(0.2)
+    other = test_node.node.create_publisher(NeedleCommand, topics.NEEDLE_COMMAND, STREAM)
+    wait_for(lambda: time.time() - h.commands[-1][0] > 0.2, 10, what='the controller silent')
+    res = h.result(h.send(target=TABLE_I_TARGET))
+    print(f'\n{res.result.reason}')
+    assert res.result.reason_code == R.REASON_NOT_READY
+    assert f'another node publishes on {topics.NEEDLE_COMMAND} (test_probe)' in res.result.reason
+    test_node.node.destroy_publisher(other)
+    t_gone = time.time()
+    wait_for(lambda: len(h.commands_between(t_gone)) > 20, 10, what='zero commands again')
+    assert not nonzero(h.commands_between(t_gone)) and h.plant.depth == 0.0
+
+
 # --- the rig tools as processes against it -------------------------------------------------------
 
 def tool(name, domain_id, *args):
@@ -710,3 +729,63 @@ def test_send_goal_exits_2_on_bad_arguments_and_3_without_an_action_server(domai
     for name, (_, code, words) in runs.items():
         _, err = procs[name].communicate(timeout=60)
         assert procs[name].returncode == code and words in err, (name, err)
+
+
+def retracting(controller, depth, registered_at=None):
+    """A controller beside a plant whose needle is ``depth`` [m] in (straight), and registered at
+    ``registered_at`` [m] if given."""
+    h = controller()
+    if registered_at is not None:
+        h.plant.depth = registered_at
+        h.register()
+    h.plant.depth, h.plant.p = depth, np.array([0.0, 0.0, depth])
+    h.plant.real_time = True
+    h.plant.start()
+    return h
+
+
+def test_retract_backs_out_to_the_registration_depth_while_the_controller_stands_aside(
+        controller, domain_id):
+    h = retracting(controller, 0.03, registered_at=0.02)
+    t0 = time.time()
+    proc = tool('retract', domain_id, '--speed', 0.005)
+    out, err = proc.communicate(timeout=60)
+    t_exit = time.time()
+    print(out, err)
+    assert proc.returncode == 0, err
+    assert 'from 30.0 mm to 20.0 mm (the latest registration)' in out and 'done' in out
+    assert h.plant.depth == pytest.approx(0.02, abs=0.3e-3)
+    moving = nonzero(h.commands_between(t0, t_exit))
+    assert len(moving) > 50 and all(c[1] == -0.005 and c[2] == 0.0 for c in moving)
+    # no zero command of the controller's in between
+    assert len(h.commands_between(moving[0][0], moving[-1][0])) == len(moving)
+    wait_for(lambda: len(h.commands_between(t_exit)) > 20, 10, what='the controller again')
+    assert not nonzero(h.commands_between(t_exit))
+    assert h.plant.depth == pytest.approx(0.02, abs=0.3e-3)
+
+
+def test_retract_refuses_while_a_goal_is_active_and_moves_nothing(controller, domain_id):
+    h, handle = steering(controller, 0.3)
+    t0 = time.time()
+    proc = tool('retract', domain_id, 0.0)
+    out, err = proc.communicate(timeout=60)
+    print(out, err)
+    assert proc.returncode == 3 and 'refused: a Steer goal is active' in err
+    assert not [c for c in h.commands_between(t0) if c[1] < 0.0]
+    assert h.result(handle).result.reason_code == R.REASON_PASSED_TARGET     # the goal went on
+
+
+def test_ctrl_c_of_retract_stops_the_needle_before_it_exits(controller, domain_id):
+    h = retracting(controller, 0.03)
+    proc = tool('retract', domain_id, 0.0, '--speed', 0.002)
+    wait_for(lambda: h.plant.depth < 0.029, 30, what='1 mm of retraction')
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=30)
+    t_exit = time.time()
+    print(out, err)
+    assert proc.returncode == 1 and 'interrupted: needle stopped at' in err
+    assert h.commands_between(0.0)[-1][1:3] == (0.0, 0.0)
+    depth = h.plant.depth
+    time.sleep(0.5)
+    assert h.plant.depth == depth and 0.02 < depth < 0.029
+    assert not nonzero(h.commands_between(t_exit))

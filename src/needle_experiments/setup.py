@@ -12,7 +12,7 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
-    description='Experiment and rig tooling: recording, echo, bag info, send_goal, '
+    description='Experiment and rig tooling: recording, echo, bag info, send_goal, retract, '
                 'experiment runner and reports.',
     license='Apache-2.0',
     entry_points={'console_scripts': [
@@ -24,5 +24,6 @@ setup(
         'echo = needle_experiments.echo_node:main',
         'bag_info = needle_experiments.bag_info:main',
         'send_goal = needle_experiments.send_goal:main',
+        'retract = needle_experiments.retract_node:main',
     ]},
 )

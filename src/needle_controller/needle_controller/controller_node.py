@@ -7,9 +7,10 @@ Data flow (docs/architecture.md):
   measured depth and theta, and publishes ``/needle/command`` at once (the
   latency path: no timer in between).
 - A timer at ``rate`` publishes ``/controller/status``; it commands zero when
-  there is no active goal or the tip state is stale (by its header stamp
-  against the node clock), and re-sends the held command when fresh states come
-  slower than ``rate``, so commands flow at least at ``rate``. Feedback of the
+  there is no active goal (and no other node commands, below) or the tip state
+  is stale (by its header stamp against the node clock), and re-sends the held
+  command when fresh states come slower than ``rate``, so commands flow at
+  least at ``rate``. Feedback of the
   active goal goes out at about 10 Hz, ``/diagnostics`` at 1 Hz.
 - ``/controller/steer`` (action Steer): one goal at a time; a new goal
   preempts the active one (which ends ABORTED with REASON_CANCELED, "preempted").
@@ -25,6 +26,9 @@ Data flow (docs/architecture.md):
   ``require_registration`` a goal is refused NOT_REGISTERED before any motion
   unless the latest registration was taken after the previous goal ended
   (registration.py).
+- Another node publishing on ``/needle/command`` (the ``retract`` tool) has
+  the needle: while it does, the idle controller sends no zero commands (they
+  would interleave with its commands) and refuses goals NOT_READY.
 
 A goal whose tip state is stale, not finite or invalid holds (zero command,
 STATE_HOLDING) and resumes with the next fresh state; it aborts after
@@ -34,8 +38,8 @@ or joint states are stale, and ends DRIVER_LOST once that has lasted
 motion disabled (so a later ``~/recover`` of the driver moves nothing). A tip
 estimate that jumps further than the insertion explains ends the goal
 ESTIMATE_UNRELIABLE. Goals are refused NOT_READY while there is no valid fresh
-tip state, the drives do not follow commands, or the command publisher has not
-matched every subscriber of its topic yet.
+tip state, the drives do not follow commands, the command publisher has not
+matched every subscriber of its topic yet, or another node publishes on it.
 
 Goal outcomes: PASSED_TARGET (within the goal's tolerance, else the
 ``success_tolerance`` or the bound (14) if larger: otherwise MISSED),
@@ -462,7 +466,7 @@ class ControllerNode(Node):
                     if g.active and now - g.last_feedback >= FEEDBACK_PERIOD:
                         g.last_feedback = now
                         g.handle.publish_feedback(self._feedback(g))
-                else:
+                elif not self._others_command():
                     self._zero(now)
                 status = self._status()
             self._status_pub.publish(status)
@@ -474,14 +478,25 @@ class ControllerNode(Node):
 
     # ------------------------------------------------------------------ action
 
+    def _others_command(self) -> bool:
+        """Whether another node publishes on the command topic (this node's publisher aside)."""
+        return self.count_publishers(topics.NEEDLE_COMMAND) > 1
+
     def _commands_unmatched(self) -> str:
-        """Why a command published now would not reach the driver ('' when it would).
+        """Why a command published now would not reach the driver alone ('' when it would).
 
         A subscription appears in the ROS graph before DDS has matched it with
         this publisher; a command sent in between is lost, and a goal's first
         command reached the bus seconds late. So a goal waits (NOT_READY) until
-        the topic has a subscriber and every subscriber it has is matched.
+        the topic has a subscriber and every subscriber it has is matched, and
+        while another node publishes on it (its commands and this node's would
+        interleave).
         """
+        if self._others_command():
+            infos = self.get_publishers_info_by_topic(topics.NEEDLE_COMMAND)
+            others = ', '.join(sorted({i.node_name for i in infos} - {NODE_NAME})) or 'unnamed'
+            return (f'another node publishes on {topics.NEEDLE_COMMAND} ({others}): '
+                    'it has the needle until it ends')
         subscribers = len(self.get_subscriptions_info_by_topic(topics.NEEDLE_COMMAND))
         if subscribers == 0:
             return f'nobody subscribes to {topics.NEEDLE_COMMAND} yet'
