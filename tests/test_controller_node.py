@@ -789,3 +789,35 @@ def test_ctrl_c_of_retract_stops_the_needle_before_it_exits(controller, domain_i
     time.sleep(0.5)
     assert h.plant.depth == depth and 0.02 < depth < 0.029
     assert not nonzero(h.commands_between(t_exit))
+
+
+def test_the_runner_on_a_running_graph_prompts_registers_and_resets_before_each_goal(
+        controller, domain_id, tmp_path):
+    h = controller(require_registration=True, **FAST)
+    calls = tracker_services(h)
+    h.plant.start()
+    goals = [{'target': [0.0, -0.005, 0.05]}, {'target': [0.005, 0.0, 0.05]},
+             {'target': [0.0, 0.0, 0.05]}]
+    exp = tmp_path / 'three_targets.yaml'
+    exp.write_text(yaml.safe_dump({'name': 'three_targets', 'controller': {'lambda1': 0.005},
+                                   'goals': goals}))
+    proc = tool('run_experiment', domain_id, exp, '--running-graph', '--domain', domain_id,
+                '--out', tmp_path / 'out')
+    out, err = proc.communicate(input='\n\n', timeout=300)   # the operator goes twice, then leaves
+    print(out, err)
+    assert proc.returncode == 1 and 'stdin closed; 2 of 3 trial(s) run' in out
+    assert "the experiment's controller settings are not" in out
+    for n, target in ((1, '[0 -5 50]'), (2, '[5 0 50]'), (3, '[0 0 50]')):
+        assert f'Trial {n} of 3: target {target} mm in needle_base.\n  Reposition the' in out
+    assert [c[0] for c in calls] == ['register', 'reset'] * 2
+    active = (ControllerStatus.STATE_STEERING, ControllerStatus.STATE_HOLDING)
+    steering = [t for (t, s), (_, before) in zip(h.statuses[1:], h.statuses)    # goal starts
+                if s.state == ControllerStatus.STATE_STEERING and before.state not in active]
+    assert len(steering) == 2
+    assert calls[1][1] < steering[0] < calls[2][1] < calls[3][1] < steering[1]
+    for n in (1, 2):
+        rec = yaml.safe_load((tmp_path / 'out' / f'trial_{n:02d}' / 'trial.yaml').read_text())
+        assert rec['result']['reason_code'] == R.REASON_PASSED_TARGET and rec['metrics'] is None
+        assert f'trial {n}: sensed final error ' in out
+        assert (tmp_path / 'out' / f'trial_{n:02d}' / 'bag' / 'metadata.yaml').is_file()
+    assert not (tmp_path / 'out' / 'report.md').exists()

@@ -70,6 +70,10 @@ class TrialClient(BackgroundNode):
         raise TimeoutError('the graph did not come up (no valid tip state, no controller, or a topic of '
                            f'{list(recorded)} not recorded)')
 
+    def published(self, names):
+        """Return the topics of ``names`` that have a publisher now."""
+        return tuple(t for t in names if self.node.get_publishers_info_by_topic(t))
+
     def _subscribed(self, node_name, topic):
         return any(i.node_name == node_name for i in self.node.get_subscriptions_info_by_topic(topic))
 
