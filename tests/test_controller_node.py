@@ -1,12 +1,17 @@
 """The controller node as its own process: steering in closed loop, refusals, stale/NaN states, cancel.
 
-The test process plays estimator, driver and experiment runner: an ideal plant
-(model (1) stepped at 100 Hz with ``needle_model.unicycle.propagate`` and the
-latest received command) publishes TipState on /estimator/tip_state, a fake
-driver publishes its joints and DriverStatus, and an ActionClient sends Steer
-goals. Every test waits for discovery before acting.
+The test process plays estimator, driver, tracker and experiment runner: an
+ideal plant (model (1) stepped at 100 Hz with ``needle_model.unicycle.propagate``
+and the latest received command) publishes TipState on /estimator/tip_state, a
+fake driver publishes its joints and DriverStatus, Registrations are published
+as the tracker does, and an ActionClient sends Steer goals. The rig tools run
+as their installed executables against the same. Every test waits for
+discovery before acting.
 """
 import math
+import re
+import signal
+import subprocess
 import threading
 import time
 
@@ -18,16 +23,19 @@ import yaml
 from action_msgs.msg import GoalStatus
 from geometry_msgs.msg import PointStamped
 from rclpy.action import ActionClient
+from rclpy.qos import DurabilityPolicy
+from std_srvs.srv import Trigger
 
 from needle_common import topics
 from needle_common.conversions import point, pose, sec_to_stamp, stamp_to_sec, vector3
-from needle_common.qos import STREAM
+from needle_common.qos import LATCHED, STREAM
 from needle_controller.error_bound import error_bound
 from needle_controller.reachability import check_target
-from needle_experiments.node_processes import NodeProcess, wait_for
+from needle_experiments.node_processes import NodeProcess, command, ros_env, wait_for
 from needle_model.unicycle import propagate, tip_error
 from needle_steering_msgs.action import Steer
-from needle_steering_msgs.msg import ControllerStatus, DriverStatus, NeedleCommand, TipState, TrajectoryPoint
+from needle_steering_msgs.msg import (ControllerStatus, DriverStatus, NeedleCommand, Registration,
+                                      TipState, TrajectoryPoint)
 from sensor_msgs.msg import JointState
 
 REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
@@ -154,6 +162,8 @@ class Harness:
 
     def __init__(self, test_node, domain_id, tmp_path, plant_curvature=K, **params):
         values = yaml.safe_load((REPO / 'config' / 'needle_controller.yaml').read_text())
+        # the tests that register say so; the others publish no Registration
+        params = {'require_registration': False, **params}
         values['needle_controller']['ros__parameters'].update(params)
         path = tmp_path / 'controller.yaml'
         path.write_text(yaml.safe_dump(values))
@@ -168,6 +178,7 @@ class Harness:
         self.target_pub = node.create_publisher(PointStamped, topics.CONTROLLER_TARGET, STREAM)
         self.joint_pub = node.create_publisher(JointState, topics.JOINT_STATES, STREAM)
         self.driver_pub = node.create_publisher(DriverStatus, topics.DRIVER_STATUS, STREAM)
+        self.registration_pub = node.create_publisher(Registration, topics.TRACKER_REGISTRATION, LATCHED)
         node.create_subscription(NeedleCommand, topics.NEEDLE_COMMAND,
                                  lambda m: self.commands.append(
                                      (time.time(), m.u1, m.u2, stamp_to_sec(m.header.stamp))), STREAM)
@@ -186,6 +197,19 @@ class Harness:
         except Exception:
             self.close()
             raise
+
+    def register(self, wait=True):
+        """Publish a Registration taken now at the plant's joints, as the tracker does; with
+        ``wait``, until the controller has it."""
+        received = self.log_text().count('registration of')
+        msg = Registration(child_frame_id=topics.BASE_FRAME, samples=20,
+                           insertion_joint=self.plant.depth, rotation_joint=self.plant.theta)
+        msg.header.stamp, msg.header.frame_id = sec_to_stamp(time.time()), 'aurora'
+        msg.transform.rotation.w = 1.0
+        self.registration_pub.publish(msg)
+        if wait:
+            wait_for(lambda: self.log_text().count('registration of') > received, 5,
+                     what='the registration in the controller log')
 
     def latest_command(self):
         return (self.commands[-1][1], self.commands[-1][2]) if self.commands else (0.0, 0.0)
@@ -567,3 +591,233 @@ def test_cross_parameter_rules_stop_the_node_with_exit_2(params, words, domain_i
     code = node.proc.wait(30)
     out = node.output()
     assert code == 2 and all(w in out for w in words), out
+
+
+# --- the registration a goal needs ---------------------------------------------------------------
+
+def test_a_goal_needs_a_registration_taken_since_the_previous_goal(controller):
+    h = controller(require_registration=True, **FAST)
+    sub = next(i for i in h.node.get_subscriptions_info_by_topic(topics.TRACKER_REGISTRATION)
+               if i.node_name == 'needle_controller')
+    assert sub.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL   # a late joiner gets it
+    h.plant.start()
+    time.sleep(0.2)
+    t0 = time.time()
+    res = h.result(h.send(target=TABLE_I_TARGET))
+    r = res.result
+    print(f'\n{r.reason}')
+    assert res.status == GoalStatus.STATUS_ABORTED and r.reason_code == R.REASON_NOT_REGISTERED
+    assert r.reason.startswith('refused: not registered: no registration')
+    assert '/needle_tracker/register' in r.reason
+    st = h.wait_status(lambda s: s.reason == r.reason, what='refusal')
+    assert st.state == ControllerStatus.STATE_REFUSED
+    assert not nonzero(h.commands_between(t0)) and h.plant.depth == 0.0
+    h.register()
+    res = h.result(h.send(target=TABLE_I_TARGET))
+    assert res.status == GoalStatus.STATUS_SUCCEEDED, res.result.reason
+    # the needle moved: the next goal needs a registration taken since
+    ahead = h.plant.p + h.plant.r @ np.array([0.0, -0.005, 0.05])
+    assert check_target(h.plant.error(ahead), K).ok
+    t1, depth1 = time.time(), h.plant.depth
+    res = h.result(h.send(target=ahead))
+    r = res.result
+    print(r.reason)
+    assert r.reason_code == R.REASON_NOT_REGISTERED, r.reason
+    assert 'the needle moved since' in r.reason
+    time.sleep(0.2)
+    assert not nonzero(h.commands_between(t1)) and h.plant.depth == depth1
+    h.register()
+    handle = h.send(target=ahead)
+    h.wait_status(lambda s: s.state == ControllerStatus.STATE_STEERING, what='STEERING')
+    wait_for(handle.cancel_goal_async().done, 5, what='cancel response')
+    assert h.result(handle).result.reason_code == R.REASON_CANCELED
+
+
+# --- one commander at a time ---------------------------------------------------------------------
+
+def test_while_another_node_publishes_commands_the_idle_controller_stands_aside(
+        controller, test_node):
+    h = controller()
+    h.plant.start()
+    time.sleep(0.2)
+    other = test_node.node.create_publisher(NeedleCommand, topics.NEEDLE_COMMAND, STREAM)
+    wait_for(lambda: time.time() - h.commands[-1][0] > 0.2, 10, what='the controller silent')
+    res = h.result(h.send(target=TABLE_I_TARGET))
+    print(f'\n{res.result.reason}')
+    assert res.result.reason_code == R.REASON_NOT_READY
+    assert f'another node publishes on {topics.NEEDLE_COMMAND} (test_probe)' in res.result.reason
+    test_node.node.destroy_publisher(other)
+    t_gone = time.time()
+    wait_for(lambda: len(h.commands_between(t_gone)) > 20, 10, what='zero commands again')
+    assert not nonzero(h.commands_between(t_gone)) and h.plant.depth == 0.0
+
+
+# --- the rig tools as processes against it -------------------------------------------------------
+
+def tool(name, domain_id, *args):
+    """The installed needle_experiments tool ``name`` with ``args``, its output captured."""
+    return subprocess.Popen(command('needle_experiments', name, args=[str(a) for a in args]),
+                            env=ros_env(domain_id), stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def tracker_services(h):
+    """The tracker's ~/register (the tip frame becomes needle_base; a Registration published) and
+    the estimator's ~/reset, as services of the test node; the list of their calls."""
+    calls = []
+
+    def register(_request, response):
+        h.plant.r, h.plant.p = np.eye(3), np.zeros(3)
+        h.register(wait=False)
+        calls.append(('register', time.time()))
+        response.success, response.message = True, 'registered at the tip'
+        return response
+
+    def reset(_request, response):
+        calls.append(('reset', time.time()))
+        response.success = True
+        return response
+    h.node.create_service(Trigger, topics.TRACKER_REGISTER, register)
+    h.node.create_service(Trigger, topics.ESTIMATOR_RESET, reset)
+    return calls
+
+
+def test_send_goal_prints_progress_and_the_result_and_exits_0_on_success(controller, domain_id):
+    h = controller(require_registration=True, **FAST)
+    calls = tracker_services(h)
+    h.plant.start()
+    proc = tool('send_goal', *[domain_id, *TABLE_I_TARGET], '--register', '--rate', 4,
+                '--domain', domain_id)
+    out, err = proc.communicate(timeout=90)
+    print(out, err)
+    assert proc.returncode == 0, err
+    assert [c[0] for c in calls] == ['register', 'reset'] and 'registered at the tip' in out
+    progress = [line for line in out.splitlines() if ' s  depth ' in line]
+    assert len(progress) >= 2 and all(' mm  error ' in p and p.endswith(' deg') for p in progress)
+    assert 'succeeded: PASSED_TARGET: e_z <= 0' in out
+    final = float(re.search(r'final error ([0-9.]+) mm', out).group(1))
+    depth = float(re.search(r'insertion depth ([0-9.]+) mm', out).group(1))
+    assert final < 0.3 and depth == pytest.approx(h.plant.depth * 1e3, abs=0.5)
+
+
+def test_ctrl_c_of_send_goal_cancels_the_goal_and_waits_for_the_confirmation(
+        controller, domain_id):
+    h = controller(**FAST)
+    h.plant.start()
+    proc = tool('send_goal', *[domain_id, *TABLE_I_TARGET], '--domain', domain_id)
+    h.wait_status(lambda s: s.state == ControllerStatus.STATE_STEERING, 30, what='STEERING')
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=30)
+    t_exit = time.time()
+    print(out, err)
+    assert proc.returncode == 1
+    assert 'the controller confirmed the cancel' in err
+    assert 'canceled: CANCELED: canceled by the client' in out
+    st = h.wait_status(lambda s: s.state == ControllerStatus.STATE_DONE, what='DONE')
+    assert 'canceled by the client' in st.reason
+    time.sleep(0.2)
+    assert h.commands_between(t_exit) and not nonzero(h.commands_between(t_exit))
+
+
+def test_send_goal_exits_2_on_bad_arguments_and_3_without_an_action_server(domain_id, tmp_path):
+    runs = {'two coordinates': (['0.01', '0.02'], 2, 'three coordinates X Y Z'),
+            'no such file': (['--file', tmp_path / 'none.csv'], 2, 'No such file'),
+            'no server': (['0', '0', '0.05', '--wait', 1, '--domain', domain_id], 3,
+                          f'no action server {topics.STEER_ACTION} within 1 s')}
+    procs = {name: tool('send_goal', domain_id, *args) for name, (args, _, _) in runs.items()}
+    for name, (_, code, words) in runs.items():
+        _, err = procs[name].communicate(timeout=60)
+        assert procs[name].returncode == code and words in err, (name, err)
+
+
+def retracting(controller, depth, registered_at=None):
+    """A controller beside a plant whose needle is ``depth`` [m] in (straight), and registered at
+    ``registered_at`` [m] if given."""
+    h = controller()
+    if registered_at is not None:
+        h.plant.depth = registered_at
+        h.register()
+    h.plant.depth, h.plant.p = depth, np.array([0.0, 0.0, depth])
+    h.plant.real_time = True
+    h.plant.start()
+    return h
+
+
+def test_retract_backs_out_to_the_registration_depth_while_the_controller_stands_aside(
+        controller, domain_id):
+    h = retracting(controller, 0.03, registered_at=0.02)
+    t0 = time.time()
+    proc = tool('retract', domain_id, '--speed', 0.005)
+    out, err = proc.communicate(timeout=60)
+    t_exit = time.time()
+    print(out, err)
+    assert proc.returncode == 0, err
+    assert 'from 30.0 mm to 20.0 mm (the latest registration)' in out and 'done' in out
+    assert h.plant.depth == pytest.approx(0.02, abs=0.3e-3)
+    moving = nonzero(h.commands_between(t0, t_exit))
+    assert len(moving) > 50 and all(c[1] == -0.005 and c[2] == 0.0 for c in moving)
+    # no zero command of the controller's in between
+    assert len(h.commands_between(moving[0][0], moving[-1][0])) == len(moving)
+    wait_for(lambda: len(h.commands_between(t_exit)) > 20, 10, what='the controller again')
+    assert not nonzero(h.commands_between(t_exit))
+    assert h.plant.depth == pytest.approx(0.02, abs=0.3e-3)
+
+
+def test_retract_refuses_while_a_goal_is_active_and_moves_nothing(controller, domain_id):
+    h, handle = steering(controller, 0.3)
+    t0 = time.time()
+    proc = tool('retract', domain_id, 0.0)
+    out, err = proc.communicate(timeout=60)
+    print(out, err)
+    assert proc.returncode == 3 and 'refused: a Steer goal is active' in err
+    assert not [c for c in h.commands_between(t0) if c[1] < 0.0]
+    assert h.result(handle).result.reason_code == R.REASON_PASSED_TARGET     # the goal went on
+
+
+def test_ctrl_c_of_retract_stops_the_needle_before_it_exits(controller, domain_id):
+    h = retracting(controller, 0.03)
+    proc = tool('retract', domain_id, 0.0, '--speed', 0.002)
+    wait_for(lambda: h.plant.depth < 0.029, 30, what='1 mm of retraction')
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=30)
+    t_exit = time.time()
+    print(out, err)
+    assert proc.returncode == 1 and 'interrupted: needle stopped at' in err
+    assert h.commands_between(0.0)[-1][1:3] == (0.0, 0.0)
+    depth = h.plant.depth
+    time.sleep(0.5)
+    assert h.plant.depth == depth and 0.02 < depth < 0.029
+    assert not nonzero(h.commands_between(t_exit))
+
+
+def test_the_runner_on_a_running_graph_prompts_registers_and_resets_before_each_goal(
+        controller, domain_id, tmp_path):
+    h = controller(require_registration=True, **FAST)
+    calls = tracker_services(h)
+    h.plant.start()
+    goals = [{'target': [0.0, -0.005, 0.05]}, {'target': [0.005, 0.0, 0.05]},
+             {'target': [0.0, 0.0, 0.05]}]
+    exp = tmp_path / 'three_targets.yaml'
+    exp.write_text(yaml.safe_dump({'name': 'three_targets', 'controller': {'lambda1': 0.005},
+                                   'goals': goals}))
+    proc = tool('run_experiment', domain_id, exp, '--running-graph', '--domain', domain_id,
+                '--out', tmp_path / 'out')
+    out, err = proc.communicate(input='\n\n', timeout=300)   # the operator goes twice, then leaves
+    print(out, err)
+    assert proc.returncode == 1 and 'stdin closed; 2 of 3 trial(s) run' in out
+    assert "the experiment's controller settings are not" in out
+    for n, target in ((1, '[0 -5 50]'), (2, '[5 0 50]'), (3, '[0 0 50]')):
+        assert f'Trial {n} of 3: target {target} mm in needle_base.\n  Reposition the' in out
+    assert [c[0] for c in calls] == ['register', 'reset'] * 2
+    active = (ControllerStatus.STATE_STEERING, ControllerStatus.STATE_HOLDING)
+    steering = [t for (t, s), (_, before) in zip(h.statuses[1:], h.statuses)    # goal starts
+                if s.state == ControllerStatus.STATE_STEERING and before.state not in active]
+    assert len(steering) == 2
+    assert calls[1][1] < steering[0] < calls[2][1] < calls[3][1] < steering[1]
+    for n in (1, 2):
+        rec = yaml.safe_load((tmp_path / 'out' / f'trial_{n:02d}' / 'trial.yaml').read_text())
+        assert rec['result']['reason_code'] == R.REASON_PASSED_TARGET and rec['metrics'] is None
+        assert f'trial {n}: sensed final error ' in out
+        assert (tmp_path / 'out' / f'trial_{n:02d}' / 'bag' / 'metadata.yaml').is_file()
+    assert not (tmp_path / 'out' / 'report.md').exists()

@@ -1,9 +1,10 @@
-"""Topic, action and frame names of the graph (docs/architecture.md)."""
+"""Topic, action, service and frame names of the graph (docs/architecture.md)."""
 TRACKER_SAMPLE = '/tracker/tip_sample'
 TRACKER_TARGET = '/tracker/target'
 TRACKER_RAW_SAMPLE = '/tracker/raw_sample'
 TRACKER_RAW_TARGET = '/tracker/raw_target'
 TRACKER_REGISTRATION = '/tracker/registration'
+TRACKER_REGISTER = '/needle_tracker/register'
 JOINT_STATES = '/robot/joint_states'
 DRIVER_STATUS = '/robot/driver_status'
 TIP_STATE = '/estimator/tip_state'
@@ -11,6 +12,7 @@ NEEDLE_COMMAND = '/needle/command'
 CONTROLLER_STATUS = '/controller/status'
 CONTROLLER_TARGET = '/controller/target'
 STEER_ACTION = '/controller/steer'
+ESTIMATOR_RESET = '/needle_estimator/reset'
 GROUND_TRUTH = '/sim_plant/ground_truth'
 DIAGNOSTICS = '/diagnostics'
 
