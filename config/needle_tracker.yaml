@@ -15,8 +15,10 @@ needle_tracker:
       reset_tolerance: 0.005     # a frame earlier than the fit by more restarts it [s]
       latency: 0.0               # least measurement-to-reply delay, subtracted [s]
     registration:
-      samples: 40                # visible tip samples averaged by ~/register
-      duration: 3.0              # longest ~/register waits for them [s]
+      samples: 200               # visible tip samples averaged by ~/register: the tangent's
+                                 # error times the depth is a lateral error (0.5 deg RMS per
+                                 # sample, /sqrt(200): 0.06 mm at 100 mm)
+      duration: 8.0              # longest ~/register waits for them [s] (200 at 40 Hz: 5 s)
       max_position_spread: 0.001 # RMS distance from the mean position; insertion motion [m]
       max_tangent_spread: 0.02   # RMS angle from the mean tangent; rotation motion [rad]
       max_joint_age: 0.5         # the latest joint state must be younger [s]

@@ -68,16 +68,22 @@ def test_an_experiment_run_elsewhere_writes_its_results_to_that_directorys_resul
 def test_calibration_writes_to_the_user_config_dir_by_default(tmp_path, monkeypatch):
     monkeypatch.setenv(profiles.USER_CONFIG_ENV, str(tmp_path / 'cfg'))
     out = calibrate_curvature.default_output()
-    calibrate_curvature.write_curvature(out, 7.5, 'test')
+    calibrate_curvature.write_parameter(out, 'needle_estimator', 'curvature', 7.5, '1/m', 'test')
     assert out == tmp_path / 'cfg' / 'needle_estimator.yaml'
     assert profiles.file_params(out, 'needle_estimator') == {'curvature': 7.5}
+    bevel = calibrate_curvature.default_output('needle_tracker')
+    calibrate_curvature.write_parameter(bevel, 'needle_tracker', 'bevel_offset', -0.43, 'rad', 'test')
+    calibrate_curvature.write_parameter(bevel, 'needle_tracker', 'bevel_offset', 0.25, 'rad', 'again')
+    assert bevel == tmp_path / 'cfg' / 'needle_tracker.yaml'
+    assert profiles.file_params(bevel, 'needle_tracker') == {'bevel_offset': 0.25}
 
 
 def test_calibration_refuses_to_write_an_installed_profile_file():
     installed = profiles.params_files('sim', 'needle_estimator')[0]
     before = installed.read_text()
     with pytest.raises(ValueError, match='installed profile'):
-        calibrate_curvature.write_curvature(installed, 7.5, 'test')
+        calibrate_curvature.write_parameter(installed, 'needle_estimator', 'curvature', 7.5, '1/m',
+                                            'test')
     assert installed.read_text() == before
 
 

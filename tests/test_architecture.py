@@ -6,7 +6,8 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / 'src'
-CORE_PACKAGES = ['needle_model', 'needle_controller', 'needle_estimator', 'robot_driver', 'sim_plant']
+CORE_PACKAGES = ['needle_model', 'needle_controller', 'needle_estimator', 'needle_tracker', 'robot_driver',
+                 'sim_plant']
 #: The parameter rules of needle_common, which the cores and tools use without ROS.
 PURE_COMMON = ['needle_common.param_spec', 'needle_common.param_files']
 

@@ -38,11 +38,34 @@ def summary(records, key='true_error'):
     return errs
 
 
+def registration_errors(bag_path):
+    """(position [m], tangent [rad], roll [rad]) of the trial's registration against the sim's
+    field generator: the emulator's needle_base in aurora."""
+    from needle_model.so3 import matrix_from_quat
+    from sim_plant.aurora_frame import FieldGenerator
+    reg = read_bag(bag_path, (topics.TRACKER_REGISTRATION,))[topics.TRACKER_REGISTRATION][-1]
+    rotation, origin = FieldGenerator().needle_base()
+    q = reg.transform.rotation
+    r = matrix_from_quat([q.x, q.y, q.z, q.w])
+    t = reg.transform.translation
+    tangent = np.arccos(np.clip(r[:, 2] @ rotation[:, 2], -1.0, 1.0))
+    relative = rotation.T @ r
+    roll = np.arctan2(relative[1, 0], relative[0, 0])
+    return np.linalg.norm(np.array([t.x, t.y, t.z]) - origin), tangent, abs(roll)
+
+
 def test_table1_phantom(tmp_path, domain_id):
+    """Table I through the Aurora emulator, the tracker node and its registration."""
     records = run('table1', tmp_path, domain_id)
     errs = summary(records)
     print(f'Table I: mean true error {errs.mean() * MM:.3f} mm, max {errs.max() * MM:.3f} mm')
     assert len(records) == 9
+    regs = np.array([registration_errors(b) for b in sorted(tmp_path.glob('trial_*/bag'))])
+    print(f'registration error, worst of {len(regs)}: position {regs[:, 0].max() * MM:.3f} mm, '
+          f'tangent {np.degrees(regs[:, 1].max()):.3f} deg, roll {np.degrees(regs[:, 2].max()):.3f} deg')
+    assert len(regs) == 9
+    assert regs[:, 0].max() <= 0.1e-3 and np.degrees(regs[:, 1].max()) <= 0.2
+    assert np.degrees(regs[:, 2].max()) <= 2.0
     assert errs.mean() <= 0.15e-3 and errs.max() <= 0.3e-3
     assert all(r['result']['reason_code'] == 0 for r in records)   # stopped at e_z <= 0 (Sec. V-F)
 
@@ -112,10 +135,23 @@ def test_tracker_silence_holds_then_resumes(table1_trial, tmp_path):
 def test_curvature_calibration_from_a_recorded_straight_insertion(tmp_path, domain_id):
     """Sec. IX-A through the graph: straight insertion recorded, plane + circle fit, parameter written."""
     from needle_experiments.calibrate_curvature import main as calibrate
-    params = tmp_path / 'needle_estimator.yaml'
-    params.write_text((REPO / 'config' / 'needle_estimator.yaml').read_text())
+    from needle_tracker.registration import bevel_offset, wrap
+    from sim_plant.aurora_frame import FieldGenerator
+    params, tracker = tmp_path / 'needle_estimator.yaml', tmp_path / 'needle_tracker.yaml'
+    # a wrong curvature and bevel offset to start from: a --write that did nothing fails
+    params.write_text((REPO / 'config' / 'needle_estimator.yaml').read_text()
+                      .replace('curvature: 7.8125', 'curvature: 5.0'))
+    tracker.write_text((REPO / 'config' / 'needle_tracker.yaml').read_text())
+    before = yaml.safe_load(params.read_text())['needle_estimator']['ros__parameters']['curvature']
+    assert before == 5.0
     assert calibrate(['--run', '--depth', '0.08', '--out', str(tmp_path / 'run'), '--write', str(params),
-                      '--domain', str(domain_id)]) == 0
+                      '--write-bevel', str(tracker), '--domain', str(domain_id)]) == 0
     k = yaml.safe_load(params.read_text())['needle_estimator']['ros__parameters']['curvature']
-    print(f'calibrated k = {k:.4f} 1/m (true 7.8125): {100 * (k / 7.8125 - 1):+.2f} %')
+    print(f'calibrated k = {k:.4f} 1/m (true 7.8125, file before {before}): {100 * (k / 7.8125 - 1):+.2f} %')
     assert abs(k / 7.8125 - 1) < 0.02
+    # the bevel offset against the emulator's field generator (sim profile's default pose)
+    rotation, _ = FieldGenerator().needle_base()
+    true_phi0 = bevel_offset(rotation[:, 2], -rotation[:, 1], 0.0)
+    phi0 = yaml.safe_load(tracker.read_text())['needle_tracker']['ros__parameters']['bevel_offset']
+    print(f'calibrated bevel offset {np.degrees(phi0):.2f} deg (true {np.degrees(true_phi0):.2f} deg)')
+    assert abs(np.degrees(wrap(phi0 - true_phi0))) <= 2.0

@@ -58,6 +58,7 @@ def test_starts_and_stops_cleanly(pkg, exe, sig, domain_id, tmp_path, test_node)
 BAD = {
     'needle_controller': ('lambda1', -0.005),
     'needle_estimator': ('position_noise', -1e-3),
+    'needle_tracker': ('poll_period', -0.002),
     'robot_driver': ('command_timeout', -0.1),
     'sim_plant': ('tracker.rate', -40.0),
 }
@@ -100,6 +101,7 @@ def write_params(path, pkg, name, value):
 MISSPELLED = {
     'needle_controller': ('lamda1', 'lambda1'),
     'needle_estimator': ('positon_noise', 'position_noise'),
+    'needle_tracker': ('pol_period', 'poll_period'),
     'robot_driver': ('bus.heartbeat_multiplyer', 'bus.heartbeat_multiplier'),
     'sim_plant': ('tracker.rte', 'tracker.rate'),
 }

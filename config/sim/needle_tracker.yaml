@@ -5,6 +5,8 @@ needle_tracker:
   ros__parameters:
     device: /tmp/needle_steering_aurora
     target_handle: 11                # the emulator's target coil (Sec. IX-D experiments)
+    frame_clock:
+      latency: 0.004                 # the sim plant's tracker.latency: measurement to reply
     registration:
       on_start: true                 # every sim graph starts with the needle at rest at entry
     # phi0 of the emulator's field generator (sim_plant aurora.field_generator.rpy

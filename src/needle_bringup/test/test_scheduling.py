@@ -17,8 +17,9 @@ def child():
     proc.wait()
 
 
-def test_the_latency_path_is_the_driver_the_estimator_and_the_controller():
+def test_the_latency_path_is_the_tracker_the_driver_the_estimator_and_the_controller():
     assert {s.package for s in description.NODES if s.latency_path} == {
+        'needle_tracker',
         'robot_driver',
         'needle_estimator',
         'needle_controller',

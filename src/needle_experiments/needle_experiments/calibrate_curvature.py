@@ -4,15 +4,26 @@
     calibrate_curvature --run [--depth 0.08] [--plant table1] [--write FILE]
 
 ``--run`` records a straight insertion against the sim plant: the graph
-without the controller (sim_plant, robot_driver, needle_estimator), commands
-u1 = speed, u2 = 0 published here. The fit (needle_estimator's plane then
-circle fit) uses the visible tracker samples once the tip has moved. Prints
-the radius, k and the RMS residual. ``--write FILE`` puts k into the
-estimator's parameter file FILE (``curvature``: its line is updated, or the
-file is created with it); ``--write`` alone writes the user's override file
+without the controller (sim_plant, needle_tracker, robot_driver,
+needle_estimator), commands u1 = speed, u2 = 0 published here. The fit
+(needle_estimator's plane then circle fit) uses the visible tracker samples
+once the tip has moved. Prints the radius, k and the RMS residual.
+
+The same insertion gives the bevel offset (the registration's phi0, Sec. IX-B):
+in the tracker's own frame (``/tracker/raw_sample``) the needle at rest
+before the insertion gives the tangent, the fitted circle's centre the
+direction the needle bends, and the rotation joint (``/robot/joint_states``)
+the angle it bent at; ``needle_tracker.registration.bevel_offset`` turns
+those into phi0. Without raw samples in the bag no bevel offset is fitted.
+
+``--write FILE`` puts k into the estimator's parameter file FILE
+(``curvature``: its line is updated, or the file is created with it);
+``--write`` alone writes the user's override file
 ``~/.config/needle_steering/needle_estimator.yaml`` (:func:`default_output`),
-which bring-up reads after the profile. The installed and tracked configs are
-never written.
+which bring-up reads after the profile. ``--write-bevel FILE`` likewise puts
+phi0 into the tracker's file (``bevel_offset``; alone:
+``~/.config/needle_steering/needle_tracker.yaml``). The installed and
+tracked configs are never written.
 """
 import argparse
 import os
@@ -29,6 +40,7 @@ from needle_bringup import description, profiles
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp, xyz
 from needle_estimator.curvature_calibration import calibrate_curvature
+from needle_tracker.registration import bevel_offset
 from sim_plant.can_server import free_port, url
 
 from .background_node import BackgroundNode
@@ -39,7 +51,7 @@ from .trial_analysis import read_bag
 
 MOVED = 0.5e-3   # m from the first sample: the insertion has started
 OUTLIER = 3.0    # samples farther from the first fit than this many RMS residuals are dropped
-CURVATURE_LINE = re.compile(r'^(\s+curvature:\s*)([^#\n]*)#?.*$', re.M)
+AT_REST = 0.1e-3   # m from the first sample: still at rest before the insertion
 
 
 def circle_distances(fit, points):
@@ -50,20 +62,43 @@ def circle_distances(fit, points):
     return np.hypot(in_plane - fit.radius, off_plane)
 
 
-def fit_bag(bag_path):
-    """CurvatureFit of the visible tracker samples of a bag once the tip moved, outliers removed.
+def fit_samples(samples, what):
+    """(CurvatureFit, inliers, positions at rest, tangents at rest) of tracker samples.
 
-    Fits, drops the samples farther than OUTLIER times the RMS residual from the
-    circle (the tracker's occasional outliers), and fits again.
+    Fits the visible samples once the tip moved, drops those farther than OUTLIER
+    times the RMS residual from the circle (the tracker's occasional outliers),
+    and fits again.
     """
-    samples = [s for s in read_bag(bag_path, (topics.TRACKER_SAMPLE,))[topics.TRACKER_SAMPLE] if s.visible]
-    p = np.array([xyz(s.position) for s in samples])
+    visible = [s for s in samples if s.visible]
+    p = np.array([xyz(s.position) for s in visible])
     if len(p) < 10:
-        raise ValueError(f'{bag_path}: {len(p)} visible tracker samples; need at least 10')
-    p = p[np.argmax(np.linalg.norm(p - p[0], axis=1) > MOVED):]
-    fit = calibrate_curvature(p)
-    inliers = p[circle_distances(fit, p) <= OUTLIER * fit.rms_residual]
-    return calibrate_curvature(inliers), len(inliers)
+        raise ValueError(f'{what}: {len(p)} visible tracker samples; need at least 10')
+    moved = np.linalg.norm(p - p[0], axis=1)
+    start = int(np.argmax(moved > MOVED))
+    rest = [i for i in range(start) if moved[i] < AT_REST] or [0]
+    tangents = np.array([xyz(visible[i].tangent) for i in rest])
+    fit = calibrate_curvature(p[start:])
+    inliers = p[start:][circle_distances(fit, p[start:]) <= OUTLIER * fit.rms_residual]
+    return calibrate_curvature(inliers), len(inliers), p[rest], tangents
+
+
+def fit_bag(bag_path):
+    """(CurvatureFit, inliers) of the bag's tracker samples, and the bevel offset phi0 [rad]
+    from its raw samples and rotation joint (None without raw samples)."""
+    bag = read_bag(bag_path, (topics.TRACKER_SAMPLE, topics.TRACKER_RAW_SAMPLE, topics.JOINT_STATES))
+    fit, n, _, _ = fit_samples(bag[topics.TRACKER_SAMPLE], bag_path)
+    if not bag[topics.TRACKER_RAW_SAMPLE]:
+        return fit, n, None
+    raw, _, rest, tangents = fit_samples(bag[topics.TRACKER_RAW_SAMPLE], bag_path)
+    tangent = tangents.mean(axis=0)
+    tangent /= np.linalg.norm(tangent)
+    bend = raw.center - rest.mean(axis=0)
+    bend -= (bend @ tangent) * tangent
+    joints = [m for m in bag[topics.JOINT_STATES] if topics.ROTATION_JOINT in m.name]
+    if not joints:
+        raise ValueError(f'{bag_path}: no {topics.ROTATION_JOINT} joint on {topics.JOINT_STATES}')
+    theta = float(np.mean([m.position[list(m.name).index(topics.ROTATION_JOINT)] for m in joints]))
+    return fit, n, bevel_offset(tangent, bend / np.linalg.norm(bend), theta)
 
 
 def record_straight_insertion(out: Path, plant: dict, depth, speed, domain_id) -> Path:
@@ -98,26 +133,29 @@ def record_straight_insertion(out: Path, plant: dict, depth, speed, domain_id) -
     return out / 'bag'
 
 
-def default_output() -> Path:
-    """The user's estimator override file in the user configuration directory."""
-    return profiles.user_config_dir() / 'needle_estimator.yaml'
+def default_output(package: str = 'needle_estimator') -> Path:
+    """The user's override file of ``package`` in the user configuration directory."""
+    return profiles.user_config_dir() / f'{package}.yaml'
 
 
-def write_curvature(path: Path, k: float, note: str):
-    """Set ``curvature`` in the estimator's parameter file ``path``, keeping its other lines and
-    comments; a missing file is created holding only it. Refuses the installed profiles."""
+def write_parameter(path: Path, package: str, key: str, value: float, unit: str, note: str):
+    """Set the top-level parameter ``key`` of ``package`` in the file ``path``, keeping its other
+    lines and comments; a missing file is created holding only it. Refuses the installed
+    profiles."""
     path = Path(path)
     if path.resolve().is_relative_to(profiles.config_dir().resolve()):
         raise ValueError(f'{path}: an installed profile file; name a file of your own')
     if not path.exists():
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text('needle_estimator:\n  ros__parameters:\n    curvature: 0.0  #\n')
-    text, n = CURVATURE_LINE.subn(lambda m: f'{m[1]}{k:.6g}{" " * max(1, len(m[2]) - len(f"{k:.6g}"))}'
-                                            f'# [1/m] calibrate_curvature: {note}', path.read_text(), count=1)
+        path.write_text(f'{package}:\n  ros__parameters:\n    {key}: 0.0  #\n')
+    line = re.compile(rf'^(    {re.escape(key)}:\s*)([^#\n]*)#?.*$', re.M)
+    text = f'{value:.6g}'
+    text, n = line.subn(lambda m: f'{m[1]}{text}{" " * max(1, len(m[2]) - len(text))}'
+                                  f'# [{unit}] calibrate_curvature: {note}', path.read_text(), count=1)
     if n != 1:
-        raise ValueError(f'{path}: no curvature line to update')
-    if yaml.safe_load(text)['needle_estimator']['ros__parameters']['curvature'] != float(f'{k:.6g}'):
-        raise ValueError(f'{path}: curvature not written')
+        raise ValueError(f'{path}: no {key} line to update')
+    if yaml.safe_load(text)[package]['ros__parameters'][key] != float(f'{value:.6g}'):
+        raise ValueError(f'{path}: {key} not written')
     path.write_text(text)
 
 
@@ -131,6 +169,8 @@ def main(argv=None):
     ap.add_argument('--out', type=Path, default=Path('/tmp/curvature_calibration'))
     ap.add_argument('--write', type=Path, nargs='?', const=default_output(),
                     help='estimator parameter file to update or create (default %(const)s)')
+    ap.add_argument('--write-bevel', type=Path, nargs='?', const=default_output('needle_tracker'),
+                    help="tracker parameter file to put the bevel offset in (default %(const)s)")
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) or 44)
     args = ap.parse_args(argv)
     if args.run == (args.bag is not None):
@@ -139,11 +179,20 @@ def main(argv=None):
     if args.run:
         plant = load(experiment_path(args.plant)).plant
         bag = record_straight_insertion(args.out, plant, args.depth, args.speed, args.domain)
-    fit, n = fit_bag(bag)
+    fit, n, phi0 = fit_bag(bag)
     print(f'curvature calibration from {bag}: {n} samples; radius {fit.radius * 1e3:.2f} mm, '
           f'k = {fit.curvature:.4f} 1/m, RMS residual {fit.rms_residual * 1e3:.3f} mm '
           f'(plane {fit.plane_rms * 1e3:.3f} mm)')
+    if phi0 is not None:
+        print(f'bevel offset phi0 = {phi0:.4f} rad ({np.degrees(phi0):.2f} deg)')
     if args.write:
-        write_curvature(args.write, fit.curvature, f'radius {fit.radius * 1e3:.2f} mm from {bag}')
+        write_parameter(args.write, 'needle_estimator', 'curvature', fit.curvature, '1/m',
+                        f'radius {fit.radius * 1e3:.2f} mm from {bag}')
         print(f'wrote curvature {fit.curvature:.4f} 1/m to {args.write}')
+    if args.write_bevel:
+        if phi0 is None:
+            sys.exit(f'calibrate_curvature: {bag} has no {topics.TRACKER_RAW_SAMPLE}: no bevel offset')
+        write_parameter(args.write_bevel, 'needle_tracker', 'bevel_offset', phi0, 'rad',
+                        f'from {bag}')
+        print(f'wrote bevel offset {phi0:.4f} rad to {args.write_bevel}')
     return 0

@@ -1,11 +1,14 @@
 """The runner's ROS side: waits for the graph, registers, sends a Steer goal, follows, cancels."""
 import math
 import time
+import uuid
 
 from needle_steering_msgs.action import Steer
 from needle_steering_msgs.msg import ControllerStatus, TipState, TrajectoryPoint
 from rclpy.action import ActionClient
+from rclpy.action.client import ClientGoalHandle
 from std_srvs.srv import Trigger
+from unique_identifier_msgs.msg import UUID
 
 from needle_common import topics
 from needle_common.conversions import point, stamp_to_sec, vector3
@@ -45,6 +48,7 @@ class TrialClient(BackgroundNode):
         self.state = None
         self.controller = None      # (receive time, ControllerStatus)
         self._sent = None               # the send-goal future of the latest goal
+        self._followed = None           # its handle when followed by id (acceptance lost)
         self.status = None              # GoalStatus of the latest result
         self.node.create_subscription(TipState, topics.TIP_STATE, self._on_state, STREAM)
         self.node.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS, self._on_status, STREAM)
@@ -94,21 +98,24 @@ class TrialClient(BackgroundNode):
         A goal refused as NOT_READY (the controller has no fresh tip state yet, or
         the drives are not enabled: the graph is still coming up), or whose acceptance
         does not come within 5 s while the controller reports no goal active (the
-        request was lost), is sent again, up to ``attempts`` times. Its acceptance late
-        while the controller steers is waited for: sending again would preempt the goal
-        the needle is already following.
+        request was lost), is sent again, up to ``attempts`` times. A goal the controller
+        steers whose acceptance did not come is followed by its goal id: sending it again
+        would preempt the goal the needle is already following.
         """
         feedback = (lambda fb: on_feedback(fb.feedback)) if on_feedback else None
         for attempt in range(attempts):
-            future = self.client.send_goal_async(goal, feedback_callback=feedback)
+            goal_id = UUID(uuid=list(uuid.uuid4().bytes))
+            future = self.client.send_goal_async(goal, feedback_callback=feedback, goal_uuid=goal_id)
             try:
-                self._sent = future
+                self._sent, self._followed = future, None
                 handle = self._wait(future, 5.0, 'goal acceptance')
             except TimeoutError:
                 # the first request after discovery can lose its reply while the server's reply
-                # path is still being matched
+                # path is still being matched; the controller steering took the goal: it is
+                # followed by its id (feedback, result), never sent again
                 if self._goal_active():
-                    handle = self._wait(future, timeout, 'goal acceptance')
+                    handle = self._followed = ClientGoalHandle(
+                        self.client, goal_id, Steer.Impl.SendGoalService.Response(accepted=True))
                 elif attempt == attempts - 1:
                     raise
                 else:
@@ -130,7 +137,7 @@ class TrialClient(BackgroundNode):
         """
         if self._sent is None:
             return None
-        handle = self._wait(self._sent, timeout, 'goal acceptance')
+        handle = self._followed or self._wait(self._sent, timeout, 'goal acceptance')
         if not handle.accepted:
             return None
         self._wait(handle.cancel_goal_async(), timeout, 'answer to the cancel request')
