@@ -3,6 +3,7 @@ import math
 import time
 import uuid
 
+from action_msgs.msg import GoalStatus
 from needle_steering_msgs.action import Steer
 from needle_steering_msgs.msg import ControllerStatus, TipState, TrajectoryPoint
 from rclpy.action import ActionClient
@@ -184,7 +185,21 @@ class TrialClient(BackgroundNode):
         return True
 
     def _result(self, handle, timeout, what):
-        response = self._wait(handle.get_result_async(), timeout, what)
+        """The goal's result; asked again while the server answers STATUS_UNKNOWN.
+
+        The server answers so for a goal it does not know (yet): a result request that
+        overtook the goal's acceptance. That answer carries a default result, never an
+        outcome.
+        """
+        end = time.monotonic() + timeout
+        while True:
+            response = self._wait(handle.get_result_async(), max(0.0, end - time.monotonic()), what)
+            if response.status != GoalStatus.STATUS_UNKNOWN:
+                break
+            if time.monotonic() > end:
+                raise TimeoutError(f'no {what} within {timeout} s: the controller does not know '
+                                   'the goal')
+            time.sleep(0.1)
         self.status = response.status
         return response.result
 
