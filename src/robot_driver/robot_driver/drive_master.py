@@ -8,7 +8,9 @@ whether it changed or not: a lost or foreign RPDO is overwritten on the next
 cycle) and runs the following monitors. It wakes early at the command
 watchdog's deadline. Tying the heartbeat to this thread means the drives stop
 by themselves (consumer heartbeat, 0x1016) if the thread that guards the
-motion stops.
+motion stops. A drive starts watching the master's heartbeat at the first one
+after its consumer heartbeat (0x1016) was written (CiA 301), so the set-up
+enables no drive before a heartbeat went out after that write.
 
 Set-up and recovery (SDO, state machine) run on a worker thread of their
 own (:meth:`DriveMaster.start_setup`), both drives in parallel, with a
@@ -114,6 +116,7 @@ class DriveMaster:
         self._thread: Optional[threading.Thread] = None
         self._lateness = 0.0
         self._cancel = threading.Event()
+        self._heartbeat_sent = threading.Event()
         self._setup: Optional[threading.Thread] = None
         self._setup_error = ''
         self._setup_no_answer = False
@@ -278,6 +281,8 @@ class DriveMaster:
             if not errors and fault_reset:
                 for d in self.drives:  # after the set-up: the statusword is fresh, late news in
                     d.fault = ''
+            if not errors and target is State.OPERATION_ENABLED:
+                self._await_heartbeat(deadline)
             walk_target = target if not errors else State.SWITCH_ON_DISABLED
             for d in self.drives:
                 if not d.configured or (errors and d.state is State.FAULT):
@@ -305,6 +310,14 @@ class DriveMaster:
             logger.error('set-up failed: %s', self._setup_error)
         finally:
             self.listener()
+
+    def _await_heartbeat(self, deadline: float) -> None:
+        """Wait for a master heartbeat sent from now on: once on the bus after the consumer
+        heartbeat writes, every drive watches the master before it is enabled."""
+        self._heartbeat_sent.clear()
+        if not self._heartbeat_sent.wait(max(0.0, deadline - time.monotonic())):
+            raise DriveError('set-up timed out: no master heartbeat went out to arm the drives\' '
+                             'consumer heartbeat')
 
     # --- motion -----------------------------------------------------------
     def halt(self) -> None:
@@ -489,6 +502,7 @@ class DriveMaster:
                     if now >= next_heartbeat:
                         self.network.send_message(0x700 + b.master_node_id,
                                                   bytes([NMT_OPERATIONAL]))
+                        self._heartbeat_sent.set()
                         next_heartbeat = _next_due(next_heartbeat, b.master_heartbeat_period, now)
                     if now >= next_sync:
                         self.network.sync.transmit()

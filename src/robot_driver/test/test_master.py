@@ -232,6 +232,17 @@ def test_silent_drive_is_lost_halts_the_other_axis_and_stops_by_itself(rig):
     rig.reach(U1, U2)
 
 
+def test_no_drive_is_enabled_before_it_watches_the_masters_heartbeat(rig_factory):
+    """A drive watches from the first master heartbeat after 0x1016 is written; the set-up waits for it."""
+    rig = rig_factory()
+    for _ in range(3):
+        rig.master.enable()
+        assert [d.watching_master for d in rig.drives] == [True, True]
+        rig.master.recover()
+        assert [d.watching_master for d in rig.drives] == [True, True]
+        rig.master.disable()
+
+
 def test_close_stops_then_disables_and_releases_the_drives(rig):
     rig.reach(U1, U2)
     rig.master.close()

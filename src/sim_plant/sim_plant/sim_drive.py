@@ -134,6 +134,11 @@ class SimDrive:
         """True shaft velocity (m/s or rad/s)."""
         return self.scaling.to_si(self._velocity)
 
+    @property
+    def watching_master(self) -> bool:
+        """Whether the consumer heartbeat (0x1016) watches the master: it had one since it was set."""
+        return self._master_heartbeat is not None
+
     def advance(self, dt: float) -> np.ndarray:
         """Move the clock by ``dt`` (s); the shaft's mean velocity in each substep (SI)."""
         n, h = substeps(dt)
