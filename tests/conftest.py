@@ -17,10 +17,14 @@ from sim_plant.can_server import free_port
 _domains = itertools.count()
 
 
+def _domain_id():
+    return 1 + (os.getpid() * 7 + next(_domains)) % 200
+
+
 @pytest.fixture
 def domain_id():
     """A ROS_DOMAIN_ID for this test alone (1..200; spread by PID across concurrent runs)."""
-    return 1 + (os.getpid() * 7 + next(_domains)) % 200
+    return _domain_id()
 
 
 @pytest.fixture
@@ -92,6 +96,20 @@ def table1_trial(tmp_path, domain_id):
 
     def start(**overrides):
         made.append(Trial(tmp_path, domain_id, overrides))
+        return made[-1]
+    yield start
+    for trial in made:
+        trial.close()
+
+
+@pytest.fixture(scope='module')
+def module_trial():
+    """A factory for a :class:`Trial` that the tests of one module share:
+    ``module_trial(tmp, **overrides)``, on a domain of its own; stopped after the module."""
+    made = []
+
+    def start(tmp, **overrides):
+        made.append(Trial(tmp, _domain_id(), overrides))
         return made[-1]
     yield start
     for trial in made:

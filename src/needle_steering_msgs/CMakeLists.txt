@@ -15,6 +15,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DriverStatus.msg"
   "msg/TrajectoryPoint.msg"
   "msg/Registration.msg"
+  "srv/InjectAuroraFault.srv"
   "action/Steer.action"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )

@@ -16,8 +16,11 @@ whole run. Prints, per insertion and worst over all, the delay from the goal's
 first moving command to its RPDO1 frame on the bus; p50, p99 and max per hop over all
 insertions (and writes every sample's figures to latency.csv), the CPU time of
 every node process and of the benchmark's own process over the insertions, as
-a share of one core, and the CAN frame rate; last, the figures against the
-issue's targets (p99 <= 5 ms, graph under 50 % of one core).
+a share of one core (a node's with its child processes: the tracker's link),
+the CAN frame rate, and the tracker node's delay from reading a reply to
+publishing its sample (p50 and p99 of its last diagnostics); last, the figures
+against the issues' targets (p99 <= 5 ms, graph under 50 % of one core,
+tracker delay p99 <= 1 ms).
 """
 import argparse
 import math
@@ -32,6 +35,7 @@ import can
 import numpy as np
 import rclpy
 import yaml
+from diagnostic_msgs.msg import DiagnosticArray
 from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
 from rclpy.serialization import deserialize_message
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -59,7 +63,7 @@ CLK_TCK = os.sysconf('SC_CLK_TCK')
 #: up to 0.5 s after the graph was ready) stalled single chains by up to 214 ms when the
 #: insertion began at once, so the insertion waits this long [s].
 SETTLE = 2.0
-TARGET_P99_MS, TARGET_CPU, TARGET_FIRST_MS = 5.0, 0.5, 20.0     # the issues' targets
+TARGET_P99_MS, TARGET_CPU, TARGET_FIRST_MS, TARGET_TRACKER_MS = 5.0, 0.5, 20.0, 1.0  # the issues'
 
 
 class Probe:
@@ -71,7 +75,8 @@ class Probe:
     after the insertion.
     """
     TOPICS = {'samples': (TrackerSample, topics.TRACKER_SAMPLE), 'states': (TipState, topics.TIP_STATE),
-              'commands': (NeedleCommand, topics.NEEDLE_COMMAND)}
+              'commands': (NeedleCommand, topics.NEEDLE_COMMAND),
+              'diagnostics': (DiagnosticArray, topics.DIAGNOSTICS)}
     TAKE_PERIOD = 0.1   # [s]
 
     def __init__(self, domain_id):
@@ -103,13 +108,24 @@ class Probe:
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
 
+    def decoded(self, name):
+        """(source time, message) of topic ``name`` of :attr:`TOPICS`."""
+        return [(t, deserialize_message(raw, self.TOPICS[name][0])) for t, raw in self._taken[name]]
+
     def records(self):
         """(samples, states, commands) as :func:`chains` takes them, decoded."""
-        def decoded(name):
-            return [(t, deserialize_message(raw, self.TOPICS[name][0])) for t, raw in self._taken[name]]
-        return ([(t, stamp_to_sec(m.header.stamp)) for t, m in decoded('samples')],
-                [(t, stamp_to_sec(m.header.stamp) - m.measurement_age) for t, m in decoded('states')],
-                [(t, m.u1, m.u2) for t, m in decoded('commands')])
+        return ([(t, stamp_to_sec(m.header.stamp)) for t, m in self.decoded('samples')],
+                [(t, stamp_to_sec(m.header.stamp) - m.measurement_age) for t, m in self.decoded('states')],
+                [(t, m.u1, m.u2) for t, m in self.decoded('commands')])
+
+    def tracker_delays(self):
+        """The tracker node's last (p50, p99) [s] from reading a reply to publishing its sample."""
+        for _, msg in reversed(self.decoded('diagnostics')):
+            for status in msg.status:
+                values = {kv.key: kv.value for kv in status.values}
+                if status.name.startswith('needle_tracker') and 'publish_delay_p99' in values:
+                    return float(values['publish_delay_p50']), float(values['publish_delay_p99'])
+        return math.nan, math.nan
 
 
 def traced_frames(path, node_ids, start, end):
@@ -173,8 +189,17 @@ class Load:
 
 
 def cpu_seconds(pid):
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / CLK_TCK     # utime + stime
+    """CPU time [s] of process ``pid`` and of its living children (the tracker's link process)."""
+    total = 0.0
+    for stat in Path('/proc').glob('[0-9]*/stat'):
+        try:
+            pid_field, rest = stat.read_text().split(' (', 1)
+        except OSError:
+            continue                    # ended meanwhile
+        fields = rest.rsplit(')', 1)[1].split()
+        if int(pid_field) == pid or int(fields[1]) == pid:
+            total += (int(fields[11]) + int(fields[12])) / CLK_TCK     # utime + stime
+    return total
 
 
 def host_speed_ms() -> float:
@@ -218,14 +243,16 @@ def insertion(exp, trial, domain_id, out, settle):
                                      start, end)
     frame_rate = n_frames / wall
     samples, states, commands = probe.records()
+    tracker = probe.tracker_delays()
     published, lat = chains(samples, states, commands, frames)
     first = first_command_delay(commands, frames, start, end)
     print(f'insertion to Table I target {trial}: {wall:.1f} s, {result.reason}; '
           f'first command -> CAN '
           f'{first * 1e3:.2f} ms; {len(samples)} samples, '
           f'{len(lat)} followed to the CAN bus (p99 {np.percentile(lat[:, 3], 99) * 1e3:.2f} ms); '
-          f'CAN {frame_rate:.0f} frames/s; benchmark CPU {cpu["benchmark (probe, client)"] * 100:.0f} %', flush=True)
-    return published, lat * 1e3, cpu, wall, first * 1e3
+          f'CAN {frame_rate:.0f} frames/s; benchmark CPU {cpu["benchmark (probe, client)"] * 100:.0f} %; '
+          f'tracker reply -> sample p50 {tracker[0] * 1e3:.3f} ms, p99 {tracker[1] * 1e3:.3f} ms', flush=True)
+    return published, lat * 1e3, cpu, wall, first * 1e3, np.array(tracker) * 1e3
 
 
 def main(argv=None):
@@ -276,11 +303,15 @@ def main(argv=None):
     graph_cpu = sum(cpu[n] for n in rig)
     print(f'  CPU of the graph (estimator + controller + driver) {graph_cpu * 100:.1f} % of one '
           f'core; with the sim plant {sum(cpu[n] for n in rig + ("sim_plant",)) * 100:.1f} %')
+    tracker_p99 = max(r[5][1] for r in runs)
+    print(f'  tracker node, reply read -> sample published: p99 {tracker_p99:.3f} ms at worst '
+          f'over the insertions ({", ".join(f"{r[5][1]:.2f}" for r in runs)} ms)')
     p99 = np.percentile(lat[:, 3], 99)
     print(f'targets: first command -> CAN frame <= {TARGET_FIRST_MS:g} ms '
           f'{"met" if worst <= TARGET_FIRST_MS else "NOT met"} ({worst:.2f}); '
           f'sample -> CAN frame p99 <= {TARGET_P99_MS:g} ms '
           f'{"met" if p99 <= TARGET_P99_MS else "NOT met"} '
           f'({p99:.2f}); graph < {TARGET_CPU * 100:g} % of one core {"met" if graph_cpu < TARGET_CPU else "NOT met"} '
-          f'({graph_cpu * 100:.1f} %)')
+          f'({graph_cpu * 100:.1f} %); tracker reply -> sample p99 <= {TARGET_TRACKER_MS:g} ms '
+          f'{"met" if tracker_p99 <= TARGET_TRACKER_MS else "NOT met"} ({tracker_p99:.3f})')
     return 0

@@ -9,9 +9,14 @@ and starts a new one when it dies: a crash is then one more link failure.
 (dithered: ``frame_clock.poll_wait``), reports each new frame (its frame
 number changed) with the count of polls that repeated the one before, and
 after a failure reports it and reopens every ``reconnect_period``. Reports:
-``('connected', frame)`` with the opening poll's frame (no new frame),
-``('frame', frame, repeats)``, ``('failed', kind, text)`` with ``kind`` the
-name of the LinkError subclass. Receive times are time.monotonic(), one clock
+``('opening',)`` before each connect sequence, ``('connected', frame)`` with
+the opening poll's frame (no new frame), ``('frame', frame, repeats,
+reply_time)`` with the time [s] from sending the poll to its reply,
+``('repeated', frame_number, repeats)`` when only repeats came for
+``KEEPALIVE`` s, ``('failed', kind, text)`` with ``kind`` the name of the
+LinkError subclass.
+A reader that hears nothing for long knows the exchange hangs (ndicapi waits
+5 s for a reply) and may kill the process. Receive times are time.monotonic(), one clock
 for every process of the host.
 
 ``python -m needle_tracker.aurora_worker`` serves with the WorkerConfig
@@ -31,6 +36,9 @@ from typing import Optional
 from .aurora_link import AuroraLink, LinkConfig, LinkError
 from .frame_clock import poll_wait
 
+#: Longest the worker stays quiet while polls are answered (with repeated frames) [s].
+KEEPALIVE = 0.1
+
 
 @dataclass(frozen=True)
 class WorkerConfig:
@@ -46,11 +54,13 @@ def serve(config: WorkerConfig, report, stopped: threading.Event, link=None) -> 
     link = link or AuroraLink(config.link)
     rng = random.Random()
     last, repeats, next_open = None, 0, time.monotonic()
+    reported = next_open
     while not stopped.is_set():
         if not link.is_open:
             if stopped.wait(max(0.0, next_open - time.monotonic())):
                 break
             next_open = time.monotonic() + config.reconnect_period
+            report(('opening',))
             try:
                 first = link.open()
             except LinkError as exc:
@@ -69,9 +79,12 @@ def serve(config: WorkerConfig, report, stopped: threading.Event, link=None) -> 
             continue
         if frame.frame_number is None or frame.frame_number == last:
             repeats += 1
+            if frame.receive_monotonic - reported > KEEPALIVE:
+                report(('repeated', frame.frame_number, repeats))
+                reported = frame.receive_monotonic
         else:
-            report(('frame', frame, repeats))
-            last, repeats = frame.frame_number, 0
+            report(('frame', frame, repeats, frame.receive_monotonic - start))
+            last, repeats, reported = frame.frame_number, 0, frame.receive_monotonic
         stopped.wait(max(0.0, start + poll_wait(config.poll_period, rng) - time.monotonic()))
     link.close()
 
@@ -109,6 +122,11 @@ class LinkProcess:
         if code < 0:
             return f'killed by {signal.Signals(-code).name}'
         return f'exit code {code}'
+
+    def kill(self) -> None:
+        """Kill the worker at once (a hung exchange); :meth:`read` then returns None."""
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.kill()
 
     def stop(self, timeout: float = 7.0) -> None:
         """End the worker (its stdin closed; killed after ``timeout`` s); idempotent."""

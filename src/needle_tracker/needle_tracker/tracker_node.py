@@ -4,7 +4,10 @@ The link runs in a child process (``aurora_worker``: ndicapy can crash on a
 corrupted reply), which polls every ``poll_period`` on average and, on a
 link failure, reopens the link every ``reconnect_period``; a child that dies
 is started again after ``reconnect_period``. A thread reads its reports;
-nothing is published from a failed exchange. Each new frame (its frame
+nothing is published from a failed exchange. A watchdog kills the child when
+a poll goes unanswered for ``reply_timeout`` or a connect sequence takes
+longer than ``connect_timeout`` (a silent link: ndicapi would wait 5 s per
+command), so that tracking resumes soon after the link answers again. Each new frame (its frame
 number changed; a repeat is not one) gives, stamped with the frame clock's
 measurement time (not the host time after the read):
 
@@ -22,12 +25,17 @@ visible tip samples (Sec. IX-B), with the latest joints of
 ``/tracker/registration`` (transient local); it answers with the figures, or
 refuses naming the cause (not connected, no fresh joint state, joints moved,
 too few samples in ``registration.duration``, a spread above its limit).
-``/diagnostics`` at 1 Hz: connected or why not, status bits by name, counts
-of frames, repeats, failures by kind, reconnections and link process restarts.
+``/diagnostics`` at 1 Hz: connected or why not, slow replies, status bits by
+name, counts of frames, repeats, failures by kind, reconnections and link
+process restarts, the longest reply time of the period, and the p50 and p99
+of the delay from reading a reply (in the child) to publishing its sample.
 """
+import collections
 import math
 import threading
+import time
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Quaternion, Transform
 from needle_steering_msgs.msg import Registration, TrackerSample
@@ -57,6 +65,14 @@ NODE_NAME = 'needle_tracker'
 FAILURES = {kind.__name__: name for kind, name in (
     (LinkTimeout, 'timeouts'), (CrcError, 'crc_errors'), (ErrorReply, 'error_replies'),
     (DeviceGone, 'device_errors'), (SetupError, 'setup_errors'))}
+#: A reply that takes longer is reported as slow: a TX reply of two coils is about
+#: 200 bytes (17 ms at 115200 Bd) and the Aurora measures a frame every 25 ms.
+SLOW_REPLY = 0.1
+#: No reply, or no new frame while the polls are answered, for longer is reported
+#: (an Aurora frame every 25 ms).
+STUCK_FRAME = 0.2
+#: Frames whose read-to-publish delays are summarised in diagnostics.
+DELAY_WINDOW = 2000
 
 
 class Refusal(Exception):
@@ -99,6 +115,12 @@ class TrackerNode(Node):
         self.joints = None                  # (stamp [s], insertion [m], rotation [rad])
         self.collection = None
         self.lock = threading.Lock()
+        self.awaited = None                 # (deadline [monotonic], what) of the watchdog
+        self.killed_because = None          # why the watchdog killed the link process
+        self.reply_time_max = 0.0           # s, since the last diagnostics
+        self.new_frame_at = math.nan        # monotonic time of the last new frame
+        self.reply_at = math.nan            # ... of the last reply (a new frame or a repeat)
+        self.publish_delays = collections.deque(maxlen=DELAY_WINDOW)   # s
 
         self.raw_pub = self.create_publisher(TrackerSample, topics.TRACKER_RAW_SAMPLE, STREAM)
         self.raw_target_pub = self.create_publisher(PointStamped, topics.TRACKER_RAW_TARGET,
@@ -113,6 +135,7 @@ class TrackerNode(Node):
         self.create_service(Trigger, '~/register', self.on_register,
                             callback_group=MutuallyExclusiveCallbackGroup())
         self.create_timer(1.0, self.publish_diagnostics)
+        self.create_timer(0.05, self.watch_link, callback_group=MutuallyExclusiveCallbackGroup())
         self.on_start_timer = None
         if p['registration.on_start']:
             self.on_start_timer = self.create_timer(
@@ -126,7 +149,8 @@ class TrackerNode(Node):
 
     def read_reports(self):
         """Run the link process and act on its reports; start a new one when it dies."""
-        handlers = {'connected': self.on_connected, 'frame': self.on_frame,
+        handlers = {'opening': self.on_opening, 'connected': self.on_connected,
+                    'frame': self.on_frame, 'repeated': self.on_repeated,
                     'failed': self.on_failed}
         while True:
             with self.worker_lock:
@@ -137,17 +161,44 @@ class TrackerNode(Node):
             while report is not None:
                 handlers[report[0]](*report[1:])
                 report = self.worker.read()
+            self.awaited = None
             if self.stop.is_set():
                 return
             self.connected = False
-            self.counts['link_process_restarts'] += 1
-            self.reason = f'link process {self.worker.ended()}'
-            self.get_logger().error(f"{self.reason}; a new one in "
+            ended = self.worker.ended()
+            if self.killed_because:
+                self.reason, self.killed_because = self.killed_because, None
+            else:
+                self.counts['link_process_restarts'] += 1
+                self.reason = f'link process {ended}'
+            self.get_logger().error(f"{self.reason}; a new link process in "
                                     f"{self.params['reconnect_period']:g} s")
             if self.stop.wait(self.params['reconnect_period']):
                 return
 
+    def watch_link(self):
+        """Timer: kill the link process when the reply it waits for is overdue."""
+        awaited = self.awaited
+        if awaited is None or time.monotonic() < awaited[0] or self.killed_because:
+            return
+        self.counts['timeouts'] += 1
+        self.connected = False
+        self.killed_because = self.reason = f'no reply to {awaited[1]}: link silent'
+        self.worker.kill()
+
+    def expect(self, what: str, timeout: float):
+        """Arm the watchdog: the next report within ``timeout`` s, or the link is silent."""
+        self.awaited = (time.monotonic() + timeout, f'{what} within {timeout:g} s')
+
+    def on_repeated(self, number, repeats: int):
+        self.expect('a poll', self.params['reply_timeout'])
+        self.reply_at = time.monotonic()
+
+    def on_opening(self):
+        self.expect('the connect sequence', self.params['connect_timeout'])
+
     def on_failed(self, kind: str, text: str):
+        self.awaited = None
         self.counts[FAILURES[kind]] += 1
         self.connected, self.reason = False, text
         self.get_logger().warning(
@@ -155,6 +206,8 @@ class TrackerNode(Node):
             throttle_duration_sec=10.0)
 
     def on_connected(self, first):
+        self.expect('a poll', self.params['reply_timeout'])
+        self.new_frame_at = self.reply_at = first.receive_monotonic
         self.clock.reset()
         self.last_frame, self.last_number = first, first.frame_number   # measured before tracking
         if self.connected_once:
@@ -165,7 +218,10 @@ class TrackerNode(Node):
         self.get_logger().info(f"tracking on {p['device']} ({p['reply_format'].upper()}, "
                                f"{p['baud']} Bd)")
 
-    def on_frame(self, frame, repeats: int):
+    def on_frame(self, frame, repeats: int, reply_time: float):
+        self.expect('a poll', self.params['reply_timeout'])
+        self.reply_time_max = max(self.reply_time_max, reply_time)
+        self.new_frame_at = self.reply_at = frame.receive_monotonic
         self.last_frame, self.last_number = frame, frame.frame_number
         number = self.last_number
         self.counts['frames'] += 1
@@ -179,6 +235,7 @@ class TrackerNode(Node):
         reg = self.registration
         self.raw_pub.publish(self.sample(stamp, topics.TRACKER_FRAME, tip.position, tip.axis,
                                          tip, number))
+        self.publish_delays.append(time.monotonic() - frame.receive_monotonic)
         if target:
             self.raw_target_pub.publish(self.target_point(stamp, topics.TRACKER_FRAME,
                                                           target.position))
@@ -328,10 +385,21 @@ class TrackerNode(Node):
                                   hardware_id=self.params['device'])
         frame = self.last_frame if self.connected else None
         tip = frame.coils[self.tip] if frame else None
+        slowest, self.reply_time_max = self.reply_time_max, 0.0
         if not self.connected:
             status.level, status.message = DiagnosticStatus.ERROR, f'not connected: {self.reason}'
+        elif slowest > SLOW_REPLY:
+            status.level, status.message = DiagnosticStatus.WARN, \
+                f'slow replies: up to {slowest:.3f} s from a poll to its reply'
         elif tip is None:
             status.level, status.message = DiagnosticStatus.WARN, 'connected, no frame yet'
+        elif time.monotonic() - self.reply_at > STUCK_FRAME:
+            status.level, status.message = DiagnosticStatus.WARN, \
+                f'no reply for {time.monotonic() - self.reply_at:.2f} s'
+        elif time.monotonic() - self.new_frame_at > STUCK_FRAME:
+            status.level, status.message = DiagnosticStatus.WARN, (
+                f'no new frame for {time.monotonic() - self.new_frame_at:.2f} s: the replies '
+                f'repeat frame number {self.last_number}')
         elif not tip.visible:
             status.level, status.message = DiagnosticStatus.WARN, f'tip coil {tip.state}'
         elif self.registration is None:
@@ -344,7 +412,11 @@ class TrackerNode(Node):
                   'reply_format': self.params['reply_format'],
                   'registered': self.registration is not None, **self.counts,
                   'frame_clock_resets': self.clock.resets,
-                  'frame_period': self.clock.period, 'last_frame_number': self.last_number}
+                  'frame_period': self.clock.period, 'last_frame_number': self.last_number,
+                  'reply_time_max': slowest}
+        if self.publish_delays:
+            p50, p99 = np.percentile(self.publish_delays, [50, 99])
+            values.update(publish_delay_p50=p50, publish_delay_p99=p99)
         if frame:
             values['system_status'] = ts.system_text(frame.system_status)
             for handle, coil in frame.coils.items():

@@ -36,8 +36,16 @@ def fault(p) -> Optional[AuroraFault]:
     """Build the fault ``aurora.fault.*`` of ``p``, None for kind 'none'."""
     if p['aurora.fault.kind'] == 'none':
         return None
-    coil = p['aurora.fault.coil']
+    return make_fault(p, p['aurora.fault.kind'], p['aurora.fault.duration'],
+                      p['aurora.fault.coil'], p['aurora.fault.crc_fraction'],
+                      p['aurora.fault.delay'], p['aurora.fault.same_data'])
+
+
+def make_fault(p, kind: str, duration: float, coil: str, crc_fraction: float, delay: float,
+               same_data: bool) -> AuroraFault:
+    """Build a fault on the coil(s) ``coil`` (tip, target, both) of ``p``; ValueError naming a
+    bad value."""
+    if coil not in ('tip', 'target', 'both'):
+        raise ValueError(f"coil {coil!r}: not 'tip', 'target' or 'both'")
     handles = () if coil == 'both' else (p[f'aurora.{coil}_handle'],)
-    return AuroraFault(p['aurora.fault.kind'], p['aurora.fault.duration'], handles,
-                       p['aurora.fault.crc_fraction'], p['aurora.fault.delay'],
-                       p['aurora.fault.same_data'])
+    return AuroraFault(kind, duration, handles, crc_fraction, delay, same_data)

@@ -22,6 +22,7 @@ import can
 import numpy as np
 from geometry_msgs.msg import PointStamped
 from needle_steering_msgs.msg import TipState
+from needle_steering_msgs.srv import InjectAuroraFault
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
@@ -94,7 +95,7 @@ class SimPlantNode(Node):
         }
         self.runner = DriveRunner(list(self.drives.values()), period=p['step_period'], on_step=self.on_step)
         self.create_service(Trigger, '~/inject_fault', self.on_inject_fault)
-        self.create_service(Trigger, '~/inject_tracker_fault', self.on_inject_tracker_fault)
+        self.create_service(InjectAuroraFault, '~/inject_tracker_fault', self.on_inject_tracker_fault)
         self.create_timer(1.0 / p['ground_truth_rate'], self.publish_truth)
         self.runner.start()
         self.get_logger().info(f"CAN server on {url(p['can.port'])} (virtual channel {channel}); "
@@ -173,8 +174,19 @@ class SimPlantNode(Node):
         return True
 
     def on_inject_tracker_fault(self, request, response):
-        response.success = self.inject_tracker_fault()
-        response.message = f"{self.params['aurora.fault.kind']} for {self.params['aurora.fault.duration']:g} s"
+        """~/inject_tracker_fault: the requested Aurora fault, at once."""
+        try:
+            fault = aurora_setup.make_fault(self.params, request.kind, request.duration,
+                                            request.coil or 'both', request.crc_fraction,
+                                            request.delay, request.same_data)
+        except ValueError as exc:
+            response.success, response.message = False, f'Aurora fault refused: {exc}'
+            self.get_logger().error(response.message)
+            return response
+        self.aurora.inject(fault)
+        response.success = True
+        response.message = f'Aurora fault injected: {fault.kind} for {fault.duration:g} s'
+        self.get_logger().warn(response.message)
         return response
 
     def on_inject_fault(self, request, response):
