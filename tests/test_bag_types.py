@@ -1,6 +1,6 @@
 """The type definitions the recorder puts in a bag are complete and correct.
 
-For every project interface (messages and the types rosidl derives from the action)
+For every project interface on a topic (messages and the types rosidl derives from the action)
 and the standard types of the graph: the RIHS01 hash equals the one rosidl installed,
 the stored ros2msg text parses with both readers' parsers, and a message rclpy
 serialises decodes with it.
@@ -31,6 +31,8 @@ def project_types():
             pkg, kind, base = name.split('/')
             if pkg != PKG or (kind == 'action' and ('_' not in base or base.endswith(('_SendGoal', '_GetResult')))):
                 continue            # the action / service "types" themselves are not messages
+            if kind == 'srv':
+                continue            # services, without introspection: never on a topic
             names.add(name)
     return sorted(names)
 
