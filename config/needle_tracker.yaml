@@ -10,7 +10,7 @@ needle_tracker:
     reply_format: tx             # tx (TX:0801) or bx (BX:0801)
     poll_period: 0.002           # [s]; a repeated frame is not published
     reconnect_period: 1.0        # after a link failure, reopen this often [s]
-    reply_timeout: 0.5           # a poll unanswered this long: the link is silent, reopened [s]
+    reply_timeout: 2.0           # a poll unanswered this long: link silent, a new link process [s]
     connect_timeout: 15.0        # the connect sequence longer (INIT, break, INIT: 2 x 5 s) [s]
     frame_clock:
       window: 5.0                # frames received within this long are fitted [s]

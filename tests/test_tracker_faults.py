@@ -42,7 +42,7 @@ FAULTS = {
     'out_of_volume': ({}, _names('tip coil out of volume'), True),
     'partly_out_of_volume': ({}, _names('tip coil partly out of volume'), True),
     'crc_errors': ({'crc_fraction': 1.0}, _counter('crc_errors'), True),
-    'silent': ({}, _names('link silent'), True),
+    'silent': ({}, _names('no reply for'), True),
     'link_closed': ({}, _counter('device_errors'), True),
     'repeated_frames': ({}, _names('no new frame'), True),
     'field_generator': ({}, _names('field generator disconnected'), True),

@@ -5,10 +5,6 @@ needle_tracker:
   ros__parameters:
     device: /tmp/needle_steering_aurora
     target_handle: 11                # the emulator's target coil (Sec. IX-D experiments)
-    # TIGHTENED: the emulator answers INIT at once and never needs a serial break,
-    # so a connect sequence sent into a silent link is given up sooner (rig: 15 s and 1 s)
-    connect_timeout: 1.0
-    reconnect_period: 0.25
     frame_clock:
       latency: 0.004                 # the sim plant's tracker.latency: measurement to reply
     registration:

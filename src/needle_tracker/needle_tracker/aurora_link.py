@@ -18,7 +18,9 @@ that axis is a convention of the Aurora, not a measurement, and is not used)
 are NaN when not visible.
 
 Failures raise a :class:`LinkError` subclass; after one the link is closed
-and must be opened again. ndicapy's quirks dealt with here: handles go in as
+and must be opened again, except after a poll's :class:`CrcError`: ndicapi
+read that reply to its end, so the next poll may well succeed (line noise).
+ ndicapy's quirks dealt with here: handles go in as
 1-byte ``bytes``; in BX replies ndicapi sign-extends each status byte over
 the bytes above it (:func:`unextend`); a BX reply of 128 bytes or more makes
 ``ndiCommand`` raise UnicodeDecodeError although ndicapi decoded it; a BX
@@ -274,11 +276,13 @@ class AuroraLink:
         raise SetupError(text)
 
     def poll(self) -> Frame:
-        """One TX or BX exchange, decoded; a :class:`LinkError` closes the link."""
+        """One TX or BX exchange, decoded; a :class:`LinkError` but a CRC error closes the link."""
         if self._dev is None:
             raise DeviceGone('link not open')
         try:
             self._command(POLL_COMMANDS[self.config.reply_format])
+        except CrcError:
+            raise                               # the link stays open: poll again
         except LinkError:
             self._tracking = False
             self.close()

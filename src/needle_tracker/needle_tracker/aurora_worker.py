@@ -13,7 +13,8 @@ after a failure reports it and reopens every ``reconnect_period``. Reports:
 the opening poll's frame (no new frame), ``('frame', frame, repeats,
 reply_time)`` with the time [s] from sending the poll to its reply,
 ``('repeated', frame_number, repeats)`` when only repeats came for
-``KEEPALIVE`` s, ``('failed', kind, text)`` with ``kind`` the name of the
+``KEEPALIVE`` s, ``('bad_reply', text)`` for a reply with a bad CRC (the link
+stays open until bad CRCs alone came for ``crc_errors_for`` s), ``('failed', kind, text)`` with ``kind`` the name of the
 LinkError subclass.
 A reader that hears nothing for long knows the exchange hangs (ndicapi waits
 5 s for a reply) and may kill the process. Receive times are time.monotonic(), one clock
@@ -33,7 +34,7 @@ import time
 from dataclasses import dataclass
 from typing import Optional
 
-from .aurora_link import AuroraLink, LinkConfig, LinkError
+from .aurora_link import AuroraLink, CrcError, LinkConfig, LinkError
 from .frame_clock import poll_wait
 
 #: Longest the worker stays quiet while polls are answered (with repeated frames) [s].
@@ -42,11 +43,13 @@ KEEPALIVE = 0.1
 
 @dataclass(frozen=True)
 class WorkerConfig:
-    """The link to serve, the mean poll period [s] and the reopening period [s]."""
+    """The link, the mean poll period [s], the reopening period [s], and how long [s] bad
+    CRCs alone may come before the link is reopened."""
 
     link: LinkConfig
     poll_period: float
     reconnect_period: float
+    crc_errors_for: float = 2.0
 
 
 def serve(config: WorkerConfig, report, stopped: threading.Event, link=None) -> None:
@@ -67,16 +70,26 @@ def serve(config: WorkerConfig, report, stopped: threading.Event, link=None) -> 
                 report(('failed', type(exc).__name__,
                         f'cannot connect to {config.link.device}: {exc}'))
                 continue
-            last, repeats = first.frame_number, 0
+            last, repeats, good = first.frame_number, 0, first.receive_monotonic
             report(('connected', first))
             continue
         start = time.monotonic()
         try:
             frame = link.poll()
+        except CrcError as exc:
+            if start - good < config.crc_errors_for:
+                report(('bad_reply', f'{exc}'))
+                continue
+            link.close()
+            report(('failed', type(exc).__name__,
+                    f'link lost: bad CRCs only for {config.crc_errors_for:g} s: {exc}'))
+            next_open = time.monotonic() + config.reconnect_period
+            continue
         except LinkError as exc:
             report(('failed', type(exc).__name__, f'link lost: {exc}'))
             next_open = time.monotonic() + config.reconnect_period
             continue
+        good = frame.receive_monotonic
         if frame.frame_number is None or frame.frame_number == last:
             repeats += 1
             if frame.receive_monotonic - reported > KEEPALIVE:
@@ -90,12 +103,18 @@ def serve(config: WorkerConfig, report, stopped: threading.Event, link=None) -> 
 
 
 class LinkProcess:
-    """The parent's side of the worker: start it, read its reports, stop it."""
+    """The parent's side of the worker: start it, read its reports, stop it.
+
+    A spare process, its modules imported, waits for the next :meth:`start`,
+    so that a worker killed or crashed is replaced without the seconds a
+    Python start takes on a busy host.
+    """
 
     def __init__(self, config: WorkerConfig):
         """Nothing runs until :meth:`start`."""
         self.config = config
         self.proc: Optional[subprocess.Popen] = None
+        self.spare: Optional[subprocess.Popen] = None
 
     @property
     def pid(self) -> Optional[int]:
@@ -103,11 +122,17 @@ class LinkProcess:
         return self.proc.pid if self.proc else None
 
     def start(self) -> None:
-        """Start a worker (stderr shared with this process)."""
-        self.proc = subprocess.Popen([sys.executable, '-m', __name__], stdin=subprocess.PIPE,
-                                     stdout=subprocess.PIPE)
+        """Hand the configuration to the spare (or a new process), and start the next spare."""
+        self.proc = self.spare if self.spare is not None else self._spawn()
         pickle.dump(self.config, self.proc.stdin)
         self.proc.stdin.flush()
+        self.spare = self._spawn()
+
+    @staticmethod
+    def _spawn() -> subprocess.Popen:
+        """A worker process waiting for its configuration (stderr shared with this process)."""
+        return subprocess.Popen([sys.executable, '-m', __name__], stdin=subprocess.PIPE,
+                                stdout=subprocess.PIPE)
 
     def read(self):
         """Return the next report, or None once the worker has ended."""
@@ -129,7 +154,12 @@ class LinkProcess:
             self.proc.kill()
 
     def stop(self, timeout: float = 7.0) -> None:
-        """End the worker (its stdin closed; killed after ``timeout`` s); idempotent."""
+        """End the worker (its stdin closed; killed after ``timeout`` s) and the spare;
+        idempotent."""
+        if self.spare is not None:
+            self.spare.kill()
+            self.spare.wait()
+            self.spare = None
         if self.proc is None or self.proc.poll() is not None:
             return
         self.proc.stdin.close()
@@ -143,7 +173,11 @@ class LinkProcess:
 def main() -> None:
     """Serve the WorkerConfig pickled on stdin, reports pickled on stdout, until stdin closes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)    # the parent ends it by closing stdin
-    config = pickle.load(sys.stdin.buffer)
+    import ndicapy  # noqa: F401 - imported before the configuration comes, for a spare
+    try:
+        config = pickle.load(sys.stdin.buffer)
+    except EOFError:
+        return                                      # a spare never used
     out, sys.stdout = sys.stdout.buffer, sys.stderr
     stopped = threading.Event()
 

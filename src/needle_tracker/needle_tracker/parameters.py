@@ -29,9 +29,12 @@ SPEC = [
           min=0.0005, max=0.1),
     Param('reconnect_period', 1.0, 'after a link failure, the link is reopened this often', 's',
           min=0.1, max=60.0),
-    Param('reply_timeout', 0.5,
+    Param('reply_timeout', 2.0,
           'while tracking, no reply to a poll for this long: the link process is killed and '
-          'a new one opens the link (ndicapi itself waits 5 s)', 's', min=0.05, max=10.0),
+          'a new one opens the link at once (ndicapi itself waits 5 s); no sample means no '
+          'motion already, so this only speeds up the recovery and must not fire on a host '
+          'stall; also the longest spell of bad CRCs alone before the link is reopened', 's',
+          min=0.1, max=10.0),
     Param('connect_timeout', 15.0,
           'the connect sequence (INIT, a serial break and INIT again, PINIT, PENA, TSTART) '
           'taking longer: its process is killed and a new one tries', 's', min=0.5, max=60.0),

@@ -7,7 +7,8 @@ is started again after ``reconnect_period``. A thread reads its reports;
 nothing is published from a failed exchange. A watchdog kills the child when
 a poll goes unanswered for ``reply_timeout`` or a connect sequence takes
 longer than ``connect_timeout`` (a silent link: ndicapi would wait 5 s per
-command), so that tracking resumes soon after the link answers again. Each new frame (its frame
+command, and again for each command sent into the silence) and starts a new
+one at once, so that tracking resumes soon after the link answers again. Each new frame (its frame
 number changed; a repeat is not one) gives, stamped with the frame clock's
 measurement time (not the host time after the read):
 
@@ -101,7 +102,7 @@ class TrackerNode(Node):
         self.worker = LinkProcess(WorkerConfig(
             LinkConfig(p['device'], (tip, target) if target else (tip,), p['baud'],
                        p['coil_axis'], p['reply_format']),
-            p['poll_period'], p['reconnect_period']))
+            p['poll_period'], p['reconnect_period'], p['reply_timeout']))
         self.clock = FrameClock(p['frame_clock.window'], p['frame_clock.reset_tolerance'])
         self.limits = RestLimits(p['registration.samples'], p['registration.max_position_spread'],
                                  p['registration.max_tangent_spread'])
@@ -120,6 +121,7 @@ class TrackerNode(Node):
         self.reply_time_max = 0.0           # s, since the last diagnostics
         self.new_frame_at = math.nan        # monotonic time of the last new frame
         self.reply_at = math.nan            # ... of the last reply (a new frame or a repeat)
+        self.bad_replies = 0                # with a bad CRC, since the last diagnostics
         self.publish_delays = collections.deque(maxlen=DELAY_WINDOW)   # s
 
         self.raw_pub = self.create_publisher(TrackerSample, topics.TRACKER_RAW_SAMPLE, STREAM)
@@ -151,6 +153,7 @@ class TrackerNode(Node):
         """Run the link process and act on its reports; start a new one when it dies."""
         handlers = {'opening': self.on_opening, 'connected': self.on_connected,
                     'frame': self.on_frame, 'repeated': self.on_repeated,
+                    'bad_reply': self.on_bad_reply,
                     'failed': self.on_failed}
         while True:
             with self.worker_lock:
@@ -166,12 +169,13 @@ class TrackerNode(Node):
                 return
             self.connected = False
             ended = self.worker.ended()
-            if self.killed_because:
+            if self.killed_because:     # waited reply_timeout already: a new one at once
                 self.reason, self.killed_because = self.killed_because, None
-            else:
-                self.counts['link_process_restarts'] += 1
-                self.reason = f'link process {ended}'
-            self.get_logger().error(f"{self.reason}; a new link process in "
+                self.get_logger().error(f'{self.reason}; a new link process')
+                continue
+            self.counts['link_process_restarts'] += 1
+            self.reason = f'link process {ended}'
+            self.get_logger().error(f"{self.reason}; a new one in "
                                     f"{self.params['reconnect_period']:g} s")
             if self.stop.wait(self.params['reconnect_period']):
                 return
@@ -193,6 +197,13 @@ class TrackerNode(Node):
     def on_repeated(self, number, repeats: int):
         self.expect('a poll', self.params['reply_timeout'])
         self.reply_at = time.monotonic()
+
+    def on_bad_reply(self, text: str):
+        self.expect('a poll', self.params['reply_timeout'])
+        self.reply_at = time.monotonic()
+        self.counts['crc_errors'] += 1
+        self.bad_replies += 1
+        self.get_logger().warning(f'reply dropped: {text}', throttle_duration_sec=10.0)
 
     def on_opening(self):
         self.expect('the connect sequence', self.params['connect_timeout'])
@@ -386,8 +397,12 @@ class TrackerNode(Node):
         frame = self.last_frame if self.connected else None
         tip = frame.coils[self.tip] if frame else None
         slowest, self.reply_time_max = self.reply_time_max, 0.0
+        bad, self.bad_replies = self.bad_replies, 0
         if not self.connected:
             status.level, status.message = DiagnosticStatus.ERROR, f'not connected: {self.reason}'
+        elif bad:
+            status.level, status.message = DiagnosticStatus.WARN, \
+                f'{bad} replies with a bad CRC dropped since the last report'
         elif slowest > SLOW_REPLY:
             status.level, status.message = DiagnosticStatus.WARN, \
                 f'slow replies: up to {slowest:.3f} s from a poll to its reply'

@@ -180,7 +180,7 @@ def test_a_configured_handle_not_enabled_is_refused_by_name():
 
 
 @pytest.mark.parametrize('code, error', [
-    (0x103, al.LinkTimeout), (0x100, al.CrcError), (0x105, al.DeviceGone),
+    (0x103, al.LinkTimeout), (0x105, al.DeviceGone),
     (0x104, al.DeviceGone), (0x01, al.ErrorReply), (0x102, al.SetupError),
 ])
 def test_poll_errors_are_typed_and_close_the_link(code, error):
@@ -195,6 +195,17 @@ def test_poll_errors_are_typed_and_close_the_link(code, error):
         assert caught.value.code == code
     with pytest.raises(al.DeviceGone):
         link.poll()
+
+
+def test_a_poll_with_a_bad_crc_leaves_the_link_open_for_the_next_poll():
+    api = FakeNdicapy()
+    link = link_on(api)
+    api.failures = {'TX:0801': [0x100]}
+    with pytest.raises(al.CrcError, match='0x100'):
+        link.poll()
+    assert link.is_open and api.closed == 0
+    link.poll()                                 # answered: no reopening in between
+    assert api.sent[-2:] == ['TX:0801', 'TX:0801'] and api.closed == 0
 
 
 @pytest.mark.parametrize('code', [0x01, 0x100])

@@ -7,6 +7,7 @@ import numpy as np
 
 from needle_tracker.aurora_link import LinkConfig
 from needle_tracker.aurora_worker import LinkProcess, WorkerConfig
+from sim_plant.aurora_emulator import AuroraFault
 
 TIP = 0x0A
 COILS = {TIP: (np.zeros(3), np.array([0.0, 0.0, 1.0]))}
@@ -50,5 +51,25 @@ def test_the_link_process_reports_reopens_and_its_crash_is_seen(fed_aurora):
         while worker.read() is not None:
             assert time.monotonic() < end
         assert worker.ended() == 'killed by SIGSEGV'
+    finally:
+        worker.stop()
+
+
+def test_bad_crcs_drop_replies_and_reopen_the_link_only_when_they_last(fed_aurora):
+    aurora = fed_aurora(COILS)
+    worker = LinkProcess(WorkerConfig(LinkConfig(str(aurora.pty.link_path), (TIP,)),
+                                      poll_period=0.002, reconnect_period=0.3,
+                                      crc_errors_for=1.0))
+    worker.start()
+    try:
+        reports_until(worker, lambda r: r[0] == 'frame')
+        aurora.pty.inject(AuroraFault('crc_errors', 0.5, fraction=1.0))
+        spell = reports_until(worker, lambda r: r[0] == 'frame' and r[1].coils[TIP].visible)
+        kinds = {r[0] for r in spell}
+        assert 'bad_reply' in kinds and 'failed' not in kinds and 'opening' not in kinds
+        aurora.pty.inject(AuroraFault('crc_errors', 2.0, fraction=1.0))
+        failed = reports_until(worker, lambda r: r[0] == 'failed')[-1]
+        assert failed[1] == 'CrcError' and 'bad CRCs only for 1 s' in failed[2]
+        reports_until(worker, lambda r: r[0] == 'connected', timeout=15.0)
     finally:
         worker.stop()

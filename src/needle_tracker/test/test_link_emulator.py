@@ -177,9 +177,8 @@ def test_faults_of_the_unit(fed_aurora, reply_format):
     aurora.pty.inject(AuroraFault('crc_errors', 0.3, fraction=1.0))
     with pytest.raises(al.CrcError):
         link.poll()
-    assert not link.is_open
+    assert link.is_open                                 # the reply was read to its end
     time.sleep(0.3)
-    link.open()
     assert link.poll().coils[TIP].visible
     link.close()
 
