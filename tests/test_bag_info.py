@@ -77,7 +77,7 @@ def test_summary_of_a_finished_bag(tmp_path, storage):
         '/estimator/tip_state': (TOPICS['/estimator/tip_state'], 30, 'cdr'),
         '/robot/joint_states': (TOPICS['/robot/joint_states'], 12, 'cdr')}
     text = format_summary(s)
-    assert f"Storage id:        {storage}\n" in text
+    assert f'Storage id:        {storage}\n' in text
     assert 'Duration:          0.290000000s\n' in text       # last message at T0 + 290 ms
     assert f'({T0 // 10**9}.000000000)' in text
     assert 'Messages:          42\n' in text

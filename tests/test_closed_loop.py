@@ -80,7 +80,7 @@ def test_table2_liver(tmp_path, domain_id):
 def test_trajectory_tracking(name, tmp_path, domain_id):
     rec, = run(name, tmp_path, domain_id)
     rms = rec['metrics']['rms_true_tracking']
-    print(f"{name}: RMS true tracking error after 2 s {rms * MM:.3f} mm "
+    print(f'{name}: RMS true tracking error after 2 s {rms * MM:.3f} mm '
           f"(sensed {rec['metrics']['rms_sensed_tracking'] * MM:.3f} mm)")
     assert rms <= 0.5e-3
 

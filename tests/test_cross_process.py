@@ -7,7 +7,7 @@ from needle_steering_msgs.msg import TipState
 
 from needle_experiments.node_processes import ros_env, wait_for
 
-PUBLISHER = r'''
+PUBLISHER = r"""
 import sys, time, rclpy
 from needle_steering_msgs.msg import TipState
 rclpy.init()
@@ -26,7 +26,7 @@ for i in range(5):
     time.sleep(0.05)
 time.sleep(0.5)
 node.destroy_node(); rclpy.shutdown()
-'''
+"""
 
 
 def test_tip_state_crosses_processes(test_node, domain_id):

@@ -64,7 +64,7 @@ TOLERANT = {'bus': {'heartbeat_multiplier': 10.0},
             'rotation': {'consumer_heartbeat_timeout': 0.5, 'following_time': 0.3}}
 DRIVER = 'robot_driver'
 
-COMMANDER = r'''
+COMMANDER = r"""
 import sys, time, rclpy
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp
@@ -85,7 +85,7 @@ while True:
     print(repr(time.time()), flush=True)           # after the publish: the last line is a sent command
     due += 0.01
     time.sleep(max(0.0, due - time.monotonic()))
-'''
+"""
 
 
 def _merge(base: dict, extra: dict) -> dict:

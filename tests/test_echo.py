@@ -118,7 +118,7 @@ def test_get_field():
 
 # --- the tool, as its installed executable, against a publisher process --------------------------
 
-PUBLISHER = r'''
+PUBLISHER = r"""
 import signal, sys, time, rclpy
 from rclpy.signals import SignalHandlerOptions
 from needle_steering_msgs.msg import TipState, TrackerSample
@@ -145,7 +145,7 @@ while not stop:
     time.sleep(0.05)                      # 20 Hz
 node.destroy_node()
 rclpy.shutdown()
-'''
+"""
 
 
 class Proc:

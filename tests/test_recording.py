@@ -29,7 +29,7 @@ RECORD, BAG_INFO = BIN / 'record', BIN / 'bag_info'
 
 # Message contents as a function of the index i, shared by the publisher process (as source)
 # and the checks here (exec'd): one definition of what "the published messages" are.
-CONTENT = r'''
+CONTENT = r"""
 from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
 from sensor_msgs.msg import JointState
 
@@ -71,10 +71,10 @@ TOPICS = {
     '/tracker/tip_sample': ('needle_steering_msgs/msg/TrackerSample', tracker_sample),
     '/robot/joint_states': ('sensor_msgs/msg/JointState', joint_state),
 }
-'''
+"""
 
 # argv: COUNT (0 = until SIGINT/SIGTERM) RATE_HZ LOG_JSON [TOPICS THAT MUST HAVE A SUBSCRIBER, comma-separated]
-PUBLISHER = CONTENT + r'''
+PUBLISHER = CONTENT + r"""
 import json, signal, sys, time
 import rclpy
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -114,7 +114,7 @@ print(f'published {i}', flush=True)
 time.sleep(1.0 if count else 0.0)    # reliable delivery of the last ones before the writers go
 node.destroy_node()
 rclpy.shutdown()
-'''
+"""
 
 content = {}
 exec(CONTENT, content)          # noqa: S102 - our own source, above

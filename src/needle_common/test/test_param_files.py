@@ -203,7 +203,7 @@ def test_check_arguments_passes_good_arguments(tmp_path):
 def test_a_remapped_node_needs_a_section_for_its_new_name(tmp_path):
     path = tmp_path / 'params.yaml'
     path.write_text(section(['command_timeout: 0.1']))
-    with pytest.raises(ConfigError, match="no section for node /driver: sections found: "
+    with pytest.raises(ConfigError, match='no section for node /driver: sections found: '
                                           "'robot_driver'"):
         check_arguments(['exe', '--ros-args', '-r', '__node:=driver', '--params-file', str(path)],
                         NODE, NAMES)

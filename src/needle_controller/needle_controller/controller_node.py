@@ -319,7 +319,7 @@ class ControllerNode(Node):
         held = now - g.holding_since
         if held >= self.params['hold_timeout']:
             self._finish(g, R.REASON_ABORTED,
-                         f"aborted: {problem}; held {held:.2f} s >= hold_timeout "
+                         f'aborted: {problem}; held {held:.2f} s >= hold_timeout '
                          f"{self.params['hold_timeout']:g} s", now)
         else:
             self._zero(now)

@@ -20,13 +20,13 @@ from .tracking_study import run_fig3
 def _fraction(text):
     value = float(Fraction(text))
     if not 0 < value <= 1:
-        raise argparse.ArgumentTypeError(f"step must be in (0, 1], got {text}")
+        raise argparse.ArgumentTypeError(f'step must be in (0, 1], got {text}')
     return value
 
 
 def _pyplot():
     import matplotlib
-    matplotlib.use("Agg")
+    matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     return plt
 
@@ -34,33 +34,33 @@ def _pyplot():
 def report_study(args):
     res = run_study(args.runs, args.seed, args.step)
     worst = np.argmax(np.where(res.checked, res.error / res.bound, -np.inf))
-    print(f"Section VI study: {args.runs} runs, seed {args.seed}, law (5), k in [1, 20] /m, "
-          f"lambda1 = 10 mm/s, lambda_bar in [1, 100]; events bracketed every {args.step:g} "
-          f"rotation period and bisected; stopped at the e_z = 0 crossing")
-    print(f"  runs violating beta_1 (14): {res.violations} of {int(res.checked.sum())} checked "
-          f"({int((~res.checked).sum())} with lambda_bar <= 1, where (14) gives no bound)")
-    print(f"  largest actual/beta_1: {res.max_ratio:.4f} (k = {res.k[worst]:.2f} /m, "
-          f"lambda_bar = {res.lambda_bar[worst]:.2f}, "
-          f"final error {res.error[worst] / res.k[worst] * 1e3:.3f} mm)")
-    print(f"  median actual/beta_1: {np.median(res.error / res.bound):.4f}; "
-          f"phases per run <= {res.phases.max()}")
-    print(f"  simulation runtime: {res.runtime:.3f} s")
+    print(f'Section VI study: {args.runs} runs, seed {args.seed}, law (5), k in [1, 20] /m, '
+          f'lambda1 = 10 mm/s, lambda_bar in [1, 100]; events bracketed every {args.step:g} '
+          f'rotation period and bisected; stopped at the e_z = 0 crossing')
+    print(f'  runs violating beta_1 (14): {res.violations} of {int(res.checked.sum())} checked '
+          f'({int((~res.checked).sum())} with lambda_bar <= 1, where (14) gives no bound)')
+    print(f'  largest actual/beta_1: {res.max_ratio:.4f} (k = {res.k[worst]:.2f} /m, '
+          f'lambda_bar = {res.lambda_bar[worst]:.2f}, '
+          f'final error {res.error[worst] / res.k[worst] * 1e3:.3f} mm)')
+    print(f'  median actual/beta_1: {np.median(res.error / res.bound):.4f}; '
+          f'phases per run <= {res.phases.max()}')
+    print(f'  simulation runtime: {res.runtime:.3f} s')
     if args.convergence:
         half = run_study(args.runs, args.seed, args.step / 2)
         change = abs(half.max_ratio - res.max_ratio) / res.max_ratio
-        print(f"  convergence, step {args.step / 2:g}: violations {half.violations}, largest ratio "
-              f"{half.max_ratio:.4f} (relative change {change:.1e}), max |change of k||e|||| "
-              f"{np.max(np.abs(half.error - res.error)):.1e}, runtime {half.runtime:.3f} s")
+        print(f'  convergence, step {args.step / 2:g}: violations {half.violations}, largest ratio '
+              f'{half.max_ratio:.4f} (relative change {change:.1e}), max |change of k||e|||| '
+              f'{np.max(np.abs(half.error - res.error)):.1e}, runtime {half.runtime:.3f} s')
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     lam = np.geomspace(1.05, 100, 400)
-    ax.loglog(res.lambda_bar, res.error, ".", ms=3, label=f"simulated, {args.runs} runs")
-    ax.loglog(lam, beta1(lam), "r-", label=r"bound $\beta_1$ (14)")
-    ax.set(xlabel=r"$\bar\lambda = \lambda_2 / (k \lambda_1)$", ylabel=r"minimum error $k\|e\|$",
-           title="Fig. 2: error bound vs. simulation (law 5)", xlim=(1, 100))
-    ax.grid(True, which="both", alpha=0.3)
+    ax.loglog(res.lambda_bar, res.error, '.', ms=3, label=f'simulated, {args.runs} runs')
+    ax.loglog(lam, beta1(lam), 'r-', label=r'bound $\beta_1$ (14)')
+    ax.set(xlabel=r'$\bar\lambda = \lambda_2 / (k \lambda_1)$', ylabel=r'minimum error $k\|e\|$',
+           title='Fig. 2: error bound vs. simulation (law 5)', xlim=(1, 100))
+    ax.grid(True, which='both', alpha=0.3)
     ax.legend()
-    return _save(fig, args.out / "fig2_error_bound.png")
+    return _save(fig, args.out / 'fig2_error_bound.png')
 
 
 def report_fig3(args):
@@ -70,58 +70,58 @@ def report_fig3(args):
     t_grow, ratio_grow = res.onset(res.bound)
     t_mm, ratio_mm = res.onset(1e-3)
     t_max = res.t[np.argmax(res.kappa_ratio >= 1)]
-    print(f"Fig. 3 tracking: law (22), lambda1 = 5 mm/s, lambda2 = 2 pi rad/s, k_p = 0.5 /s, "
-          f"epsilon = 1 deg, k = 10 /m, path (23); controller at {args.rate:g} Hz, "
-          f"runtime {runtime:.1f} s")
-    print(f"  initial misalignment of the path tangent: "
-          f"{np.degrees(np.arctan2(0.012, 0.150)):.1f} deg; peak u1 {res.u1_peak * 1e3:.1f} mm/s")
-    print(f"  error starts to grow (last time within the stationary bound beta_1/k = "
-          f"{res.bound * 1e3:.3f} mm): t = {t_grow:.2f} s, kappa/k = {ratio_grow:.3f} "
-          f"(paper: about 0.75)")
-    print(f"  error above 1 mm for good from t = {t_mm:.2f} s, kappa/k = {ratio_mm:.3f}; "
-          f"kappa/k reaches 1 at t = {t_max:.2f} s; final error {res.error[-1] * 1e3:.1f} mm")
+    print(f'Fig. 3 tracking: law (22), lambda1 = 5 mm/s, lambda2 = 2 pi rad/s, k_p = 0.5 /s, '
+          f'epsilon = 1 deg, k = 10 /m, path (23); controller at {args.rate:g} Hz, '
+          f'runtime {runtime:.1f} s')
+    print(f'  initial misalignment of the path tangent: '
+          f'{np.degrees(np.arctan2(0.012, 0.150)):.1f} deg; peak u1 {res.u1_peak * 1e3:.1f} mm/s')
+    print(f'  error starts to grow (last time within the stationary bound beta_1/k = '
+          f'{res.bound * 1e3:.3f} mm): t = {t_grow:.2f} s, kappa/k = {ratio_grow:.3f} '
+          f'(paper: about 0.75)')
+    print(f'  error above 1 mm for good from t = {t_mm:.2f} s, kappa/k = {ratio_mm:.3f}; '
+          f'kappa/k reaches 1 at t = {t_max:.2f} s; final error {res.error[-1] * 1e3:.1f} mm')
     plt = _pyplot()
     fig = plt.figure(figsize=(11, 4.8))
-    ax = fig.add_subplot(1, 2, 1, projection="3d")
-    ax.plot(*(res.p_d * 1e3).T, "r-", label="desired (23)")
-    ax.plot(*(res.p * 1e3).T, "b-", lw=0.8, label="needle tip")
-    ax.set(xlabel="x [mm]", ylabel="y [mm]", zlabel="z [mm]", title="Fig. 3: path")
+    ax = fig.add_subplot(1, 2, 1, projection='3d')
+    ax.plot(*(res.p_d * 1e3).T, 'r-', label='desired (23)')
+    ax.plot(*(res.p * 1e3).T, 'b-', lw=0.8, label='needle tip')
+    ax.set(xlabel='x [mm]', ylabel='y [mm]', zlabel='z [mm]', title='Fig. 3: path')
     ax.legend()
     ax = fig.add_subplot(1, 2, 2)
-    ax.semilogy(res.t, res.error * 1e3, "b-", lw=0.8, label=r"$\|e\|$")
-    ax.axhline(res.bound * 1e3, color="k", ls="--", lw=0.8, label=r"stationary bound $\beta_1/k$")
-    ax.axvline(t_grow, color="g", ls=":", label=f"growth onset, kappa/k = {ratio_grow:.2f}")
-    ax.set(xlabel="t [s]", ylabel="tracking error [mm]", title="error and desired curvature")
-    ax.legend(loc="upper left", fontsize=8)
+    ax.semilogy(res.t, res.error * 1e3, 'b-', lw=0.8, label=r'$\|e\|$')
+    ax.axhline(res.bound * 1e3, color='k', ls='--', lw=0.8, label=r'stationary bound $\beta_1/k$')
+    ax.axvline(t_grow, color='g', ls=':', label=f'growth onset, kappa/k = {ratio_grow:.2f}')
+    ax.set(xlabel='t [s]', ylabel='tracking error [mm]', title='error and desired curvature')
+    ax.legend(loc='upper left', fontsize=8)
     twin = ax.twinx()
-    twin.plot(res.t, res.kappa_ratio, "r-", lw=0.8)
-    twin.set_ylabel(r"$\kappa / k$", color="r")
+    twin.plot(res.t, res.kappa_ratio, 'r-', lw=0.8)
+    twin.set_ylabel(r'$\kappa / k$', color='r')
     fig.tight_layout()
-    return _save(fig, args.out / "fig3_tracking.png")
+    return _save(fig, args.out / 'fig3_tracking.png')
 
 
 def _save(fig, path):
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
-    print(f"  wrote {path}")
+    print(f'  wrote {path}')
     return path
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=1000)
-    parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--step", type=_fraction, default=1 / 16,
-                        help="event bracketing grid, fraction of a rotation period 2 pi/q "
-                             "(e.g. 1/16)")
-    parser.add_argument("--convergence", action="store_true", help="rerun with step/2 and compare")
-    parser.add_argument("--fig3", action="store_true",
-                        help="run the Fig. 3 tracking simulation instead")
-    parser.add_argument("--rate", type=float, default=10_000.0, help="Fig. 3 controller rate [Hz]")
-    parser.add_argument("--out", type=Path, default=Path("."))
+    parser.add_argument('--runs', type=int, default=1000)
+    parser.add_argument('--seed', type=int, default=1)
+    parser.add_argument('--step', type=_fraction, default=1 / 16,
+                        help='event bracketing grid, fraction of a rotation period 2 pi/q '
+                             '(e.g. 1/16)')
+    parser.add_argument('--convergence', action='store_true', help='rerun with step/2 and compare')
+    parser.add_argument('--fig3', action='store_true',
+                        help='run the Fig. 3 tracking simulation instead')
+    parser.add_argument('--rate', type=float, default=10_000.0, help='Fig. 3 controller rate [Hz]')
+    parser.add_argument('--out', type=Path, default=Path('.'))
     args = parser.parse_args(argv)
     (report_fig3 if args.fig3 else report_study)(args)
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

@@ -36,7 +36,7 @@ def min_lambda_bar(accuracy):
     ``(1 + 4 pi) / lambda_bar^2``, so the smallest such lambda_bar is where it equals the accuracy.
     """
     if not accuracy > 0:
-        raise ValueError(f"accuracy must be > 0, got {accuracy}")
+        raise ValueError(f'accuracy must be > 0, got {accuracy}')
     lo, hi = 1.0, 2.0 + np.sqrt((1 + 4 * np.pi) / accuracy)     # beta_1(hi) < accuracy
     for _ in range(200):                                          # bisection to machine precision
         mid = 0.5 * (lo + hi)

@@ -79,4 +79,4 @@ def simulate_sign_law(e0, k, lambda1, lambda2, step=1 / 16, bisections=52, max_w
         s[idx] = np.where(found & ~stopped, s_new, si)
         phases[idx] += found & ~stopped
         active[idx] = ~stopped
-    raise RuntimeError(f"{active.sum()} runs did not reach e_z = 0 within {max_windows} windows")
+    raise RuntimeError(f'{active.sum()} runs did not reach e_z = 0 within {max_windows} windows')

@@ -66,9 +66,9 @@ class SlidingModeLaw:
     epsilon: float = 0.0    # boundary layer thickness [rad]
 
     def __post_init__(self):
-        _require(np.asarray(self.lambda1) > 0, f"lambda1 must be > 0 m/s, got {self.lambda1}")
-        _require(np.asarray(self.lambda2) > 0, f"lambda2 must be > 0 rad/s, got {self.lambda2}")
-        _require(0 <= self.epsilon <= np.pi, f"epsilon must be in [0, pi] rad, got {self.epsilon}")
+        _require(np.asarray(self.lambda1) > 0, f'lambda1 must be > 0 m/s, got {self.lambda1}')
+        _require(np.asarray(self.lambda2) > 0, f'lambda2 must be > 0 rad/s, got {self.lambda2}')
+        _require(0 <= self.epsilon <= np.pi, f'epsilon must be in [0, pi] rad, got {self.epsilon}')
 
     def command(self, e, state, desired_speed=0.0):
         """Command for error ``e``; ``desired_speed`` is only used by law (22)."""
@@ -92,8 +92,8 @@ class RotationLimitedLaw:
 
     def __post_init__(self):
         _require(0 < self.alpha < self.theta_max,
-                 f"need 0 < alpha < theta_max, got alpha={self.alpha}, "
-                 f"theta_max={self.theta_max} rad")
+                 f'need 0 < alpha < theta_max, got alpha={self.alpha}, '
+                 f'theta_max={self.theta_max} rad')
 
     def command(self, e, state, desired_speed=0.0):
         """Command for error ``e`` and the updated switch W in the returned state."""
@@ -125,8 +125,8 @@ class TrackingLaw:
 
     def __post_init__(self):
         SlidingModeLaw(self.lambda1, self.lambda2, self.epsilon)   # same checks
-        _require(np.asarray(self.k_p) >= 0, f"k_p must be >= 0 1/s, got {self.k_p}")
-        _require(np.asarray(self.u1_max) > 0, f"u1_max must be > 0 m/s, got {self.u1_max}")
+        _require(np.asarray(self.k_p) >= 0, f'k_p must be >= 0 1/s, got {self.k_p}')
+        _require(np.asarray(self.u1_max) > 0, f'u1_max must be > 0 m/s, got {self.u1_max}')
 
     def command(self, e, state, desired_speed=0.0):
         """Command for error ``e`` with feed-forward ``desired_speed = ||p_d_dot||`` [m/s]."""

@@ -59,20 +59,20 @@ def check_rules(v: dict) -> None:
     """Raise ConfigError naming the parameters when validated values ``v`` break a rule."""
     if not v['alpha'] < v['theta_max']:
         raise ConfigError(f"parameters 'alpha' = {v['alpha']!r} and 'theta_max' = {v['theta_max']!r}: "
-                          f"law (21) needs alpha < theta_max [rad]")
+                          f'law (21) needs alpha < theta_max [rad]')
     dt = 1.0 / v['rate']
     layer = v['lambda2'] * dt / v['epsilon']
     if v['law'] != 'sign' and not layer < SAMPLED_LAYER_LIMIT:
         raise ConfigError(f"parameters 'lambda2' = {v['lambda2']!r}, 'rate' = {v['rate']!r}, "
                           f"'epsilon' = {v['epsilon']!r}: the sampled boundary layer of law (19) needs "
-                          f"lambda2 / rate / epsilon < {SAMPLED_LAYER_LIMIT:g}, got {layer:.3f}")
+                          f'lambda2 / rate / epsilon < {SAMPLED_LAYER_LIMIT:g}, got {layer:.3f}')
     tracking = v['lambda2'] / v['lambda1'] * v['u1_max'] * dt / v['epsilon']
     if not tracking < SAMPLED_LAYER_LIMIT:
         raise ConfigError(f"parameters 'lambda2' = {v['lambda2']!r}, 'lambda1' = {v['lambda1']!r}, "
                           f"'u1_max' = {v['u1_max']!r}, 'rate' = {v['rate']!r}, 'epsilon' = {v['epsilon']!r}: "
-                          f"the sampled boundary layer of law (22) needs "
-                          f"(lambda2 / lambda1) u1_max / rate / epsilon < {SAMPLED_LAYER_LIMIT:g}, "
-                          f"got {tracking:.3f}")
+                          f'the sampled boundary layer of law (22) needs '
+                          f'(lambda2 / lambda1) u1_max / rate / epsilon < {SAMPLED_LAYER_LIMIT:g}, '
+                          f'got {tracking:.3f}')
 
 
 def bound_warning(lambda1: float, lambda2: float, k: float):

@@ -15,10 +15,10 @@ import numpy as np
 class Refusal(str, Enum):
     """Why a target is refused."""
 
-    NOT_FINITE = "not_finite"
-    BEHIND_TIP = "behind_tip"
-    INSIDE_TORUS = "inside_torus"
-    BEYOND_DEPTH = "beyond_depth_limit"
+    NOT_FINITE = 'not_finite'
+    BEHIND_TIP = 'behind_tip'
+    INSIDE_TORUS = 'inside_torus'
+    BEYOND_DEPTH = 'beyond_depth_limit'
 
 
 @dataclass(frozen=True)
@@ -63,26 +63,26 @@ def check_target(e, k, depth_limit=np.inf):
     """Accept or refuse one target with initial error ``e`` [m] for curvature ``k`` [1/m]."""
     e = np.asarray(e, dtype=float)
     if not (np.isfinite(k) and k > 0):
-        raise ValueError(f"curvature k must be finite and > 0 1/m, got {k}")
-    mm = np.array2string(e * 1e3, precision=3, separator=", ")
+        raise ValueError(f'curvature k must be finite and > 0 1/m, got {k}')
+    mm = np.array2string(e * 1e3, precision=3, separator=', ')
     if not np.isfinite(e).all():
-        return Reachability(Refusal.NOT_FINITE, f"target error {mm} mm is not finite", np.nan)
+        return Reachability(Refusal.NOT_FINITE, f'target error {mm} mm is not finite', np.nan)
     if e[2] <= 0:
         return Reachability(Refusal.BEHIND_TIP,
-                            f"target {mm} mm is not in front of the tip: "
-                            f"e_z = {e[2] * 1e3:.3f} mm <= 0",
+                            f'target {mm} mm is not in front of the tip: '
+                            f'e_z = {e[2] * 1e3:.3f} mm <= 0',
                             np.nan)
     if not torus_condition(e, k):
         lateral = np.hypot(e[0], e[1])
         clearance = np.hypot(lateral - 1 / k, e[2]) - 1 / k
         return Reachability(Refusal.INSIDE_TORUS,
-                            f"target {mm} mm is inside the torus (6) of radius "
-                            f"1/k = {1e3 / k:.1f} mm, "
-                            f"{-clearance * 1e3:.3f} mm inside its surface", np.nan)
+                            f'target {mm} mm is inside the torus (6) of radius '
+                            f'1/k = {1e3 / k:.1f} mm, '
+                            f'{-clearance * 1e3:.3f} mm inside its surface', np.nan)
     needed = float(ideal_insertion_length(e, k))
     if needed > depth_limit:
         return Reachability(Refusal.BEYOND_DEPTH,
-                            f"target {mm} mm needs at least {needed * 1e3:.1f} mm of insertion, "
-                            f"more than the depth limit {depth_limit * 1e3:.1f} mm", needed)
-    return Reachability(None, f"target {mm} mm reachable, ideal insertion {needed * 1e3:.1f} mm",
+                            f'target {mm} mm needs at least {needed * 1e3:.1f} mm of insertion, '
+                            f'more than the depth limit {depth_limit * 1e3:.1f} mm', needed)
+    return Reachability(None, f'target {mm} mm reachable, ideal insertion {needed * 1e3:.1f} mm',
                         needed)

@@ -31,9 +31,9 @@ class StopCriteria:
 
     def __post_init__(self):
         if not self.tolerance >= 0:
-            raise ValueError(f"tolerance must be >= 0 m, got {self.tolerance}")
+            raise ValueError(f'tolerance must be >= 0 m, got {self.tolerance}')
         if not self.depth_limit > 0:
-            raise ValueError(f"depth_limit must be > 0 m, got {self.depth_limit}")
+            raise ValueError(f'depth_limit must be > 0 m, got {self.depth_limit}')
 
     def check(self, e, depth):
         """:class:`Stop` codes (int array) for errors ``e`` ``(..., 3)`` [m] after

@@ -11,7 +11,7 @@ LAW5 = SlidingModeLaw(0.005, 2 * np.pi)
 LAW19 = SlidingModeLaw(0.005, 2 * np.pi, np.radians(10))
 
 
-@pytest.mark.parametrize("e, lo, hi", [
+@pytest.mark.parametrize('e, lo, hi', [
     ([0.01, -0.01, 0.05], 0, np.pi / 2),             # +x, -y: blue region, sigma > 0
     ([0.01, 0.01, 0.05], np.pi / 2, np.pi),          # +x, +y
     ([-0.01, -0.01, 0.05], -np.pi / 2, 0),           # -x, -y: red region, sigma < 0
@@ -74,7 +74,7 @@ def test_rotation_limit_hysteresis():
     assert RotationState(1.0).integrated(-2.0, 0.25).theta == 0.5    # eq. (20)
 
 
-@pytest.mark.parametrize("make", [
+@pytest.mark.parametrize('make', [
     lambda: SlidingModeLaw(0.0, 1.0), lambda: SlidingModeLaw(0.005, -1.0),
     lambda: SlidingModeLaw(0.005, 1.0, -0.1), lambda: RotationLimitedLaw(LAW19, 1.0, 2.0),
     lambda: TrackingLaw(0.005, 1.0, k_p=-1.0, u1_max=0.1),

@@ -14,13 +14,13 @@ def test_all_paper_targets_satisfy_the_torus_condition(paper_targets):
     assert all(check_target(e, kk).ok for e, kk in zip(targets, k))
 
 
-@pytest.mark.parametrize("e, depth, refusal, text", [
-    ([0.0, -0.03, 0.005], np.inf, Refusal.INSIDE_TORUS, "inside the torus"),
-    ([0.01, 0.0, -0.002], np.inf, Refusal.BEHIND_TIP, "e_z = -2.000 mm"),
-    ([0.0, 0.0, 0.0], np.inf, Refusal.BEHIND_TIP, "e_z = 0.000 mm"),
-    ([np.nan, 0.0, 0.05], np.inf, Refusal.NOT_FINITE, "nan"),
-    ([0.0, np.inf, 0.05], np.inf, Refusal.NOT_FINITE, "inf"),
-    ([0.0, 0.0, 0.085], 0.080, Refusal.BEYOND_DEPTH, "85.0 mm of insertion"),
+@pytest.mark.parametrize('e, depth, refusal, text', [
+    ([0.0, -0.03, 0.005], np.inf, Refusal.INSIDE_TORUS, 'inside the torus'),
+    ([0.01, 0.0, -0.002], np.inf, Refusal.BEHIND_TIP, 'e_z = -2.000 mm'),
+    ([0.0, 0.0, 0.0], np.inf, Refusal.BEHIND_TIP, 'e_z = 0.000 mm'),
+    ([np.nan, 0.0, 0.05], np.inf, Refusal.NOT_FINITE, 'nan'),
+    ([0.0, np.inf, 0.05], np.inf, Refusal.NOT_FINITE, 'inf'),
+    ([0.0, 0.0, 0.085], 0.080, Refusal.BEYOND_DEPTH, '85.0 mm of insertion'),
 ])
 def test_refusals_name_the_reason_and_value(e, depth, refusal, text):
     result = check_target(np.array(e), 1 / 0.128, depth_limit=depth)

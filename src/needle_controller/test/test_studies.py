@@ -26,10 +26,10 @@ def test_study_cases_follow_section_vi():
 
 
 def test_design_study_cli_writes_the_plot(tmp_path, capsys):
-    main(["--runs", "200", "--seed", "3", "--out", str(tmp_path), "--step", "1/8"])
+    main(['--runs', '200', '--seed', '3', '--out', str(tmp_path), '--step', '1/8'])
     out = capsys.readouterr().out
-    assert "runs violating beta_1 (14): 0 of 200" in out
-    assert (tmp_path / "fig2_error_bound.png").stat().st_size > 10_000
+    assert 'runs violating beta_1 (14): 0 of 200' in out
+    assert (tmp_path / 'fig2_error_bound.png').stat().st_size > 10_000
 
 
 def test_spiral_starts_at_origin_misaligned_by_4_6_deg_and_curvature_is_right():

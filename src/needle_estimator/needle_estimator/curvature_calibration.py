@@ -35,7 +35,7 @@ def fit_circle(xy):
     center = -0.5 * np.array([d, e])
     radius = np.sqrt(center @ center - f)
     fit = least_squares(lambda c: np.linalg.norm(xy - c[:2], axis=1) - c[2],
-                        np.append(center, radius), method="lm")
+                        np.append(center, radius), method='lm')
     return fit.x[:2], abs(fit.x[2])
 
 
@@ -43,7 +43,7 @@ def calibrate_curvature(points):
     """Fit plane then circle to ``points`` (N, 3) [m]; k = 1 / radius."""
     points = np.asarray(points, dtype=float)
     if points.ndim != 2 or points.shape[1] != 3 or len(points) < 3:
-        raise ValueError("need at least 3 points of shape (N, 3)")
+        raise ValueError('need at least 3 points of shape (N, 3)')
     centroid, basis, normal = fit_plane(points)
     local = points - centroid
     xy = local @ basis.T

@@ -21,10 +21,10 @@ TABLE_I = 1e-3 * np.array([[-20, -20, 85], [0, -20, 85], [20, -20, 85],
                            [-20, 20, 85], [0, 20, 85], [20, 20, 85]], dtype=float)
 _ALONG_MINUS_X = exp_so3(np.array([0.0, -np.pi / 2, 0.0]))
 ORIENTATIONS = {                        # true initial tip frames in needle_base
-    "along -x": _ALONG_MINUS_X,
-    "upside down": exp_so3(np.array([np.pi, 0.0, 0.0])),
-    "along -x, rolled 120 deg": _ALONG_MINUS_X @ rot_z(np.radians(120.0)),
-    "random": exp_so3(np.array([2.1, -1.3, 0.7])),
+    'along -x': _ALONG_MINUS_X,
+    'upside down': exp_so3(np.array([np.pi, 0.0, 0.0])),
+    'along -x, rolled 120 deg': _ALONG_MINUS_X @ rot_z(np.radians(120.0)),
+    'random': exp_so3(np.array([2.1, -1.3, 0.7])),
 }
 EXACT_MODEL = ProcessNoise(0.0, 0.0, 0.0, 0.0, 0.0)   # truth exactly on model (1)
 
@@ -125,36 +125,36 @@ def orientation_cases(seed=7, depth=0.025):
 
 def main():
     estimate, measurement = position_accuracy()
-    print(f"position RMS: estimate {1e3 * estimate:.3f} mm, samples {1e3 * measurement:.3f} mm, "
-          f"ratio {estimate / measurement:.2f} (need < 0.6)")
+    print(f'position RMS: estimate {1e3 * estimate:.3f} mm, samples {1e3 * measurement:.3f} mm, '
+          f'ratio {estimate / measurement:.2f} (need < 0.6)')
     at, worst = roll_convergence()
-    print(f"roll, guess off by 90 deg: error {np.degrees(at):.2f} deg at 20 mm, "
-          f"worst after {np.degrees(worst):.2f} deg (need < 5)")
+    print(f'roll, guess off by 90 deg: error {np.degrees(at):.2f} deg at 20 mm, '
+          f'worst after {np.degrees(worst):.2f} deg (need < 5)')
     mc = monte_carlo()
     nees = mc.average_nees
-    print(f"NEES, 50 runs, roll guess off uniformly on the circle: average {nees.mean():.2f}, "
-          f"inside [{mc.band[0]:.2f}, {mc.band[1]:.2f}] {100 * mc.fraction_inside:.0f} % of "
-          f"{len(nees)} ticks (aim > 80 %), worst {nees.max():.1f} "
-          f"at {nees.argmax() / Scenario().predict_rate:.2f} s")
+    print(f'NEES, 50 runs, roll guess off uniformly on the circle: average {nees.mean():.2f}, '
+          f'inside [{mc.band[0]:.2f}, {mc.band[1]:.2f}] {100 * mc.fraction_inside:.0f} % of '
+          f'{len(nees)} ticks (aim > 80 %), worst {nees.max():.1f} '
+          f'at {nees.argmax() / Scenario().predict_rate:.2f} s')
     roll = np.degrees(mc.roll_at_20mm)
-    print(f"  roll error at 20 mm in those runs: median {np.median(roll):.2f} deg, "
-          f"worst {roll.max():.2f} deg, {np.sum(roll >= 5)} of {len(roll)} at or above 5 deg")
+    print(f'  roll error at 20 mm in those runs: median {np.median(roll):.2f} deg, '
+          f'worst {roll.max():.2f} deg, {np.sum(roll >= 5)} of {len(roll)} at or above 5 deg')
     outcome, rejected, worst = outlier_rejection()
-    print(f"10 mm outlier: {outcome.value}, {rejected} rejected in the run, "
-          f"worst error after it {1e3 * worst:.3f} mm")
+    print(f'10 mm outlier: {outcome.value}, {rejected} rejected in the run, '
+          f'worst error after it {1e3 * worst:.3f} mm')
     settled, worst, growth = dropout_recovery()
-    print(f"0.5 s dropout: worst error in it {1e3 * worst:.3f} mm, position sigma x{growth:.2f}, "
-          f"error 0.5 s after resume {1e3 * settled:.3f} mm (need < 0.3)")
+    print(f'0.5 s dropout: worst error in it {1e3 * worst:.3f} mm, position sigma x{growth:.2f}, '
+          f'error 0.5 s after resume {1e3 * settled:.3f} mm (need < 0.3)')
     error, residual = calibration_error()
-    print(f"curvature calibration, 80 mm: k error {100 * error:+.2f} % (need within 2 %), "
-          f"RMS residual {1e3 * residual:.3f} mm")
+    print(f'curvature calibration, 80 mm: k error {100 * error:+.2f} % (need within 2 %), '
+          f'RMS residual {1e3 * residual:.3f} mm')
     errors = [calibration_error(seed, ProcessNoise())[0] for seed in range(100, 110)]
-    print(f"  with the default process noise in the truth, 10 seeds: "
-          f"RMS {100 * _rms(errors):.2f} %, worst {100 * np.max(np.abs(errors)):.2f} %")
+    print(f'  with the default process noise in the truth, 10 seeds: '
+          f'RMS {100 * _rms(errors):.2f} %, worst {100 * np.max(np.abs(errors)):.2f} %')
     for name, (roll, ratio) in orientation_cases().items():
-        print(f"initial pose {name}: roll error at 20 mm {np.degrees(roll):.2f} deg, "
-              f"RMS ratio {ratio:.2f}")
+        print(f'initial pose {name}: roll error at 20 mm {np.degrees(roll):.2f} deg, '
+              f'RMS ratio {ratio:.2f}')
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     main()

@@ -87,7 +87,7 @@ class InsertionLog:
 
     def nees(self):
         x = self.pose_error()
-        return np.einsum("ni,ni->n", x, np.linalg.solve(self.covariance, x[..., None])[..., 0])
+        return np.einsum('ni,ni->n', x, np.linalg.solve(self.covariance, x[..., None])[..., 0])
 
     def position_error(self):
         """(N,) m, 3-D distance of the estimate from the truth."""

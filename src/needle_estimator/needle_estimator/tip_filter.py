@@ -58,14 +58,14 @@ UNKNOWN_ROLL_SIGMA = np.pi / np.sqrt(3.0)   # rad: the spread of a roll uniform 
 
 
 class SampleOutcome(Enum):
-    INITIALISED = "initialised"   # the sample started the filter
-    FUSED = "fused"
-    REJECTED = "rejected"         # failed the innovation gate
-    SKIPPED = "skipped"           # not visible, or NaN
-    DROPPED = "dropped"           # older than the filter's state time
-    FUTURE = "future"             # stamped ahead of the clock by more than the tolerance
-    EXPIRED = "expired"           # older than the filter's window at the clock
-    REINITIALISED = "reinitialised"   # completed a consistent set while reacquiring
+    INITIALISED = 'initialised'   # the sample started the filter
+    FUSED = 'fused'
+    REJECTED = 'rejected'         # failed the innovation gate
+    SKIPPED = 'skipped'           # not visible, or NaN
+    DROPPED = 'dropped'           # older than the filter's state time
+    FUTURE = 'future'             # stamped ahead of the clock by more than the tolerance
+    EXPIRED = 'expired'           # older than the filter's window at the clock
+    REINITIALISED = 'reinitialised'   # completed a consistent set while reacquiring
 
 
 @dataclass

@@ -40,7 +40,7 @@ def test_roll_is_invisible():
     assert np.allclose(residual(r, p, TrackerSample(0.0, p, r[:, 2]))[3:], 0.0)
 
 
-@pytest.mark.parametrize("angle", [1e-9, 0.3, 2.0, np.pi - 1e-6])
+@pytest.mark.parametrize('angle', [1e-9, 0.3, 2.0, np.pi - 1e-6])
 def test_tilt_is_the_angle_between_tangents(angle):
     r = exp_so3([0.4, -1.0, 2.0])
     tangent = r @ exp_so3([angle * 0.6, angle * 0.8, 0.0])[:, 2]

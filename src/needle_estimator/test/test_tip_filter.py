@@ -41,7 +41,7 @@ def test_known_initial_roll_is_kept():
     assert np.allclose(flt.rotation, rot_z(0.3)) and np.isclose(flt.covariance()[5, 5], 1e-4)
 
 
-@pytest.mark.parametrize("tangent", [[0, 0, -1.0], [-1.0, 0, 0], [0, 1.0, 0], [0.3, -0.4, -0.866]])
+@pytest.mark.parametrize('tangent', [[0, 0, -1.0], [-1.0, 0, 0], [0, 1.0, 0], [0.3, -0.4, -0.866]])
 def test_align_tangent_only_tilts_the_guess(tangent):
     guess = rot_z(0.7)
     tangent = np.array(tangent) / np.linalg.norm(tangent)
@@ -144,8 +144,8 @@ def test_covariance_is_equivariant_under_a_change_of_needle_base():
     assert np.allclose(pa[3:, 3:], pb[3:, 3:], rtol=1e-9, atol=1e-20)
 
 
-@pytest.mark.parametrize("drive_rate", [0.0, 2.0])
-@pytest.mark.parametrize("delay", [0.25, 0.9, 1.5])
+@pytest.mark.parametrize('drive_rate', [0.0, 2.0])
+@pytest.mark.parametrize('delay', [0.25, 0.9, 1.5])
 def test_late_joint_feedback_replaces_the_commanded_motion(delay, drive_rate):
     """From t = 1 s the commands ask u2 = -3.7 rad/s while the drives stand still but for 0.2 s
     at ``drive_rate`` late in the delay (0: the liver trajectory's 0.24 s case); their joint

@@ -170,7 +170,7 @@ def main(argv=None):
     ap.add_argument('--write', type=Path, nargs='?', const=default_output(),
                     help='estimator parameter file to update or create (default %(const)s)')
     ap.add_argument('--write-bevel', type=Path, nargs='?', const=default_output('needle_tracker'),
-                    help="tracker parameter file to put the bevel offset in (default %(const)s)")
+                    help='tracker parameter file to put the bevel offset in (default %(const)s)')
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) or 44)
     args = ap.parse_args(argv)
     if args.run == (args.bag is not None):

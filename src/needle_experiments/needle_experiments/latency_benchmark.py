@@ -288,7 +288,7 @@ def main(argv=None):
           f'(quiet host: about 80); load: {args.load} CPU hog(s)')
     firsts = [r[4] for r in runs]
     worst = max(firsts, key=lambda v: math.inf if math.isnan(v) else v)
-    print(f'  goal\'s first command -> CAN frame: worst {worst:.2f} ms over {len(runs)} '
+    print(f"  goal's first command -> CAN frame: worst {worst:.2f} ms over {len(runs)} "
           f'insertions '
           f'({", ".join(f"{v:.1f}" for v in firsts)} ms)')
     for name, col in (('sample -> tip state', 0), ('tip state -> command', 1), ('command -> CAN frame', 2),

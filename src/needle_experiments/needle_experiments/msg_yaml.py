@@ -104,7 +104,7 @@ def get_field(msg, path: str):
                 value = value[int(part)]
             except IndexError:
                 raise ValueError(f"invalid field '{path}': index {part} out of range "
-                                 f"(length {len(value)})") from None
+                                 f'(length {len(value)})') from None
         else:
             raise ValueError(f"invalid field '{path}': '{'.'.join(done)}' is a "
                              f"{type(value).__name__}, it has no field '{part}'")

@@ -94,7 +94,7 @@ def test_error_dynamics_and_propagation_agree():
     assert np.allclose(numeric, error_rate(e0, u1, u2, k), atol=1e-6)
 
 
-@pytest.mark.parametrize("angle", [0.0, 1e-9, 0.3, 2.0, np.pi - 1e-7, np.pi])
+@pytest.mark.parametrize('angle', [0.0, 1e-9, 0.3, 2.0, np.pi - 1e-7, np.pi])
 def test_so3_round_trips(angle):
     rng = np.random.default_rng(4)
     axis = rng.normal(size=3)
@@ -119,7 +119,7 @@ def test_batched():
         assert np.allclose(rb[i], ri, rtol=0, atol=1e-15) and np.allclose(pb[i], pi, rtol=0, atol=1e-15)
 
 
-@pytest.mark.parametrize("angle", [0.0, 1e-9, 5e-7, 2e-6, 0.3, 2.0, np.pi - 1e-7, np.pi])
+@pytest.mark.parametrize('angle', [0.0, 1e-9, 5e-7, 2e-6, 0.3, 2.0, np.pi - 1e-7, np.pi])
 def test_one_rotation_and_a_batch_agree(angle):
     """exp, log, hat and the quaternions of one rotation (floats) equal the batched results."""
     rng = np.random.default_rng(6)
@@ -153,7 +153,7 @@ def test_error_coefficients_match_propagation():
     assert np.allclose(closed, exact, atol=1e-12)
 
 
-@pytest.mark.parametrize("bad", [np.inf, -np.inf, np.nan])
+@pytest.mark.parametrize('bad', [np.inf, -np.inf, np.nan])
 def test_non_finite_input_gives_nan_on_both_paths(bad):
     """No exception on the float path (math.sin(inf) would raise): the batch's NaNs."""
     with np.errstate(all='ignore'):

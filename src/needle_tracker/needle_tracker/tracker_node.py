@@ -171,7 +171,7 @@ class TrackerNode(Node):
             else:
                 self.counts['link_process_restarts'] += 1
                 self.reason = f'link process {ended}'
-            self.get_logger().error(f"{self.reason}; a new link process in "
+            self.get_logger().error(f'{self.reason}; a new link process in '
                                     f"{self.params['reconnect_period']:g} s")
             if self.stop.wait(self.params['reconnect_period']):
                 return
@@ -351,7 +351,7 @@ class TrackerNode(Node):
                 self.collection = None
         if not done:
             tip = self.last_frame.coils[self.tip].state if self.last_frame else 'no frame'
-            raise Refusal(f"{len(c.positions)} of {c.wanted} visible tip samples within "
+            raise Refusal(f'{len(c.positions)} of {c.wanted} visible tip samples within '
                           f"{p['registration.duration']:g} s (tip coil: {tip})")
         insertion, rotation = self.fresh_joints()
         moved = (abs(insertion - start[0]), abs(rotation - start[1]))

@@ -316,7 +316,7 @@ class DriveMaster:
         heartbeat writes, every drive watches the master before it is enabled."""
         self._heartbeat_sent.clear()
         if not self._heartbeat_sent.wait(max(0.0, deadline - time.monotonic())):
-            raise DriveError('set-up timed out: no master heartbeat went out to arm the drives\' '
+            raise DriveError("set-up timed out: no master heartbeat went out to arm the drives' "
                              'consumer heartbeat')
 
     # --- motion -----------------------------------------------------------

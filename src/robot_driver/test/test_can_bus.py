@@ -48,13 +48,13 @@ def test_with_the_workaround_the_updated_heartbeat_goes_on_the_bus(remote_url):
         rx.shutdown()
 
 
-SENDER = f'''
+SENDER = f"""
 import sys, time, canopen
 from robot_driver.can_bus import open_bus
 canopen.Network(open_bus('remote', sys.argv[1], 1000000)).send_periodic({HEARTBEAT}, [0x05], {PERIOD})
 print('sending', flush=True)
 time.sleep(60)
-'''
+"""
 
 
 def test_periodic_frames_end_with_the_killed_sender(remote_url, child_env):

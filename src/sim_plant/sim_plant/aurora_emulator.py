@@ -163,7 +163,7 @@ class AuroraEmulator:
     def inject(self, fault: AuroraFault, now: float):
         """Start ``fault`` at ``now``; it ends by itself after its duration."""
         if fault.kind == 'link_closed':
-            raise ValueError('link_closed is the pty layer\'s fault (AuroraPty.inject)')
+            raise ValueError("link_closed is the pty layer's fault (AuroraPty.inject)")
         with self._lock:
             frozen = self._current(now) if fault.kind == 'repeated_frames' else None
             self._faults.append(_Active(fault, now, frozen))

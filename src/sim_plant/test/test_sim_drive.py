@@ -92,7 +92,7 @@ def test_boot_up_and_heartbeat_follow_nmt(bench):
     bench.node.nmt.state = 'OPERATIONAL'
     frames(bench.spy, 0.03)
     beats = [d for i, d in frames(bench.spy, 0.2) if i == 0x702]
-    assert set(beats) == {b"\x05"} and 5 <= len(beats) <= 15      # 20 ms period; bursts after host stalls
+    assert set(beats) == {b'\x05'} and 5 <= len(beats) <= 15      # 20 ms period; bursts after host stalls
 
 
 def test_profile_velocity_ramp_lag_and_encoder_integration(bench):
