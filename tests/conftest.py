@@ -4,14 +4,13 @@ import os
 import threading
 import time
 
-import pytest
-
 from needle_experiments.background_node import BackgroundNode
 from needle_experiments.experiment_config import load
 from needle_experiments.graph import Graph, write_params
 from needle_experiments.node_processes import wait_for
 from needle_experiments.run_experiment import experiment_path, trial_overrides
-from needle_experiments.trial_client import TrialClient, goal_message
+from needle_experiments.trial_client import goal_message, TrialClient
+import pytest
 from sim_plant.can_server import free_port
 
 _domains = itertools.count()

@@ -10,13 +10,12 @@ profiles.
 import os
 import subprocess
 
-import pytest
-import yaml
-from rcl_interfaces.srv import GetParameters
-
 from needle_bringup import profiles
 from needle_experiments import calibrate_curvature
 from needle_experiments.node_processes import command, ros_env, wait_for
+import pytest
+from rcl_interfaces.srv import GetParameters
+import yaml
 
 
 def test_a_node_started_elsewhere_merges_its_profile_then_the_user_file(

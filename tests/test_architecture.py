@@ -1,7 +1,7 @@
 """The pure cores do not import rclpy: only *_node.py modules wire ROS to them."""
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 

@@ -7,21 +7,19 @@ arbitrary bytes: what the disk holds after a SIGKILL at that moment.
 """
 import functools
 import json
+from pathlib import Path
 import shutil
 import subprocess
 
-from pathlib import Path
-
+from needle_experiments.bag_info import bag_summary, format_summary
+from needle_experiments.bag_recovery import recover_bag, scan_bag
+from needle_experiments.interface_types import TypeRegistry
+from needle_steering_msgs.msg import TipState
 import pytest
 from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 from sensor_msgs.msg import JointState
-from needle_steering_msgs.msg import TipState
-
-from needle_experiments.bag_info import bag_summary, format_summary
-from needle_experiments.bag_recovery import recover_bag, scan_bag
-from needle_experiments.interface_types import TypeRegistry
 
 REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 

@@ -5,18 +5,16 @@ and the standard types of the graph: the RIHS01 hash equals the one rosidl insta
 the stored ros2msg text parses with both readers' parsers, and a message rclpy
 serialises decodes with it.
 """
-import dataclasses
 import json
 import random
 
-import pytest
 from mcap_ros2._dynamic import generate_dynamic
-from rclpy.serialization import serialize_message
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-
 from needle_experiments.interface_types import (
-    TypeRegistry, UnknownType, header_stamp_ns, import_message_class, installed_type_hash,
-    interface_file, normalize_type_name)
+    header_stamp_ns, import_message_class, installed_type_hash, interface_file,
+    normalize_type_name, TypeRegistry, UnknownType)
+import pytest
+from rclpy.serialization import serialize_message
+from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 
 PKG = 'needle_steering_msgs'
 

@@ -5,17 +5,16 @@ runner (the same code as the README's main job), so the figures here are the
 ones the reports show. The tracker noise is the default (0.25 mm per axis,
 0.3 deg, 40 Hz, with dropouts and outliers).
 """
-import time
 from pathlib import Path
-
-import numpy as np
-import pytest
-import yaml
+import time
 
 from needle_common import topics
 from needle_common.conversions import stamp_to_sec
 from needle_experiments.run_experiment import main
 from needle_experiments.trial_analysis import read_bag
+import numpy as np
+import pytest
+import yaml
 
 REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 

@@ -9,34 +9,32 @@ as their installed executables against the same. Every test waits for
 discovery before acting.
 """
 import math
+from pathlib import Path
 import re
 import signal
 import subprocess
 import threading
 import time
 
-import numpy as np
-from pathlib import Path
-
-import pytest
-import yaml
 from action_msgs.msg import GoalStatus
 from geometry_msgs.msg import PointStamped
-from rclpy.action import ActionClient
-from rclpy.qos import DurabilityPolicy
-from std_srvs.srv import Trigger
-
 from needle_common import topics
 from needle_common.conversions import point, pose, sec_to_stamp, stamp_to_sec, vector3
 from needle_common.qos import LATCHED, STREAM
 from needle_controller.error_bound import error_bound
 from needle_controller.reachability import check_target
-from needle_experiments.node_processes import NodeProcess, command, ros_env, wait_for
+from needle_experiments.node_processes import command, NodeProcess, ros_env, wait_for
 from needle_model.unicycle import propagate, tip_error
 from needle_steering_msgs.action import Steer
-from needle_steering_msgs.msg import (ControllerStatus, DriverStatus, NeedleCommand, Registration,
-                                      TipState, TrajectoryPoint)
+from needle_steering_msgs.msg import (
+    ControllerStatus, DriverStatus, NeedleCommand, Registration, TipState, TrajectoryPoint)
+import numpy as np
+import pytest
+from rclpy.action import ActionClient
+from rclpy.qos import DurabilityPolicy
 from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+import yaml
 
 REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 

@@ -3,9 +3,8 @@ import subprocess
 import sys
 import time
 
-from needle_steering_msgs.msg import TipState
-
 from needle_experiments.node_processes import ros_env, wait_for
+from needle_steering_msgs.msg import TipState
 
 PUBLISHER = r"""
 import sys, time, rclpy

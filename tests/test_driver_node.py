@@ -26,28 +26,27 @@ import time
 import uuid
 
 import can
-import pytest
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
-from needle_steering_msgs.msg import DriverStatus, NeedleCommand
-from sensor_msgs.msg import JointState
-from std_srvs.srv import Trigger
-
 from needle_bringup import profiles
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp, stamp_to_sec
 from needle_common.polling import poll
 from needle_common.qos import STREAM
 from needle_experiments.node_processes import NodeProcess, ros_env, wait_for
+from needle_steering_msgs.msg import DriverStatus, NeedleCommand
+import pytest
 from robot_driver import bus_config
 from robot_driver.can_bus import open_bus
 from robot_driver.cia402 import State
+from sensor_msgs.msg import JointState
 from sim_plant.can_server import free_port, serve, server_process
 from sim_plant.can_server import url as url_of
 from sim_plant.drive_runner import DriveRunner
 from sim_plant.sim_drive import EMCY_HEARTBEAT, SimDrive
+from std_srvs.srv import Trigger
+import yaml
 
 U1, U2 = 0.005, 2 * math.pi          # 5 mm/s, one turn per second
 LAG = 0.002                          # simulated shaft velocity lag [s]

@@ -1,22 +1,20 @@
 """echo: the message-to-YAML formatter on nested/array messages, --field, and the tool as a process."""
 import array
+from pathlib import Path
 import re
 import signal
 import subprocess
 import sys
 import time
 
-from pathlib import Path
-
-import pytest
-import yaml
-from needle_steering_msgs.action import Steer
-from needle_steering_msgs.msg import ControllerStatus, NeedleCommand, TipState, TrackerSample, TrajectoryPoint
-from sensor_msgs.msg import JointState
-from std_msgs.msg import UInt8MultiArray
-
 from needle_experiments.msg_yaml import get_field, message_to_dict, message_to_yaml, to_yaml
 from needle_experiments.node_processes import ros_env, wait_for
+from needle_steering_msgs.action import Steer
+from needle_steering_msgs.msg import ControllerStatus, NeedleCommand, TipState, TrajectoryPoint
+import pytest
+from sensor_msgs.msg import JointState
+from std_msgs.msg import UInt8MultiArray
+import yaml
 
 REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 

@@ -3,17 +3,16 @@ target coil samples in, the filtered target out."""
 import threading
 import time
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
-from needle_steering_msgs.msg import TipState, TrackerSample
-from sensor_msgs.msg import JointState
-from std_srvs.srv import Trigger
-
 from needle_common import topics
 from needle_common.conversions import frame, point, sec_to_stamp, stamp_to_sec, vector3, xyz
 from needle_experiments.node_processes import NodeProcess, wait_for
 from needle_model.unicycle import propagate
+from needle_steering_msgs.msg import TipState, TrackerSample
+import numpy as np
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 
 K = 1 / 0.128
 U1, U2 = 0.005, 0.5

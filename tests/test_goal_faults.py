@@ -9,16 +9,15 @@ import os
 import signal
 import time
 
-import numpy as np
-import pytest
-from needle_steering_msgs.action import Steer
-from needle_steering_msgs.msg import DriverStatus, TrackerSample
-from std_srvs.srv import Trigger
-
 from needle_common import topics
 from needle_common.conversions import point, sec_to_stamp, stamp_to_sec, vector3, xyz
 from needle_experiments.node_processes import NodeProcess, wait_for
-from needle_experiments.trial_analysis import TOPICS, read_bag
+from needle_experiments.trial_analysis import read_bag, TOPICS
+from needle_steering_msgs.action import Steer
+from needle_steering_msgs.msg import DriverStatus, TrackerSample
+import numpy as np
+import pytest
+from std_srvs.srv import Trigger
 
 pytestmark = pytest.mark.slow
 R = Steer.Result

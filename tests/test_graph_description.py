@@ -8,11 +8,10 @@ parameter files each start path would start.
 import ast
 from pathlib import Path
 
-import pytest
-import yaml
-
 from needle_bringup import bringup, description, launch, profiles
 from needle_experiments import graph
+import pytest
+import yaml
 
 REPO = Path(__file__).resolve().parents[1]  # the checkout (tests only)
 

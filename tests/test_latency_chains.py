@@ -1,8 +1,7 @@
 """latency_benchmark: which CAN frame a sample or a goal's first command caused, and when."""
+from needle_experiments.latency_benchmark import chains, first_command_delay
 import numpy as np
 import pytest
-
-from needle_experiments.latency_benchmark import chains, first_command_delay
 
 
 def test_each_sample_is_followed_through_its_state_and_changed_command_to_the_next_frame():

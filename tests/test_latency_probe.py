@@ -2,13 +2,12 @@
 import time
 
 import can
-from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
-
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp
 from needle_common.qos import STREAM
-from needle_experiments.latency_benchmark import RPDO1, Probe, traced_frames
+from needle_experiments.latency_benchmark import Probe, RPDO1, traced_frames
 from needle_experiments.node_processes import wait_for
+from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
 
 
 def test_the_probe_takes_every_message_with_its_publication_time(test_node, domain_id):

@@ -1,8 +1,8 @@
 """Every interface type imports and round-trips through rclpy.serialization."""
 import importlib
 import math
-import random
 from pathlib import Path
+import random
 
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message

@@ -1,15 +1,14 @@
 """Every node executable starts and stops cleanly, and exits 2 naming a bad parameter or file."""
 import ast
 import os
+from pathlib import Path
 import signal
 import subprocess
 import time
-from pathlib import Path
-
-import pytest
-import yaml
 
 from needle_experiments.node_processes import NodeProcess, wait_for
+import pytest
+import yaml
 
 REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 

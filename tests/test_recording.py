@@ -9,18 +9,17 @@ part bag_info --recover turns into a readable bag.
 import array
 import json
 import os
+from pathlib import Path
 import re
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
+from needle_experiments.node_processes import ros_env, wait_for
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message
-
-from needle_experiments.node_processes import ros_env, wait_for
 
 REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 

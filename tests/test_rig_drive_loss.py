@@ -12,14 +12,13 @@ drives during their set-up.
 """
 
 import can
-import pytest
-import yaml
-from std_srvs.srv import Trigger
-
 from needle_bringup import description, profiles, rig_bounds, scheduling
 from needle_bringup.readiness import Readiness
 from needle_experiments.node_processes import NodeProcess, wait_for
+import pytest
 from sim_plant.can_server import free_port, url
+from std_srvs.srv import Trigger
+import yaml
 
 pytestmark = pytest.mark.slow
 QUICK_STOP = 0x0002

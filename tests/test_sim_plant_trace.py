@@ -2,10 +2,9 @@
 import time
 
 import can
-import yaml
-
 from needle_experiments.node_processes import NodeProcess, wait_for
 from sim_plant.can_server import free_port, listening, url
+import yaml
 
 FRAME = can.Message(arbitration_id=0x123, data=b'\x01\x02\x03', is_extended_id=False)   # no CANopen object
 BOOT_UP = 0x700       # + node id, data 00: sent as each simulated drive starts

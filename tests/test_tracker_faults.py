@@ -12,15 +12,14 @@ truth than the sim tracker's noise allows.
 """
 import time
 
-import numpy as np
-import pytest
-from needle_steering_msgs.msg import TipState, TrackerSample
-from needle_steering_msgs.srv import InjectAuroraFault
-
 from needle_common import topics
 from needle_common.conversions import stamp_to_sec, xyz
 from needle_experiments.node_processes import wait_for
-from needle_experiments.trial_analysis import TOPICS, read_bag
+from needle_experiments.trial_analysis import read_bag, TOPICS
+from needle_steering_msgs.msg import TipState, TrackerSample
+from needle_steering_msgs.srv import InjectAuroraFault
+import numpy as np
+import pytest
 
 pytestmark = pytest.mark.slow
 DURATION = 1.5              # s of each fault: a diagnostic (1 Hz) falls inside

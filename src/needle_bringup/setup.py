@@ -1,7 +1,7 @@
 """needle_bringup: installs the repository's config/ (the profiles' source) into share/."""
 
-import os
 from collections import defaultdict
+import os
 
 from setuptools import find_packages, setup
 

@@ -18,10 +18,10 @@ values leave the rig's safety bounds (``rig_bounds``) is refused (exit 2).
 
 import argparse
 import os
+from pathlib import Path
 import signal
 import sys
 import time
-from pathlib import Path
 
 import yaml
 

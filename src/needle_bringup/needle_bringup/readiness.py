@@ -9,14 +9,13 @@ who publishes and subscribes; :meth:`Readiness.check` evaluates one check of
 import threading
 import time
 
-import rclpy
-from needle_steering_msgs.action import Steer
-from needle_steering_msgs.msg import DriverStatus, TipState, TrackerSample
-from rclpy.action import ActionClient
-from rclpy.executors import SingleThreadedExecutor
-
 from needle_common import topics
 from needle_common.qos import STREAM
+from needle_steering_msgs.action import Steer
+from needle_steering_msgs.msg import DriverStatus, TipState, TrackerSample
+import rclpy
+from rclpy.action import ActionClient
+from rclpy.executors import SingleThreadedExecutor
 
 #: What the controller must subscribe to, each topic with a publisher, before it steers.
 CONTROLLER_INPUTS = (topics.TIP_STATE, topics.JOINT_STATES, topics.DRIVER_STATUS)

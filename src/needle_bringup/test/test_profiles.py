@@ -3,10 +3,9 @@
 import copy
 import importlib
 
-import pytest
-
 from needle_bringup import profiles, rig_bounds
 from needle_common import param_files
+import pytest
 
 
 def rig_driver():

@@ -3,9 +3,8 @@
 import os
 import subprocess
 
-import pytest
-
 from needle_bringup import description, scheduling
+import pytest
 
 
 @pytest.fixture

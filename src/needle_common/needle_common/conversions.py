@@ -1,9 +1,8 @@
 """Conversions between ROS messages and numpy (SI units, REP 103)."""
-import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
-
 from needle_model.so3 import matrix_from_quat, quat_from_matrix
+import numpy as np
 
 
 def stamp_to_sec(stamp: Time) -> float:

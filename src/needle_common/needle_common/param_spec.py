@@ -5,8 +5,8 @@ values against them and raises :class:`ConfigError` naming the parameter and
 the bad value. ``ros_params.declare`` turns the same list into ROS parameter
 declarations with descriptors and ranges.
 """
-import math
 from dataclasses import dataclass, field
+import math
 from typing import Any, Callable, Optional, Sequence
 
 

@@ -1,9 +1,8 @@
 """Parameter files and -p rules are checked whole; each problem names the file and line or rule."""
-import pytest
-
-from needle_common.param_files import (check_arguments, file_problems, fully_qualified_name,
-                                       ros_arguments, section_matches)
+from needle_common.param_files import (
+    check_arguments, file_problems, fully_qualified_name, ros_arguments, section_matches)
 from needle_common.param_spec import ConfigError
+import pytest
 
 NODE = 'robot_driver'
 FQN = '/robot_driver'

@@ -1,7 +1,6 @@
 """Parameter validation names the parameter and the value."""
-import pytest
-
 from needle_common.param_spec import ConfigError, Param, validate
+import pytest
 
 SPEC = [
     Param('lambda1', 0.005, 'insertion speed', 'm/s', min=0.0, min_exclusive=True),

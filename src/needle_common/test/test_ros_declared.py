@@ -1,11 +1,10 @@
 """The checker accepts exactly the parameters rclpy declares on every node by itself."""
 import os
 
+from needle_common.param_files import ROS_DECLARED
 import rclpy
 from rclpy.lifecycle import LifecycleNode
 from rclpy.node import Node
-
-from needle_common.param_files import ROS_DECLARED
 
 
 def test_ros_declared_lists_what_rclpy_declares():

@@ -6,8 +6,8 @@ torus condition (6) (``sigma = 0``: the initial rotation done),
 ``lambda1 = 1 cm/s``, ``lambda_bar ~ U[1, 100]``; law (5) until ``e_z = 0``;
 the final ``k ||e||`` is compared with ``beta_1(lambda_bar)``.
 """
-import time
 from dataclasses import dataclass
+import time
 
 import numpy as np
 

@@ -9,8 +9,8 @@ controller node.
 """
 from dataclasses import dataclass
 
-import numpy as np
 from needle_model.unicycle import propagate, tip_error
+import numpy as np
 
 from .controller import Controller
 from .termination import Stop, StopCriteria

@@ -61,14 +61,8 @@ import math
 import threading
 import time
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
-from rclpy.action import ActionServer, CancelResponse, GoalResponse
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
-from rclpy.task import Future
-
 from needle_common import topics
 from needle_common.conversions import frame, stamp_to_sec, vector3, xyz
 from needle_common.node_main import EVENTS, main_for
@@ -76,15 +70,20 @@ from needle_common.qos import LATCHED, STREAM
 from needle_common.ros_params import declare
 from needle_model.unicycle import tip_error
 from needle_steering_msgs.action import Steer
-from needle_steering_msgs.msg import (ControllerStatus, DriverStatus, NeedleCommand, Registration,
-                                      TipState)
+from needle_steering_msgs.msg import (
+    ControllerStatus, DriverStatus, NeedleCommand, Registration, TipState)
+import numpy as np
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
 from .controller import Controller
 from .driver_watch import DriverWatch, LossTimer
 from .error_bound import error_bound
 from .laws import RotationLimitedLaw, SlidingModeLaw, TrackingLaw
-from .parameters import SPEC, bound_warning, check_rules
+from .parameters import bound_warning, check_rules, SPEC
 from .reachability import check_target
 from .registration import RegistrationWatch
 from .sliding_surface import sigma

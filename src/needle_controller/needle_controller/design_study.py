@@ -6,9 +6,9 @@
 Prints the figures (mm in the report, SI in the code) and writes the PNG plots.
 """
 import argparse
-import time
 from fractions import Fraction
 from pathlib import Path
+import time
 
 import numpy as np
 

@@ -16,8 +16,8 @@ on a grid of ``step`` rotation periods ``2 pi / q`` per window and bisected to
 double precision: the result is the exact trajectory of law (5) up to a
 missed pair of events within one grid cell, which refining ``step`` rules out.
 """
-import numpy as np
 from needle_model.unicycle import error_coefficients
+import numpy as np
 
 from .sliding_surface import sigma
 

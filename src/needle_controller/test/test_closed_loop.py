@@ -1,13 +1,12 @@
 """Ideal closed loop at 1 kHz on the paper's Table I/II targets; rotation limit (21); sensing."""
-import numpy as np
-import pytest
-
 from needle_controller.bound_study import sample_cases
 from needle_controller.closed_loop import fixed_target, simulate
 from needle_controller.exact_sign_law import simulate_sign_law
 from needle_controller.laws import RotationLimitedLaw, SlidingModeLaw
 from needle_controller.reachability import ideal_insertion_length
 from needle_controller.termination import Stop, StopCriteria
+import numpy as np
+import pytest
 
 LAW19 = SlidingModeLaw(0.005, 2 * np.pi, np.radians(10))     # Sec. IX-B parameters
 

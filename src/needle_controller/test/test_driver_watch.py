@@ -1,7 +1,6 @@
 """When the drives count as following the commands, and the time lost summed over a goal."""
-import pytest
-
 from needle_controller.driver_watch import DriverWatch, LossTimer
+import pytest
 
 
 def watching(enabled=True, reason=''):

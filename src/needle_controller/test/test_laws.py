@@ -1,11 +1,9 @@
 """Sigma (4) and the laws (5), (19), (21), (22): signs per Fig. 1, speed limits, hysteresis."""
+from needle_controller.laws import RotationLimitedLaw, RotationState, SlidingModeLaw, TrackingLaw
+from needle_controller.sliding_surface import sigma
+from needle_model.unicycle import propagate_error
 import numpy as np
 import pytest
-from needle_model.unicycle import propagate_error
-
-from needle_controller.laws import (RotationLimitedLaw, RotationState, SlidingModeLaw,
-                                    TrackingLaw)
-from needle_controller.sliding_surface import sigma
 
 LAW5 = SlidingModeLaw(0.005, 2 * np.pi)
 LAW19 = SlidingModeLaw(0.005, 2 * np.pi, np.radians(10))

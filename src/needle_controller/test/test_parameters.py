@@ -2,15 +2,14 @@
 import math
 from pathlib import Path
 
-import numpy as np
-import pytest
-import yaml
-
 from needle_common.param_spec import ConfigError, validate
 from needle_controller.controller import Controller
 from needle_controller.laws import SlidingModeLaw
-from needle_controller.parameters import SPEC, bound_warning, check_rules
+from needle_controller.parameters import bound_warning, check_rules, SPEC
 from needle_controller.termination import Stop, StopCriteria
+import numpy as np
+import pytest
+import yaml
 
 CONFIG = Path(__file__).resolve().parents[3] / 'config' / 'needle_controller.yaml'
 

@@ -1,11 +1,10 @@
 """Reachability (6), the error bound (14) and its inverse, termination reasons."""
+from needle_controller.error_bound import beta1, error_bound, min_lambda2, min_lambda_bar
+from needle_controller.reachability import (
+    check_target, ideal_insertion_length, Refusal, torus_condition)
+from needle_controller.termination import Stop, StopCriteria
 import numpy as np
 import pytest
-
-from needle_controller.error_bound import beta1, error_bound, min_lambda2, min_lambda_bar
-from needle_controller.reachability import (Refusal, check_target, ideal_insertion_length,
-                                            torus_condition)
-from needle_controller.termination import Stop, StopCriteria
 
 
 def test_all_paper_targets_satisfy_the_torus_condition(paper_targets):

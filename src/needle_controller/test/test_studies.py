@@ -1,11 +1,10 @@
 """The Section VI study (Fig. 2) and the Fig. 3 path."""
-import numpy as np
-import pytest
-
 from needle_controller.bound_study import run_study, sample_cases
 from needle_controller.design_study import main
 from needle_controller.reachability import torus_condition
-from needle_controller.tracking_study import Spiral, run_fig3
+from needle_controller.tracking_study import run_fig3, Spiral
+import numpy as np
+import pytest
 
 
 def test_study_has_no_violations_is_fast_and_converged():

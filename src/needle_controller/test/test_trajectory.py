@@ -1,8 +1,7 @@
 """Trajectory samples for law (22): validation and linear interpolation in time."""
+from needle_controller.trajectory import Trajectory
 import numpy as np
 import pytest
-
-from needle_controller.trajectory import Trajectory
 
 
 def test_linear_interpolation_and_clamping():

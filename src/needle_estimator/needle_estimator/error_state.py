@@ -13,9 +13,8 @@ about the needle axis (the tracker does not see it).
 Process noise ``n = [n_rho, n_phi]`` perturbs the tip at the end of a step in
 its own frame, ``g_true <- g_true (exp(hat(n_phi)), n_rho)``.
 """
-import numpy as np
-
 from needle_model.so3 import exp_so3, hat, log_so3
+import numpy as np
 
 POSITION = slice(0, 3)
 ROTATION = slice(3, 6)

@@ -20,17 +20,16 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
-from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
-from rclpy.node import Node
-from sensor_msgs.msg import JointState
-from std_srvs.srv import Trigger
-
 from needle_common import topics
 from needle_common.conversions import point, pose, sec_to_stamp, stamp_to_sec, xyz
 from needle_common.node_main import EVENTS, main_for
 from needle_common.qos import STREAM
 from needle_common.ros_params import declare
 from needle_model.so3 import rot_z
+from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 
 from . import measurement
 from .noise import ProcessNoise, TrackerNoise

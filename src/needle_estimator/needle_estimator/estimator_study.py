@@ -7,14 +7,13 @@ filter predicts at 100 Hz; steering is law (19) on the estimate.
 """
 from dataclasses import dataclass
 
+from needle_model.so3 import exp_so3, rot_z
 import numpy as np
 from scipy.stats import chi2
 
-from needle_model.so3 import exp_so3, rot_z
-
 from .curvature_calibration import calibrate_curvature
 from .noise import ProcessNoise
-from .simulation import Scenario, run_insertion
+from .simulation import run_insertion, Scenario
 
 TABLE_I = 1e-3 * np.array([[-20, -20, 85], [0, -20, 85], [20, -20, 85],
                            [-20, 0, 85], [0, 0, 85], [20, 0, 85],

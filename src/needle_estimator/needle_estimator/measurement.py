@@ -6,8 +6,8 @@ y components of a rotation vector in the tip frame [rad].  Its z component is
 zero by construction, so the filter never sees roll directly.  To first order
 the residual is ``JACOBIAN @ x`` with ``x`` the error state (error_state.py).
 """
-import math
 from dataclasses import dataclass
+import math
 
 import numpy as np
 

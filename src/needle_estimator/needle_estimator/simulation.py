@@ -9,15 +9,14 @@ command, reported with the joint states at every filter tick.
 """
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from needle_model.so3 import exp_so3, rot_z
 from needle_model.unicycle import propagate, tip_error
+import numpy as np
 
 from .error_state import pose_error
 from .measurement import TrackerSample
 from .noise import ProcessNoise, TrackerNoise
-from .tip_filter import UNKNOWN_ROLL_SIGMA, TipFilter
+from .tip_filter import TipFilter, UNKNOWN_ROLL_SIGMA
 
 
 @dataclass(frozen=True)

@@ -13,9 +13,9 @@ coil moved, or it is a new one).  State order: ``[x, y, z, vx, vy, vz]``.
 """
 import math
 
-import numpy as np
 from filterpy.common import Q_continuous_white_noise
 from filterpy.kalman import KalmanFilter
+import numpy as np
 from scipy.stats import chi2
 
 from .tip_filter import SampleOutcome

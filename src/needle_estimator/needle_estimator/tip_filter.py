@@ -41,12 +41,11 @@ import copy
 from dataclasses import dataclass, field, replace
 from enum import Enum
 
-import numpy as np
 from filterpy.kalman import KalmanFilter
-from scipy.stats import chi2
-
 from needle_model.so3 import exp_so3
 from needle_model.unicycle import propagate
+import numpy as np
+from scipy.stats import chi2
 
 from .error_state import inject, noise_jacobian, reset_jacobian, transition
 from .joint_motion import JointMotion

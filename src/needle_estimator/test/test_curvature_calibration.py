@@ -1,10 +1,9 @@
 """Plane and circle fit of an insertion without rotation."""
-import numpy as np
-import pytest
-
+from needle_estimator.curvature_calibration import calibrate_curvature
 from needle_model.so3 import exp_so3
 from needle_model.unicycle import propagate
-from needle_estimator.curvature_calibration import calibrate_curvature
+import numpy as np
+import pytest
 
 
 def arc(k, length, n, rotation=np.eye(3), offset=np.zeros(3)):

@@ -1,9 +1,8 @@
 """The error state: injection inverts pose_error, and the transition matches the exact motion."""
-import numpy as np
-
+from needle_estimator.error_state import inject, pose_error, reset_jacobian, transition
 from needle_model.so3 import exp_so3
 from needle_model.unicycle import propagate
-from needle_estimator.error_state import inject, pose_error, reset_jacobian, transition
+import numpy as np
 
 
 def random_pose(rng):

@@ -1,11 +1,10 @@
 """Acceptance figures of the tip filter on seeded closed-loop simulations (issue 4)."""
-import numpy as np
-
-from needle_estimator.estimator_study import (calibration_error, dropout_recovery,
-                                              monte_carlo, orientation_cases, outlier_rejection,
-                                              position_accuracy, roll_convergence)
-from needle_estimator.simulation import Scenario, run_insertion
+from needle_estimator.estimator_study import (
+    calibration_error, dropout_recovery, monte_carlo, orientation_cases, outlier_rejection,
+    position_accuracy, roll_convergence)
+from needle_estimator.simulation import run_insertion, Scenario
 from needle_estimator.tip_filter import SampleOutcome
+import numpy as np
 
 FIVE_DEG = np.radians(5.0)
 

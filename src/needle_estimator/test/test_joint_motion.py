@@ -1,10 +1,9 @@
 """Inputs from joint feedback (adding up to the measured motion) or from commands."""
 import math
 
+from needle_estimator.joint_motion import JointMotion
 import numpy as np
 import pytest
-
-from needle_estimator.joint_motion import JointMotion
 
 
 def test_commands_without_feedback():

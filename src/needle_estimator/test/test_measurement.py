@@ -1,10 +1,9 @@
 """The 5-DOF residual: its Jacobian, its blindness to roll, its validity checks."""
+from needle_estimator.error_state import inject
+from needle_estimator.measurement import JACOBIAN, residual, tilt, TrackerSample
+from needle_model.so3 import exp_so3, rot_z
 import numpy as np
 import pytest
-
-from needle_model.so3 import exp_so3, rot_z
-from needle_estimator.error_state import inject
-from needle_estimator.measurement import JACOBIAN, TrackerSample, residual, tilt
 
 
 def test_jacobian_matches_finite_differences():

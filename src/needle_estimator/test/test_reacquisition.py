@@ -1,8 +1,7 @@
 """Which consecutive samples agree with each other and with the insertion between them."""
-import numpy as np
-
 from needle_estimator.measurement import TrackerSample
 from needle_estimator.reacquisition import Reacquisition
+import numpy as np
 
 K = 1 / 0.128
 Z = np.array([0.0, 0.0, 1.0])

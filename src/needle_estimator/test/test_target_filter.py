@@ -1,11 +1,10 @@
 """TargetFilter: the target coil's noisy samples averaged while the target moves."""
 import math
 
-import numpy as np
-import pytest
-
 from needle_estimator.target_filter import TargetFilter
 from needle_estimator.tip_filter import SampleOutcome
+import numpy as np
+import pytest
 
 SIGMA = 2.5e-4      # m per axis, the tracker's default noise
 RATE = 40.0         # Hz

@@ -1,13 +1,11 @@
 """TipFilter bookkeeping: initialisation, time handling, gating, counters, covariance."""
-import numpy as np
-import pytest
-
-from needle_model.so3 import exp_so3, log_so3, rot_z
-from needle_model.unicycle import propagate
 from needle_estimator.measurement import TrackerSample
 from needle_estimator.noise import ProcessNoise, TrackerNoise
-from needle_estimator.tip_filter import (UNKNOWN_ROLL_SIGMA, SampleOutcome, TipFilter,
-                                         align_tangent)
+from needle_estimator.tip_filter import align_tangent, SampleOutcome, TipFilter, UNKNOWN_ROLL_SIGMA
+from needle_model.so3 import exp_so3, log_so3, rot_z
+from needle_model.unicycle import propagate
+import numpy as np
+import pytest
 
 K = 1 / 0.128
 NOISE = TrackerNoise()

@@ -13,12 +13,12 @@ it could finish it -- is summarised from its storage file alone
 """
 import argparse
 import json
+from pathlib import Path
 import sys
 import time
-from pathlib import Path
 
-import yaml
 from rosbags.rosbag2 import Reader
+import yaml
 
 from .bag_recovery import BagError, recover_bag, scan_bag, storage_file
 

@@ -15,19 +15,19 @@ finished bag (``metadata.yaml``, index, footer) that every reader opens --
 the equivalent of ``ros2 bag reindex`` for a bag whose MCAP file lacks its
 footer. Pure: no rclpy.
 """
-import re
-import sqlite3
-import struct
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
+import re
+import sqlite3
+import struct
 
 from mcap.exceptions import EndOfFile, InvalidMagic, RecordLengthLimitExceeded
 from mcap.records import Channel, DataEnd, Footer, Message, Schema
-from mcap.stream_reader import MAGIC_SIZE, CRCValidationError, StreamReader
+from mcap.stream_reader import CRCValidationError, MAGIC_SIZE, StreamReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.metadata import parse_qos
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 
 from .interface_types import installed_type_hash
 

@@ -27,21 +27,20 @@ tracked configs are never written.
 """
 import argparse
 import os
+from pathlib import Path
 import re
 import sys
 import time
-from pathlib import Path
-
-import numpy as np
-import yaml
-from needle_steering_msgs.msg import NeedleCommand
 
 from needle_bringup import description, profiles
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp, xyz
 from needle_estimator.curvature_calibration import calibrate_curvature
+from needle_steering_msgs.msg import NeedleCommand
 from needle_tracker.registration import bevel_offset
+import numpy as np
 from sim_plant.can_server import free_port, url
+import yaml
 
 from .background_node import BackgroundNode
 from .experiment_config import load

@@ -19,8 +19,8 @@ import time
 
 from rclpy.node import Node
 
-from .cli_node import DURABILITY, RELIABILITY, adapted_qos, run_tool, split_ros_args
-from .interface_types import UnknownType, import_message_class, normalize_type_name
+from .cli_node import adapted_qos, DURABILITY, RELIABILITY, run_tool, split_ros_args
+from .interface_types import import_message_class, normalize_type_name, UnknownType
 from .msg_yaml import DEFAULT_TRUNCATE_LENGTH, get_field, to_yaml
 
 

@@ -4,14 +4,13 @@ An experiment names the plant, the gains and the goals: fixed targets
 (Tables I, II), moving targets (Table III), or a trajectory (eq. 24), with
 the paper's figures beside them, the repetitions and the seed. SI units.
 """
-import math
 from dataclasses import dataclass, field
+import math
 from pathlib import Path
 from typing import Optional
 
-import yaml
-
 from needle_common.param_spec import ConfigError
+import yaml
 
 from .paths import Trajectory, trajectory_from
 

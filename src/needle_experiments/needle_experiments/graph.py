@@ -8,12 +8,12 @@ overrides (dotted or nested keys) and the trial's own values (seed, CAN port,
 target coil); each trial writes its files, so a trial can be re-run from its
 folder.
 """
-import time
 from pathlib import Path
+import time
 
-import yaml
 from needle_bringup import description, profiles, scheduling
 from needle_bringup.launch import GraphProcesses
+import yaml
 
 from .node_processes import NodeProcess
 

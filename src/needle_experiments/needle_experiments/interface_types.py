@@ -17,11 +17,11 @@ No rclpy import.
 import importlib
 import json
 import os
+from pathlib import Path
 import struct
 import sys
-from pathlib import Path
 
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from rosbags.typesys.base import Nodetype
 
 # Fields rosidl adds to the types it derives from an .action / .srv file.

@@ -25,31 +25,29 @@ tracker delay p99 <= 1 ms).
 import argparse
 import math
 import os
+from pathlib import Path
 import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 import can
-import numpy as np
-import rclpy
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray
-from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
-from rclpy.serialization import deserialize_message
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-
+from needle_bringup.scheduling import run_when_idle
 from needle_common import topics
 from needle_common.conversions import stamp_to_sec
+from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
+import numpy as np
+import rclpy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from sim_plant.can_server import free_port
+import yaml
 
 from .experiment_config import load
-from needle_bringup.scheduling import run_when_idle
-
 from .graph import Graph, write_params
 from .run_experiment import experiment_path, trial_overrides
-from .trial_client import TrialClient, goal_message
+from .trial_client import goal_message, TrialClient
 
 RPDO1 = 0x200
 #: The benchmark's own threads (probe, trial client) run only on CPU time nothing else wants

@@ -31,17 +31,18 @@ metadata.yaml and is made readable with ``bag_info BAG --recover``
 """
 import argparse
 import os
+from pathlib import Path
 import re
 import sys
 import time
-from pathlib import Path
 
 from rclpy.node import Node
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.interfaces import (
+    Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime)
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from .cli_node import RELIABILITY, adapted_qos, is_hidden, run_tool, split_ros_args
-from .interface_types import TypeRegistry, header_stamp_ns, import_message_class
+from .cli_node import adapted_qos, is_hidden, RELIABILITY, run_tool, split_ros_args
+from .interface_types import header_stamp_ns, import_message_class, TypeRegistry
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 

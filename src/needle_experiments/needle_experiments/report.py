@@ -9,16 +9,15 @@ import csv
 from pathlib import Path
 
 import matplotlib
-import numpy as np
-
 from needle_common import topics
 from needle_common.conversions import xyz
+import numpy as np
 
 from .paths import trajectory_from
-from .trial_analysis import TARGET_TRUTH, read_bag, series, tracking_errors, trajectory_start
+from .trial_analysis import read_bag, series, TARGET_TRUTH, tracking_errors, trajectory_start
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
+import matplotlib.pyplot as plt  # noqa: E402, I100  (after the backend is chosen)
 
 MM = 1e3
 

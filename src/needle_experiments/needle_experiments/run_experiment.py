@@ -22,25 +22,23 @@ reports what the controller sensed, and no report is written.
 """
 import argparse
 import os
+from pathlib import Path
 import signal
 import sys
 import time
-from pathlib import Path
-
-import yaml
 
 from needle_bringup import profiles
+from needle_common import topics
 from needle_common.param_spec import ConfigError
 from sim_plant.can_server import free_port, url
+import yaml
 
 from . import report
 from .experiment_config import load
-from needle_common import topics
-
-from .graph import RECORDER, Graph, write_params
+from .graph import Graph, RECORDER, write_params
 from .node_processes import NodeProcess
 from .trial_analysis import point_metrics, read_bag, trajectory_metrics
-from .trial_client import TrialClient, goal_message
+from .trial_client import goal_message, TrialClient
 
 COAST = 0.5   # s recorded after the goal ends, so the bag holds the needle at rest
 CANCEL_TIMEOUT = 5.0   # s for each step of canceling a goal on Ctrl-C

@@ -27,22 +27,21 @@ seconds; 4 interrupted and the cancel not confirmed (check the needle:
 import argparse
 import math
 import os
+from pathlib import Path
 import signal
 import sys
 import time
-from pathlib import Path
 
-import yaml
 from action_msgs.msg import GoalStatus
-from needle_steering_msgs.action import Steer
-
 from needle_common import topics
 from needle_common.param_spec import ConfigError
+from needle_steering_msgs.action import Steer
+import yaml
 
 from .experiment_config import Goal, goal_from, load
 from .paths import trajectory_from_csv
 from .run_experiment import experiment_path
-from .trial_client import TrialClient, goal_message
+from .trial_client import goal_message, TrialClient
 
 OK, NOT_SUCCEEDED, BAD_ARGUMENTS, NO_SERVER, CANCEL_UNCONFIRMED = range(5)
 ATTEMPTS = 3                   # sends of a goal refused NOT_READY

@@ -12,12 +12,11 @@ status.
 from dataclasses import asdict, dataclass
 from typing import Optional
 
+from needle_common import topics
+from needle_common.conversions import stamp_to_sec, xyz
 import numpy as np
 from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import Reader
-
-from needle_common import topics
-from needle_common.conversions import stamp_to_sec, xyz
 
 from .interface_types import import_message_class
 

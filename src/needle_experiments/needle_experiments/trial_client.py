@@ -4,16 +4,15 @@ import time
 import uuid
 
 from action_msgs.msg import GoalStatus
+from needle_common import topics
+from needle_common.conversions import point, stamp_to_sec, vector3
+from needle_common.qos import STREAM
 from needle_steering_msgs.action import Steer
 from needle_steering_msgs.msg import ControllerStatus, TipState, TrajectoryPoint
 from rclpy.action import ActionClient
 from rclpy.action.client import ClientGoalHandle
 from std_srvs.srv import Trigger
 from unique_identifier_msgs.msg import UUID
-
-from needle_common import topics
-from needle_common.conversions import point, stamp_to_sec, vector3
-from needle_common.qos import STREAM
 
 from .background_node import BackgroundNode
 from .record_node import NODE_NAME as RECORDER

@@ -1,9 +1,8 @@
 """The retraction's stopping rule: back out at the speed, zero within one lead of the depth."""
 import math
 
-import pytest
-
 from needle_experiments.retraction import MAX_SPEED, Retraction, speed_problem
+import pytest
 
 
 def test_backs_out_at_the_speed_until_one_lead_above_the_depth():

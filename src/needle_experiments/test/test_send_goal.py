@@ -1,13 +1,12 @@
 """send_goal's arguments and files become the Steer goal asked for; its lines for humans."""
 import math
 
-import pytest
 from action_msgs.msg import GoalStatus
-from needle_steering_msgs.action import Steer
-
 from needle_common.param_spec import ConfigError
 from needle_experiments.paths import trajectory_from_csv
 from needle_experiments.send_goal import goal_of, parse_args, progress_line, result_line
+from needle_steering_msgs.action import Steer
+import pytest
 
 G = Steer.Goal
 

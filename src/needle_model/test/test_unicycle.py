@@ -1,10 +1,9 @@
 """Model (1): the closed form against the paper's eq. (8) and numerical integration."""
+from needle_model.so3 import exp_so3, hat, log_so3, matrix_from_quat, quat_from_matrix
+from needle_model.unicycle import (
+    error_rate, propagate, propagate_error, relative_motion, tip_error)
 import numpy as np
 import pytest
-
-from needle_model.so3 import exp_so3, hat, log_so3, matrix_from_quat, quat_from_matrix
-from needle_model.unicycle import (error_rate, propagate, propagate_error,
-                                   relative_motion, tip_error)
 
 
 def paper_closed_form(u1, u2, k, t):

@@ -28,14 +28,13 @@ bad CRC that is not valid UTF-8 up to its first NUL byte crashes the process
 (ndicapy 3.7.6 releases a NULL reply); hence the node runs the link in a
 process of its own (``aurora_worker``).
 """
+from dataclasses import dataclass
 import math
 import time
-from dataclasses import dataclass
 from typing import Dict, Optional, Sequence
 
-import numpy as np
-
 from needle_model.so3 import matrix_from_quat
+import numpy as np
 
 from . import tracker_status as ts
 

@@ -23,6 +23,7 @@ for every process of the host.
 pickled on its stdin, the reports pickled on its stdout, until its stdin
 closes; :class:`LinkProcess` is the parent's side.
 """
+from dataclasses import dataclass
 import pickle
 import random
 import signal
@@ -30,7 +31,6 @@ import subprocess
 import sys
 import threading
 import time
-from dataclasses import dataclass
 from typing import Optional
 
 from .aurora_link import AuroraLink, LinkConfig, LinkError

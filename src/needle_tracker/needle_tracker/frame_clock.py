@@ -22,8 +22,8 @@ may have changed the counter's rate, or before any mature window, it fits
 both from its own points. The first frames of a window are stamped with an
 error up to the least of their delays.
 """
-import random
 from collections import deque
+import random
 from typing import Optional, Tuple
 
 

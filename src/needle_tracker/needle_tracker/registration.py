@@ -11,8 +11,8 @@ The bevel offset comes from an insertion without rotation (the curvature
 calibration's, Sec. IX-A): the needle curves toward ``bend``, and by model
 (1) the tip turns toward its -y axis, so y = -bend (:func:`bevel_offset`).
 """
-import math
 from dataclasses import dataclass
+import math
 
 import numpy as np
 

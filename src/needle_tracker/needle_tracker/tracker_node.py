@@ -35,29 +35,28 @@ import math
 import threading
 import time
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Quaternion, Transform
-from needle_steering_msgs.msg import Registration, TrackerSample
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.node import Node
-from sensor_msgs.msg import JointState
-from std_srvs.srv import Trigger
-
 from needle_common import topics
 from needle_common.conversions import point, sec_to_stamp, stamp_to_sec, vector3
-from needle_common.node_main import MULTI_THREADED, main_for
+from needle_common.node_main import main_for, MULTI_THREADED
 from needle_common.param_spec import ConfigError
 from needle_common.qos import LATCHED, STREAM
 from needle_common.ros_params import declare
 from needle_model.so3 import quat_from_matrix
+from needle_steering_msgs.msg import Registration, TrackerSample
+import numpy as np
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 
 from . import tracker_status as ts
 from .aurora_link import CrcError, DeviceGone, ErrorReply, LinkConfig, LinkTimeout, SetupError
 from .aurora_worker import LinkProcess, WorkerConfig
 from .frame_clock import FrameClock
 from .parameters import SPEC
-from .registration import RegistrationError, RestLimits, register
+from .registration import register, RegistrationError, RestLimits
 
 NODE_NAME = 'needle_tracker'
 

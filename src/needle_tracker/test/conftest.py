@@ -4,10 +4,9 @@ import os
 import threading
 import time
 
+from needle_experiments.background_node import BackgroundNode
 import numpy as np
 import pytest
-
-from needle_experiments.background_node import BackgroundNode
 from sim_plant.aurora_emulator import AuroraEmulator
 from sim_plant.aurora_frame import FieldGenerator
 from sim_plant.aurora_pty import AuroraPty

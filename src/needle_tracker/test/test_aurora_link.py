@@ -5,12 +5,11 @@ The same link against ndicapy and the wire-level emulator is in test_link_emulat
 import math
 import time
 
-import numpy as np
-import pytest
-
 from needle_model.so3 import exp_so3, quat_from_matrix
 from needle_tracker import aurora_link as al
 from needle_tracker import tracker_status as ts
+import numpy as np
+import pytest
 
 TIP, TARGET = 0x0A, 0x0B
 SEEN = ts.OCCUPIED | ts.INITIALISED | ts.ENABLED

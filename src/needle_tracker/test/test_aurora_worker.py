@@ -3,10 +3,9 @@ import os
 import signal
 import time
 
-import numpy as np
-
 from needle_tracker.aurora_link import LinkConfig
 from needle_tracker.aurora_worker import LinkProcess, WorkerConfig
+import numpy as np
 
 TIP = 0x0A
 COILS = {TIP: (np.zeros(3), np.array([0.0, 0.0, 1.0]))}

@@ -5,10 +5,9 @@ when polled; the counter restarts, the link is reopened, the counter jumps.
 """
 import random
 
+from needle_tracker.frame_clock import FrameClock, poll_wait
 import numpy as np
 import pytest
-
-from needle_tracker.frame_clock import FrameClock, poll_wait
 
 PERIOD = 0.025 * (1 + 80e-6)      # the Aurora's 40 Hz seen through a host clock 80 ppm off
 

@@ -7,12 +7,11 @@ device vanishing and coming back, and the faults a unit shows.
 import random
 import time
 
-import numpy as np
-import pytest
-
 from needle_tracker import aurora_link as al
 from needle_tracker import tracker_status as ts
 from needle_tracker.frame_clock import FrameClock, poll_wait
+import numpy as np
+import pytest
 from sim_plant.aurora_emulator import AuroraFault
 
 TIP, TARGET = 0x0A, 0x0B

@@ -1,13 +1,12 @@
 """Registration to needle_base: the reference and roll conventions, round trips, refusals."""
 import math
 
-import numpy as np
-import pytest
-
 from needle_model.so3 import exp_so3
 from needle_model.unicycle import propagate
-from needle_tracker.registration import (Registration, RegistrationError, RestLimits,
-                                         bevel_offset, reference, register, wrap)
+from needle_tracker.registration import (
+    bevel_offset, reference, register, Registration, RegistrationError, RestLimits, wrap)
+import numpy as np
+import pytest
 
 K = 1 / 0.128
 

@@ -10,23 +10,22 @@ import signal
 import threading
 import time
 
-import numpy as np
-import pytest
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
-from needle_steering_msgs.msg import Registration, TrackerSample
-from sensor_msgs.msg import JointState
-from std_srvs.srv import Trigger
-
 from needle_bringup.processes import NodeProcess, wait_for
 from needle_bringup.profiles import config_dir
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp, stamp_to_sec, xyz
 from needle_common.qos import LATCHED, STREAM
 from needle_model.so3 import matrix_from_quat
+from needle_steering_msgs.msg import Registration, TrackerSample
 from needle_tracker.registration import bevel_offset
+import numpy as np
+import pytest
+from sensor_msgs.msg import JointState
 from sim_plant.aurora_emulator import AuroraFault
+from std_srvs.srv import Trigger
+import yaml
 
 TIP, TARGET = 0x0A, 0x0B
 TARGET_POSITION = np.array([0.01, -0.015, 0.09])        # m, needle_base

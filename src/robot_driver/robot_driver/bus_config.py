@@ -6,14 +6,14 @@ spirit of ros2_canopen's bus.yml. :data:`SPEC` declares them all;
 :func:`load` checks a nested or flat dict and returns a :class:`DriverConfig`,
 refusing bad values with a :class:`ConfigError` that names the parameter.
 """
-import math
 from dataclasses import dataclass
+import math
 from pathlib import Path
 from typing import Any, Mapping
 
 import can
-import yaml
 from needle_common.param_spec import ConfigError, Param, validate
+import yaml
 
 from .command_shaper import AxisLimits
 from .scaling import AxisScaling

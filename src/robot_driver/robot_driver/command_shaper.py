@@ -3,8 +3,8 @@
 Pure and clock-free: every call takes ``now`` (s, monotonic), so the master
 calls it from its SYNC cycle and tests call it with chosen times.
 """
-import math
 from dataclasses import dataclass
+import math
 from typing import Optional, Sequence, Tuple
 
 Pair = Tuple[float, float]

@@ -24,11 +24,11 @@ fails or a receive thread that died (the bus or its server went away) latches
 opens the bus again every ``bus.reconnect_period`` s until it is back. No
 exception of the bus leaves the master.
 """
+from dataclasses import dataclass
 import logging
 import math
 import threading
 import time
-from dataclasses import dataclass
 from typing import Callable, Dict, List, Optional
 
 import can
@@ -39,8 +39,8 @@ from .can_bus import NOTIFIER_CYCLE, open_bus
 from .cia402 import Command, State
 from .command_shaper import CommandResult, CommandShaper, Pair
 from .following import FollowingMonitor
-from .remote_drive import (SDO_ERRORS, DriveError, DriveStatus, NoAnswer, RemoteDrive,
-                           SetupCancelled)
+from .remote_drive import (
+    DriveError, DriveStatus, NoAnswer, RemoteDrive, SDO_ERRORS, SetupCancelled)
 
 logger = logging.getLogger(__name__)
 

@@ -67,17 +67,16 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from needle_steering_msgs.msg import DriverStatus, NeedleCommand
-from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
-from sensor_msgs.msg import JointState
-from std_srvs.srv import Trigger
-
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp, stamp_to_sec
 from needle_common.node_main import EVENTS, main_for
 from needle_common.param_spec import ConfigError
 from needle_common.qos import STREAM
 from needle_common.ros_params import declare
+from needle_steering_msgs.msg import DriverStatus, NeedleCommand
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 
 from . import bus_config
 from .cia402 import State

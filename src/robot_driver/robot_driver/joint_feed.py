@@ -14,7 +14,7 @@ import functools
 import threading
 from typing import Callable, Sequence
 
-from .remote_drive import SYNC_TPDOS, RemoteDrive
+from .remote_drive import RemoteDrive, SYNC_TPDOS
 
 
 class JointFeed:

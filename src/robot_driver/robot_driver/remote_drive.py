@@ -7,10 +7,10 @@ position and velocity on every SYNC), the drive's heartbeat and its EMCYs.
 Every reason the drive cannot move on command is latched as ``fault`` and
 reported through ``on_fault``.
 """
+from dataclasses import dataclass
 import math
 import threading
 import time
-from dataclasses import dataclass
 from typing import Callable, List, Optional, Tuple
 
 import canopen

@@ -1,6 +1,6 @@
 """SI units <-> drive units (encoder counts, counts/s, counts/s^2) of one axis."""
-import math
 from dataclasses import dataclass
+import math
 
 
 @dataclass(frozen=True)

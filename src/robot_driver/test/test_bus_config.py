@@ -3,9 +3,9 @@ import math
 from pathlib import Path
 
 import pytest
-import yaml
 from robot_driver import bus_config
 from robot_driver.bus_config import ConfigError
+import yaml
 
 CONFIG = Path(__file__).resolve().parents[3] / 'config' / 'robot_driver.yaml'
 

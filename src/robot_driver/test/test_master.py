@@ -8,8 +8,8 @@ import math
 import time
 
 import can
-import pytest
 from needle_common.polling import poll
+import pytest
 from robot_driver import cia402
 from robot_driver.cia402 import State
 from robot_driver.remote_drive import DriveError

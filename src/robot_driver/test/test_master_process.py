@@ -6,11 +6,11 @@ is measured on the drives' clock (their simulated time, which a host stall
 slows down) and printed with the wall-clock figure.
 """
 import math
+from pathlib import Path
 import select
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 from robot_driver.cia402 import State

@@ -25,11 +25,11 @@ offer, ERROR01. Wired Aurora coils occupy their handles by themselves.
 ndicapi 3.7.6 checks a binary CRC on the ERROR text that answers a BX, so
 its caller sees a bad reply CRC (0x0100) there, not the error code.
 """
+from collections import deque
+from dataclasses import dataclass
 import math
 import re
 import threading
-from collections import deque
-from dataclasses import dataclass
 from typing import Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as np

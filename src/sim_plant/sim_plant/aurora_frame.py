@@ -19,9 +19,8 @@ pose (R, p) in needle_base, into the :class:`CoilReading` the emulator is fed;
 """
 import math
 
-import numpy as np
-
 from needle_model.so3 import exp_so3, quat_from_matrix
+import numpy as np
 
 from .aurora_emulator import CoilReading
 from .aurora_tracker import Sample

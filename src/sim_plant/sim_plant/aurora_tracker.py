@@ -13,9 +13,8 @@ noise.
 from dataclasses import dataclass
 from typing import Optional
 
-import numpy as np
-
 from needle_model.so3 import exp_so3
+import numpy as np
 
 
 @dataclass(frozen=True)

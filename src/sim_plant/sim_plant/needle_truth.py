@@ -14,9 +14,8 @@ insertion are optional and off by default:
 """
 from dataclasses import dataclass
 
-import numpy as np
-
 from needle_model.unicycle import relative_motion
+import numpy as np
 
 MAX_STEP = 1e-3  # s
 

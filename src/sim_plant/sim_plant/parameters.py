@@ -2,10 +2,9 @@
 import math
 from pathlib import Path
 
-import numpy as np
 from can.io.logger import MESSAGE_WRITERS
-
 from needle_common.param_spec import Param
+import numpy as np
 
 from .aurora_emulator import FAULT_KINDS
 from .aurora_frame import COIL_AXES, DEFAULT_POSITION, DEFAULT_RPY

@@ -19,20 +19,19 @@ import threading
 import time
 
 import can
-import numpy as np
 from geometry_msgs.msg import PointStamped
-from needle_steering_msgs.msg import TipState
-from needle_steering_msgs.srv import InjectAuroraFault
-from rclpy.node import Node
-from std_srvs.srv import Trigger
-
 from needle_common import topics
 from needle_common.conversions import point, pose, sec_to_stamp
 from needle_common.node_main import EVENTS, main_for
 from needle_common.qos import STREAM
 from needle_common.ros_params import declare
+from needle_steering_msgs.msg import TipState
+from needle_steering_msgs.srv import InjectAuroraFault
+import numpy as np
+from rclpy.node import Node
 from robot_driver.can_bus import open_bus
 from robot_driver.scaling import AxisScaling
+from std_srvs.srv import Trigger
 
 from . import aurora_setup
 from .aurora_pty import AuroraPty

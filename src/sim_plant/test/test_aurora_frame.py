@@ -1,10 +1,9 @@
 """needle_base to the Aurora's readings: frame, mm, coil axis, a meaningless roll."""
 import math
 
+from needle_model.so3 import exp_so3, matrix_from_quat, vee
 import numpy as np
 import pytest
-
-from needle_model.so3 import exp_so3, matrix_from_quat, vee
 from sim_plant.aurora_frame import COIL_AXES, FieldGenerator, rpy_matrix
 from sim_plant.aurora_tracker import AuroraTracker, TrackerModel
 

@@ -1,14 +1,13 @@
 """The emulator on a real pty, driven and decoded by the real ndicapy (NDI's ndicapi)."""
+from contextlib import contextmanager
 import os
 import re
 import time
-from contextlib import contextmanager
 
 import ndicapy
+from needle_model.so3 import exp_so3, matrix_from_quat
 import numpy as np
 import pytest
-
-from needle_model.so3 import exp_so3, matrix_from_quat
 from sim_plant.aurora_emulator import AuroraEmulator, AuroraFault, CoilReading
 from sim_plant.aurora_frame import FieldGenerator
 from sim_plant.aurora_pty import AuroraPty

@@ -1,8 +1,7 @@
 """The aurora.* parameters: their checks, and the emulator's parts built from them."""
+from needle_common.param_spec import ConfigError, validate
 import numpy as np
 import pytest
-
-from needle_common.param_spec import ConfigError, validate
 from sim_plant import aurora_setup
 from sim_plant.parameters import SPEC
 

@@ -1,7 +1,6 @@
 """The simulated tracker: noise statistics, frames, latency, dropouts, outliers, seeding."""
-import numpy as np
-
 from needle_model.so3 import exp_so3
+import numpy as np
 from sim_plant.aurora_tracker import AuroraTracker, TrackerModel
 
 

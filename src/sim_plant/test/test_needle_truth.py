@@ -1,7 +1,6 @@
 """The true needle: model (1) from shaft motion, and its disturbances."""
-import numpy as np
-
 from needle_model.unicycle import propagate
+import numpy as np
 from sim_plant.needle_truth import NeedleDisturbances, TrueNeedle
 
 K = 1 / 0.128
