@@ -50,7 +50,8 @@ class Trial:
         self.domain_id, self.logs = domain_id, tmp / 'logs'
         self.graph = Graph(self.params, domain_id, self.logs, bag=tmp / 'bag')
         self.client = TrialClient(domain_id)
-        self.client.wait_ready(60.0, alive=lambda: not self.graph.dead(), recorded=TrialClient.RECORDED)
+        self.client.wait_ready(60.0, alive=lambda: not self.graph.dead(),
+                               recorded=TrialClient.RECORDED)
         self.depth0 = self.client.state.insertion_depth
         self.results = []
         self.ended = None                   # time.time() when the result came
@@ -61,7 +62,8 @@ class Trial:
     def _run(self):
         try:
             self.results.append(self.client.run(goal_message(self.goal), timeout=120.0))
-        except Exception as exc:            # a killed node leaves the client waiting until its timeout
+        # a killed node leaves the client waiting until its timeout
+        except Exception as exc:
             self.results.append(exc)
         self.ended = time.time()
 

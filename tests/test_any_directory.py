@@ -71,8 +71,10 @@ def test_calibration_writes_to_the_user_config_dir_by_default(tmp_path, monkeypa
     assert out == tmp_path / 'cfg' / 'needle_estimator.yaml'
     assert profiles.file_params(out, 'needle_estimator') == {'curvature': 7.5}
     bevel = calibrate_curvature.default_output('needle_tracker')
-    calibrate_curvature.write_parameter(bevel, 'needle_tracker', 'bevel_offset', -0.43, 'rad', 'test')
-    calibrate_curvature.write_parameter(bevel, 'needle_tracker', 'bevel_offset', 0.25, 'rad', 'again')
+    calibrate_curvature.write_parameter(bevel, 'needle_tracker', 'bevel_offset', -0.43, 'rad',
+                                        'test')
+    calibrate_curvature.write_parameter(bevel, 'needle_tracker', 'bevel_offset', 0.25, 'rad',
+                                        'again')
     assert bevel == tmp_path / 'cfg' / 'needle_tracker.yaml'
     assert profiles.file_params(bevel, 'needle_tracker') == {'bevel_offset': 0.25}
 

@@ -6,7 +6,8 @@ import sys
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / 'src'
-CORE_PACKAGES = ['needle_model', 'needle_controller', 'needle_estimator', 'needle_tracker', 'robot_driver',
+CORE_PACKAGES = ['needle_model', 'needle_controller', 'needle_estimator', 'needle_tracker',
+                 'robot_driver',
                  'sim_plant']
 #: The parameter rules of needle_common, which the cores and tools use without ROS.
 PURE_COMMON = ['needle_common.param_spec', 'needle_common.param_files']
@@ -24,4 +25,5 @@ def core_modules():
 def test_core_module_imports_no_rclpy(module):
     code = f'import sys, {module}; sys.exit(3 if "rclpy" in sys.modules else 0)'
     done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
-    assert done.returncode == 0, f'{module} imports rclpy (exit {done.returncode}): {done.stderr[-2000:]}'
+    assert done.returncode == 0, \
+        f'{module} imports rclpy (exit {done.returncode}): {done.stderr[-2000:]}'

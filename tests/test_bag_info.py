@@ -23,7 +23,8 @@ from sensor_msgs.msg import JointState
 
 REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 
-BAG_INFO = REPO / 'ros2_ws' / 'install' / 'needle_experiments' / 'lib' / 'needle_experiments' / 'bag_info'
+BAG_INFO = (REPO / 'ros2_ws' / 'install' / 'needle_experiments' / 'lib' / 'needle_experiments'
+            / 'bag_info')
 T0 = 1_700_000_000_000_000_000
 TOPICS = {'/estimator/tip_state': 'needle_steering_msgs/msg/TipState',
           '/robot/joint_states': 'sensor_msgs/msg/JointState'}
@@ -49,7 +50,8 @@ def write_bag(path, storage, n_tip=30, n_joint=12, close=True, flush_every=5):
         text, digest = reg.message_definition(msgtype)
         conns[topic] = writer.add_connection(topic, msgtype, msgdef=text, rihs01=digest)
     plan = sorted([(T0 + i * 10_000_000, '/estimator/tip_state', i) for i in range(n_tip)]
-                  + [(T0 + 5_000_000 + i * 25_000_000, '/robot/joint_states', i) for i in range(n_joint)])
+                  + [(T0 + 5_000_000 + i * 25_000_000, '/robot/joint_states', i)
+                     for i in range(n_joint)])
     for k, (stamp, topic, i) in enumerate(plan, 1):
         raw = payload(topic, i)
         writer.write(conns[topic], stamp, raw)
@@ -70,8 +72,10 @@ def test_summary_of_a_finished_bag(tmp_path, storage):
     _, plan = write_bag(bag, storage)
     s = bag_summary(bag)
     assert s['finished'] and s['storage'] == storage and s['message_count'] == 42
-    assert s['start_ns'] == T0 and s['end_ns'] == plan[-1][0] and s['duration_ns'] == plan[-1][0] - T0
-    assert {t['name']: (t['type'], t['count'], t['serialization_format']) for t in s['topics']} == {
+    assert (s['start_ns'] == T0 and s['end_ns'] == plan[-1][0]
+            and s['duration_ns'] == plan[-1][0] - T0)
+    assert {t['name']: (t['type'], t['count'], t['serialization_format'])
+            for t in s['topics']} == {
         '/estimator/tip_state': (TOPICS['/estimator/tip_state'], 30, 'cdr'),
         '/robot/joint_states': (TOPICS['/robot/joint_states'], 12, 'cdr')}
     text = format_summary(s)
@@ -88,12 +92,15 @@ def test_summary_of_a_finished_bag(tmp_path, storage):
 def test_installed_executable_text_and_json(tmp_path):
     bag = tmp_path / 'bag'
     write_bag(bag, 'mcap')
-    done = subprocess.run([str(BAG_INFO), str(bag / 'bag.mcap')], capture_output=True, text=True, timeout=30)
+    done = subprocess.run([str(BAG_INFO), str(bag / 'bag.mcap')], capture_output=True, text=True,
+                          timeout=30)
     assert done.returncode == 0, done.stderr
     assert 'Files:             bag.mcap\n' in done.stdout and 'Count: 30' in done.stdout
-    done = subprocess.run([str(BAG_INFO), str(bag), '--json'], capture_output=True, text=True, timeout=30)
+    done = subprocess.run([str(BAG_INFO), str(bag), '--json'], capture_output=True, text=True,
+                          timeout=30)
     assert json.loads(done.stdout)['message_count'] == 42
-    done = subprocess.run([str(BAG_INFO), str(tmp_path / 'nothing')], capture_output=True, text=True, timeout=30)
+    done = subprocess.run([str(BAG_INFO), str(tmp_path / 'nothing')], capture_output=True,
+                          text=True, timeout=30)
     assert done.returncode == 1 and 'no such bag' in done.stderr
 
 
@@ -149,8 +156,10 @@ def test_mcap_cut_mid_record_keeps_every_complete_chunk(tmp_path, fraction):
 def test_killed_sqlite3_bag_keeps_committed_rows(tmp_path):
     dead, plan = killed_copy(tmp_path, 'sqlite3')
     scan = scan_bag(dead)
-    assert scan.storage == 'sqlite3' and scan.message_count == 40      # last commit after message 40
-    done = subprocess.run([str(BAG_INFO), str(dead), '--recover'], capture_output=True, text=True, timeout=30)
+    # last commit after message 40
+    assert scan.storage == 'sqlite3' and scan.message_count == 40
+    done = subprocess.run([str(BAG_INFO), str(dead), '--recover'], capture_output=True, text=True,
+                          timeout=30)
     assert done.returncode == 0, done.stdout + done.stderr
     with AnyReader([tmp_path / 'dead_recovered']) as reader:
         got = [(c.topic, t, bytes(raw)) for c, t, raw in reader.messages()]

@@ -22,28 +22,32 @@ PKG = 'needle_steering_msgs'
 def project_types():
     """Every type named in the installed needle_steering_msgs type-description files."""
     names = set()
-    share = interface_file(PKG, 'msg', 'TipState', 'json').parents[1]     # share/needle_steering_msgs
+    # share/needle_steering_msgs
+    share = interface_file(PKG, 'msg', 'TipState', 'json').parents[1]
     for path in sorted(share.glob('*/*.json')):
         for entry in json.loads(path.read_text())['type_hashes']:
             name = entry['type_name']
             pkg, kind, base = name.split('/')
-            if pkg != PKG or (kind == 'action' and ('_' not in base or base.endswith(('_SendGoal', '_GetResult')))):
+            if pkg != PKG or (kind == 'action'
+                              and ('_' not in base or base.endswith(('_SendGoal', '_GetResult')))):
                 continue            # the action / service "types" themselves are not messages
             names.add(name)
     return sorted(names)
 
 
-STANDARD = ['sensor_msgs/msg/JointState', 'geometry_msgs/msg/PointStamped', 'diagnostic_msgs/msg/DiagnosticArray',
-            'action_msgs/msg/GoalStatusArray', 'rcl_interfaces/msg/Log', 'service_msgs/msg/ServiceEventInfo']
+STANDARD = ['sensor_msgs/msg/JointState', 'geometry_msgs/msg/PointStamped',
+            'diagnostic_msgs/msg/DiagnosticArray',
+            'action_msgs/msg/GoalStatusArray', 'rcl_interfaces/msg/Log',
+            'service_msgs/msg/ServiceEventInfo']
 TYPES = project_types() + STANDARD
 
 
 def test_the_project_types_are_all_there():
-    expected = {f'{PKG}/msg/{m}' for m in ('TipState', 'TrackerSample', 'NeedleCommand', 'ControllerStatus',
-                                           'TrajectoryPoint')}
-    expected |= {f'{PKG}/action/Steer_{p}' for p in ('Goal', 'Result', 'Feedback', 'FeedbackMessage',
-                                                      'SendGoal_Request', 'SendGoal_Response',
-                                                      'GetResult_Request', 'GetResult_Response')}
+    expected = {f'{PKG}/msg/{m}' for m in ('TipState', 'TrackerSample', 'NeedleCommand',
+                                           'ControllerStatus', 'TrajectoryPoint')}
+    expected |= {f'{PKG}/action/Steer_{p}'
+                 for p in ('Goal', 'Result', 'Feedback', 'FeedbackMessage', 'SendGoal_Request',
+                           'SendGoal_Response', 'GetResult_Request', 'GetResult_Response')}
     assert expected <= set(TYPES)
 
 
@@ -70,8 +74,10 @@ def fill(msg, rng):
             setattr(msg, name, round(rng.uniform(-1, 1), 3))
         elif kind == 'boolean':
             setattr(msg, name, True)
-        elif kind in ('int8', 'uint8', 'int16', 'uint16', 'int32', 'uint32', 'int64', 'uint64', 'octet'):
-            setattr(msg, name, rng.randint(1, 100) if kind != 'octet' else bytes([rng.randint(1, 100)]))
+        elif kind in ('int8', 'uint8', 'int16', 'uint16', 'int32', 'uint32', 'int64', 'uint64',
+                      'octet'):
+            setattr(msg, name,
+                    rng.randint(1, 100) if kind != 'octet' else bytes([rng.randint(1, 100)]))
         elif kind == 'string':
             setattr(msg, name, f'text {rng.randint(0, 999)}')
         elif kind.startswith(('double[', 'float[')):
@@ -127,7 +133,8 @@ def test_import_message_class():
     from needle_steering_msgs.action import Steer
     from sensor_msgs.msg import JointState
     assert import_message_class('sensor_msgs/JointState') is JointState
-    assert import_message_class('needle_steering_msgs/action/Steer_FeedbackMessage') is Steer.Impl.FeedbackMessage
+    assert (import_message_class('needle_steering_msgs/action/Steer_FeedbackMessage')
+            is Steer.Impl.FeedbackMessage)
     assert import_message_class('needle_steering_msgs/action/Steer_Goal') is Steer.Goal
     assert import_message_class('needle_steering_msgs/action/Steer_SendGoal_Request') is \
         Steer.Impl.SendGoalService.Request
@@ -159,7 +166,8 @@ def test_action_feedback_definition_passes_anyreader_hash_check(tmp_path):
     msg = import_message_class(msgtype)()
     msg.feedback.error_norm, msg.goal_id.uuid[0] = 0.25, 7
     with Writer(tmp_path / 'bag', version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        conn = writer.add_connection('/controller/steer/_action/feedback', msgtype, msgdef=text, rihs01=digest)
+        conn = writer.add_connection('/controller/steer/_action/feedback', msgtype, msgdef=text,
+                                     rihs01=digest)
         writer.write(conn, 1, serialize_message(msg))
     with AnyReader([tmp_path / 'bag']) as reader:    # re-derives the hash from the stored text
         (conn, _, raw), = list(reader.messages())
@@ -175,7 +183,8 @@ def test_hash_follows_the_stored_definition_when_the_install_disagrees(tmp_path,
     stale = 'RIHS01_' + '1' * 64
     (share / 'Probe.json').write_text(json.dumps(
         {'type_hashes': [{'type_name': 'fake_msgs/msg/Probe', 'hash_string': stale}]}))
-    monkeypatch.setenv('AMENT_PREFIX_PATH', f"{tmp_path}:{__import__('os').environ['AMENT_PREFIX_PATH']}")
+    monkeypatch.setenv('AMENT_PREFIX_PATH',
+                       f"{tmp_path}:{__import__('os').environ['AMENT_PREFIX_PATH']}")
     registry = TypeRegistry()
     text, digest = registry.message_definition('fake_msgs/msg/Probe')
     assert text == 'float64 x\nfloat64 y_added_later\n'
@@ -190,10 +199,12 @@ def test_a_missing_nested_definition_registers_nothing(tmp_path, monkeypatch):
     share = tmp_path / 'share' / 'fake_msgs' / 'msg'
     share.mkdir(parents=True)
     (share / 'Outer.msg').write_text('fake_msgs/Missing inner\nfloat64 x\n')
-    monkeypatch.setenv('AMENT_PREFIX_PATH', f"{tmp_path}:{__import__('os').environ['AMENT_PREFIX_PATH']}")
+    monkeypatch.setenv('AMENT_PREFIX_PATH',
+                       f"{tmp_path}:{__import__('os').environ['AMENT_PREFIX_PATH']}")
     registry = TypeRegistry()
     for _ in range(2):                       # the second try fails the same way
         with pytest.raises(UnknownType, match='fake_msgs/msg/Missing'):
             registry.message_definition('fake_msgs/msg/Outer')
     assert 'fake_msgs/msg/Outer' not in registry.store.fielddefs
-    assert registry.message_definition('std_msgs/msg/Header')[0].startswith('builtin_interfaces/Time stamp\n')
+    assert registry.message_definition('std_msgs/msg/Header')[0].startswith(
+        'builtin_interfaces/Time stamp\n')

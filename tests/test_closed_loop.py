@@ -23,7 +23,8 @@ MM = 1e3
 
 
 def run(name, out, domain_id, trials=None):
-    args = [name, '--out', str(out), '--domain', str(domain_id)] + (['--trials', trials] if trials else [])
+    args = [name, '--out', str(out), '--domain',
+            str(domain_id)] + (['--trials', trials] if trials else [])
     assert main(args) == 0
     return [yaml.safe_load(p.read_text()) for p in sorted(out.glob('trial_*/trial.yaml'))]
 
@@ -32,8 +33,9 @@ def summary(records, key='true_error'):
     errs = np.array([r['metrics'][key] for r in records])
     for r in records:
         m = r['metrics']
-        print(f"  trial {r['trial']}: true {m['true_error'] * MM:.3f} mm, sensed {m['sensed_error'] * MM:.3f} mm, "
-              f"{m['insertion_time']:.1f} s, {r['result']['reason']}")
+        print(f"  trial {r['trial']}: true {m['true_error'] * MM:.3f} mm, sensed "
+              f"{m['sensed_error'] * MM:.3f} mm, {m['insertion_time']:.1f} s, "
+              f"{r['result']['reason']}")
     return errs
 
 
@@ -61,7 +63,8 @@ def test_table1_phantom(tmp_path, domain_id):
     assert len(records) == 9
     regs = np.array([registration_errors(b) for b in sorted(tmp_path.glob('trial_*/bag'))])
     print(f'registration error, worst of {len(regs)}: position {regs[:, 0].max() * MM:.3f} mm, '
-          f'tangent {np.degrees(regs[:, 1].max()):.3f} deg, roll {np.degrees(regs[:, 2].max()):.3f} deg')
+          f'tangent {np.degrees(regs[:, 1].max()):.3f} deg, roll '
+          f'{np.degrees(regs[:, 2].max()):.3f} deg')
     assert len(regs) == 9
     assert regs[:, 0].max() <= 0.1e-3 and np.degrees(regs[:, 1].max()) <= 0.2
     assert np.degrees(regs[:, 2].max()) <= 2.0
@@ -88,7 +91,8 @@ def test_moving_target(tmp_path, domain_id):
     records = run('table3_deformation', tmp_path, domain_id)
     errs = summary(records)
     for r in records:
-        print(f"  trial {r['trial']}: target moved {r['metrics']['target_displacement'] * MM:.1f} mm")
+        print(f"  trial {r['trial']}: target moved {r['metrics']['target_displacement'] * MM:.1f} "
+              'mm')
         assert r['metrics']['target_displacement'] > 6e-3
     assert errs.max() <= 0.5e-3
 
@@ -143,14 +147,17 @@ def test_curvature_calibration_from_a_recorded_straight_insertion(tmp_path, doma
     tracker.write_text((REPO / 'config' / 'needle_tracker.yaml').read_text())
     before = yaml.safe_load(params.read_text())['needle_estimator']['ros__parameters']['curvature']
     assert before == 5.0
-    assert calibrate(['--run', '--depth', '0.08', '--out', str(tmp_path / 'run'), '--write', str(params),
+    assert calibrate(['--run', '--depth', '0.08', '--out', str(tmp_path / 'run'), '--write',
+                      str(params),
                       '--write-bevel', str(tracker), '--domain', str(domain_id)]) == 0
     k = yaml.safe_load(params.read_text())['needle_estimator']['ros__parameters']['curvature']
-    print(f'calibrated k = {k:.4f} 1/m (true 7.8125, file before {before}): {100 * (k / 7.8125 - 1):+.2f} %')
+    print(f'calibrated k = {k:.4f} 1/m (true 7.8125, file before {before}): '
+          f'{100 * (k / 7.8125 - 1):+.2f} %')
     assert abs(k / 7.8125 - 1) < 0.02
     # the bevel offset against the emulator's field generator (sim profile's default pose)
     rotation, _ = FieldGenerator().needle_base()
     true_phi0 = bevel_offset(rotation[:, 2], -rotation[:, 1], 0.0)
     phi0 = yaml.safe_load(tracker.read_text())['needle_tracker']['ros__parameters']['bevel_offset']
-    print(f'calibrated bevel offset {np.degrees(phi0):.2f} deg (true {np.degrees(true_phi0):.2f} deg)')
+    print(f'calibrated bevel offset {np.degrees(phi0):.2f} deg (true {np.degrees(true_phi0):.2f} '
+          'deg)')
     assert abs(np.degrees(wrap(phi0 - true_phi0))) <= 2.0

@@ -40,7 +40,8 @@ REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 
 K = 1 / 0.128                                   # phantom curvature [1/m]
 TABLE_I_TARGET = [0.020, -0.020, 0.085]         # Table I, trial 3 [m]
-# 4x the Sec. IX-B speeds, same ratio lambda2/lambda1; sampled layer 8 pi / 100 Hz / 10 deg = 1.44 < 2
+# 4x the Sec. IX-B speeds, same ratio lambda2/lambda1; sampled layer 8 pi / 100 Hz / 10 deg = 1.44
+# < 2
 FAST = {'lambda1': 0.02, 'lambda2': 8 * math.pi}
 PERIOD = 0.01                                   # controller timer period at rate 100 Hz [s]
 STATE_TIMEOUT = 0.1
@@ -99,7 +100,8 @@ class Plant:
                     time.sleep(0.0005)
                 next_t = max(next_t, time.monotonic())
             u1, u2 = self.h.latest_command()
-            dt = min(time.time() - self.sent[-1][0], 0.1) if self.real_time and self.sent else self.dt
+            dt = (min(time.time() - self.sent[-1][0], 0.1) if self.real_time and self.sent
+                  else self.dt)
             self.r, self.p = propagate(self.r, self.p, u1, u2, self.k, dt)
             self.depth += u1 * dt
             self.theta += u2 * dt
@@ -176,10 +178,12 @@ class Harness:
         self.target_pub = node.create_publisher(PointStamped, topics.CONTROLLER_TARGET, STREAM)
         self.joint_pub = node.create_publisher(JointState, topics.JOINT_STATES, STREAM)
         self.driver_pub = node.create_publisher(DriverStatus, topics.DRIVER_STATUS, STREAM)
-        self.registration_pub = node.create_publisher(Registration, topics.TRACKER_REGISTRATION, LATCHED)
+        self.registration_pub = node.create_publisher(Registration, topics.TRACKER_REGISTRATION,
+                                                      LATCHED)
         node.create_subscription(NeedleCommand, topics.NEEDLE_COMMAND,
                                  lambda m: self.commands.append(
-                                     (time.time(), m.u1, m.u2, stamp_to_sec(m.header.stamp))), STREAM)
+                                     (time.time(), m.u1, m.u2, stamp_to_sec(m.header.stamp))),
+                                 STREAM)
         node.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS,
                                  lambda m: self.statuses.append((time.time(), m)), STREAM)
         self.client = ActionClient(node, Steer, topics.STEER_ACTION)
@@ -219,13 +223,14 @@ class Harness:
         wait_for(lambda: self.statuses and predicate(self.status()), timeout, what=what)
         return self.status()
 
-    def send(self, mode=Steer.Goal.MODE_POINT, target=None, trajectory=(), tolerance=0.0, depth=0.0):
+    def send(self, mode=Steer.Goal.MODE_POINT, target=None, trajectory=(), tolerance=0.0,
+             depth=0.0):
         goal = Steer.Goal(mode=mode, tolerance=tolerance, max_insertion_depth=depth)
         if target is not None:
             goal.target.x, goal.target.y, goal.target.z = (float(v) for v in target)
         goal.trajectory = list(trajectory)
-        future = self.client.send_goal_async(goal, feedback_callback=lambda f: self.feedback.append(
-            (time.time(), f.feedback)))
+        future = self.client.send_goal_async(
+            goal, feedback_callback=lambda f: self.feedback.append((time.time(), f.feedback)))
         wait_for(future.done, 10, what='goal response')
         handle = future.result()
         assert handle.accepted
@@ -283,7 +288,8 @@ def test_table_i_target_reached_in_closed_loop(controller):
     r, true_error = res.result, h.plant.error(TABLE_I_TARGET)
     print(f'\nTable I target {np.array(TABLE_I_TARGET) * 1e3} mm: {r.reason}; final error '
           f'{r.final_error_norm * 1e3:.3f} mm (true {np.linalg.norm(true_error) * 1e3:.3f} mm), '
-          f'depth {r.insertion_depth * 1e3:.1f} mm in {r.duration:.2f} s, {len(h.feedback)} feedback')
+          f'depth {r.insertion_depth * 1e3:.1f} mm in {r.duration:.2f} s, {len(h.feedback)} '
+          'feedback')
     assert res.status == GoalStatus.STATUS_SUCCEEDED
     assert r.reason_code == R.REASON_PASSED_TARGET and 'e_z <= 0' in r.reason
     assert r.final_error_norm < 0.3e-3 and np.linalg.norm(true_error) < 0.3e-3
@@ -298,25 +304,29 @@ def test_table_i_target_reached_in_closed_loop(controller):
     sent = np.array([t for t, _ in h.plant.sent if t_send < t < stamps[-1]])
     first = np.searchsorted(stamps, sent)
     ok = first < len(stamps)
-    computed, round_trip = (stamps[first[ok]] - sent[ok]) * 1e3, (received[first[ok]] - sent[ok]) * 1e3
-    print(f'tip state -> command over {ok.sum()} states: computed p50 {np.median(computed):.2f} ms, '
-          f'p99 {np.percentile(computed, 99):.2f} ms; received back p50 {np.median(round_trip):.2f} ms, '
-          f'p99 {np.percentile(round_trip, 99):.2f} ms')
+    computed, round_trip = ((stamps[first[ok]] - sent[ok]) * 1e3,
+                            (received[first[ok]] - sent[ok]) * 1e3)
+    print(f'tip state -> command over {ok.sum()} states: computed p50 {np.median(computed):.2f} '
+          f'ms, p99 {np.percentile(computed, 99):.2f} ms; received back p50 '
+          f'{np.median(round_trip):.2f} ms, p99 {np.percentile(round_trip, 99):.2f} ms')
     assert np.median(computed) < 5.0
     done = h.wait_status(lambda s: s.state == ControllerStatus.STATE_DONE, what='DONE')
     assert 'e_z <= 0' in done.reason
     t_done = time.time()
     time.sleep(0.3)
     after = h.commands_between(t_done)
-    assert len(after) >= 20 and not nonzero(after)      # zero commands at the timer rate afterwards
+    # zero commands at the timer rate afterwards
+    assert len(after) >= 20 and not nonzero(after)
 
 
 REFUSALS = [
     ('inside the torus', [0.0, -0.005, 0.002], {}, ['inside the torus', '[ 0., -5.,  2.] mm']),
     ('behind the tip', [0.0, 0.01, -0.01], {}, ['not in front of the tip', 'e_z = -10.000 mm']),
     ('NaN target', [math.nan, 0.0, 0.05], {}, ['not finite', 'nan']),
-    ('past the depth limit', [0.0, 0.0, 0.12], {'depth': 0.1}, ['depth limit 100.0 mm', '120.0 mm']),
-    ('goal depth above the node limit', TABLE_I_TARGET, {'depth': 0.2}, ['max_insertion_depth', '0.2']),
+    ('past the depth limit', [0.0, 0.0, 0.12], {'depth': 0.1},
+     ['depth limit 100.0 mm', '120.0 mm']),
+    ('goal depth above the node limit', TABLE_I_TARGET, {'depth': 0.2},
+     ['max_insertion_depth', '0.2']),
     ('bad trajectory', None, {'mode': Steer.Goal.MODE_TRAJECTORY,
                               'trajectory': [TrajectoryPoint(), TrajectoryPoint()]},
      ['not strictly increasing']),
@@ -330,7 +340,8 @@ def test_unreachable_goals_are_refused_and_nothing_moves(controller):
     res = h.result(h.send(target=TABLE_I_TARGET))
     assert res.status == GoalStatus.STATUS_ABORTED and res.result.reason_code == R.REASON_NOT_READY
     assert 'no valid fresh tip state' in res.result.reason, res.result.reason
-    h.plant.start()                 # fixed states: the plant only moves if a non-zero command comes
+    # fixed states: the plant only moves if a non-zero command comes
+    h.plant.start()
     time.sleep(0.2)
     for name, target, kw, words in REFUSALS:
         res = h.result(h.send(target=target, **kw))
@@ -345,7 +356,8 @@ def test_unreachable_goals_are_refused_and_nothing_moves(controller):
     cmds = h.commands_between(t_start)
     assert not nonzero(cmds), nonzero(cmds)[:5]
     elapsed = time.time() - t_start
-    assert len(cmds) >= 0.5 * 100 * elapsed, f'{len(cmds)} commands in {elapsed:.2f} s'  # ~ timer rate
+    # ~ timer rate
+    assert len(cmds) >= 0.5 * 100 * elapsed, f'{len(cmds)} commands in {elapsed:.2f} s'
     assert h.plant.depth == 0.0 and h.plant.theta == 0.0
 
 
@@ -372,8 +384,8 @@ def test_stale_state_holds_within_one_period_and_resumes(controller):
     assert before and len(nonzero(before)) == len(before)  # the held command until the timeout
     zeros = [c for c in h.commands_between(t_last) if c[1] == 0.0 and c[2] == 0.0]
     delay, received = zeros[0][3] - deadline, zeros[0][0] - deadline
-    print(f'\nstale -> zero command: computed {delay * 1e3:.1f} ms, received {received * 1e3:.1f} ms '
-          f'after the state timeout expired (timer period {PERIOD * 1e3:.0f} ms)')
+    print(f'\nstale -> zero command: computed {delay * 1e3:.1f} ms, received {received * 1e3:.1f} '
+          f'ms after the state timeout expired (timer period {PERIOD * 1e3:.0f} ms)')
     assert 0.0 <= delay <= PERIOD + SLACK
     assert not nonzero(h.commands_between(zeros[0][0]))
     t_resume = time.time()
@@ -440,8 +452,8 @@ def test_preempt_and_cancel_command_zero(controller):
     after = h.commands_between(t_ack + 0.05)
     assert len(after) >= 20 and not nonzero(after)
     zero = next(c for c in h.commands_between(t_cancel) if c[1] == 0.0 and c[2] == 0.0)
-    print(f'\ncancel: zero command computed {(zero[3] - t_cancel) * 1e3:.1f} ms after the request was sent, '
-          f'cancel acknowledged after {(t_ack - t_cancel) * 1e3:.1f} ms')
+    print(f'\ncancel: zero command computed {(zero[3] - t_cancel) * 1e3:.1f} ms after the request '
+          f'was sent, cancel acknowledged after {(t_ack - t_cancel) * 1e3:.1f} ms')
 
 
 def test_bound_warning_in_log_and_status(controller):
@@ -467,7 +479,8 @@ def test_moving_target_and_trajectory(controller):
         h.target_pub.publish(msg)
         time.sleep(0.05)
     res = h.result(handle)
-    print(f'\nmoving target: {res.result.reason}, error {res.result.final_error_norm * 1e3:.3f} mm')
+    print(f'\nmoving target: {res.result.reason}, '
+          f'error {res.result.final_error_norm * 1e3:.3f} mm')
     assert res.result.reason_code == R.REASON_PASSED_TARGET
     assert res.result.final_error_norm < 0.3e-3 and np.linalg.norm(h.plant.error(moved)) < 0.3e-3
     # law (22) along the phantom trajectory (24) for 2 s, from the current tip pose
@@ -479,7 +492,8 @@ def test_moving_target_and_trajectory(controller):
     points = [TrajectoryPoint(position=point(p0 + r0 @ q), velocity=vector3(r0 @ v))
               for q, v in zip(local, velocity)]
     for sample, ti in zip(points, t):
-        sample.time_from_start.sec, sample.time_from_start.nanosec = int(ti), int(round((ti % 1) * 1e9))
+        sample.time_from_start.sec, sample.time_from_start.nanosec = (int(ti),
+                                                                      int(round((ti % 1) * 1e9)))
     h.plant.real_time = True
     handle = h.send(mode=Steer.Goal.MODE_TRAJECTORY, trajectory=points)
     st = h.wait_status(lambda s: s.state == ControllerStatus.STATE_STEERING, what='tracking')
@@ -514,10 +528,12 @@ def test_driver_reporting_motion_disabled_ends_the_goal_at_once(controller):
     res = h.result(handle, timeout=5)
     t_end = time.time()
     print(f'\n{res.result.reason}: {(t_end - t_off) * 1e3:.0f} ms after the driver said so')
-    assert res.status == GoalStatus.STATUS_ABORTED and res.result.reason_code == R.REASON_DRIVER_LOST
+    assert (res.status == GoalStatus.STATUS_ABORTED
+            and res.result.reason_code == R.REASON_DRIVER_LOST)
     assert 'motion disabled (insertion: FAULT)' in res.result.reason
     assert t_end - t_off < 0.3                             # DriverStatus comes at 10 Hz
-    h.driver.enabled = True                                # the driver recovered: the goal stays ended
+    # the driver recovered: the goal stays ended
+    h.driver.enabled = True
     time.sleep(0.5)
     assert not nonzero(h.commands_between(t_end))
 
@@ -534,7 +550,8 @@ def test_a_driver_that_comes_and_goes_ends_the_goal_by_its_time_lost_in_all(cont
     res = h.result(handle, timeout=5)
     took = time.time() - t_first
     print(f'\n{res.result.reason} ({took:.2f} s after the first silence)')
-    assert res.result.reason_code == R.REASON_DRIVER_LOST and 'in all >= hold_timeout' in res.result.reason
+    assert (res.result.reason_code == R.REASON_DRIVER_LOST
+            and 'in all >= hold_timeout' in res.result.reason)
     assert 1.2 < took < 3.0                                # 0.8 s lost in each 1.2 s cycle
 
 
@@ -544,7 +561,8 @@ def test_a_jump_of_the_tip_estimate_no_motion_explains_ends_the_goal(controller)
     res = h.result(handle, timeout=5)
     print(f'\n{res.result.reason}')
     assert res.status == GoalStatus.STATUS_ABORTED
-    assert res.result.reason_code == R.REASON_ESTIMATE_UNRELIABLE and 'moved 10.' in res.result.reason
+    assert (res.result.reason_code == R.REASON_ESTIMATE_UNRELIABLE
+            and 'moved 10.' in res.result.reason)
 
 
 def test_a_goal_is_not_started_while_the_drives_are_disabled(controller):
@@ -558,8 +576,9 @@ def test_a_goal_is_not_started_while_the_drives_are_disabled(controller):
     assert not nonzero(h.commands_between(t_send))
 
 
-@pytest.mark.parametrize('pause, code', [
-    (False, R.REASON_PASSED_TARGET), (True, R.REASON_ESTIMATE_UNRELIABLE)], ids=['no hold', 'a hold'])
+@pytest.mark.parametrize(
+    'pause, code', [(False, R.REASON_PASSED_TARGET), (True, R.REASON_ESTIMATE_UNRELIABLE)],
+    ids=['no hold', 'a hold'])
 def test_a_hold_within_the_settle_time_makes_the_result_unreliable(controller, pause, code):
     """settle_time 4 s: a goal of 4.6 s or more succeeds; held on invalid states 3 s into it,
     the 1.6 s (up to about 3 s on a loaded host, where the plant waits for each reply) left do

@@ -51,12 +51,15 @@ import yaml
 U1, U2 = 0.005, 2 * math.pi          # 5 mm/s, one turn per second
 LAG = 0.002                          # simulated shaft velocity lag [s]
 STALL = 0.015                        # a host stall longer than this spoils a timing trial [s]
-JS_STALL = 0.03                      # joint states 100 Hz: a gap longer than this means the driver stalled [s]
+# joint states 100 Hz: a gap longer than this means the driver stalled [s]
+JS_STALL = 0.03
 ATTEMPTS = 4
 DDS_SLACK = 0.015                    # DDS and executor delivery, command in + joint state out [s]
 #: Where a test is not about heartbeats: drives judged lost after 10 periods (not 3), and the
-#: drives stop on 0.5 s (not 0.2 s) of master silence, so that a loaded 2-core host does not fault them.
-#: The following monitor judges after 0.3 s (not 0.1 s): a stall of the drives' runner in this process
+#: drives stop on 0.5 s (not 0.2 s) of master silence, so that a loaded 2-core host does not fault
+#: them.
+#: The following monitor judges after 0.3 s (not 0.1 s): a stall of the drives' runner in this
+#: process
 #: leaves their velocity behind the target during a ramp.
 TOLERANT = {'bus': {'heartbeat_multiplier': 10.0},
             'insertion': {'consumer_heartbeat_timeout': 0.5, 'following_time': 0.3},
@@ -81,7 +84,8 @@ while True:
     msg = NeedleCommand(u1=u1, u2=u2)
     msg.header.stamp = sec_to_stamp(time.time())
     pub.publish(msg)
-    print(repr(time.time()), flush=True)           # after the publish: the last line is a sent command
+    # after the publish: the last line is a sent command
+    print(repr(time.time()), flush=True)
     due += 0.01
     time.sleep(max(0.0, due - time.monotonic()))
 """
@@ -128,11 +132,14 @@ class Rig:
         self.diagnostics = []            # (receipt time, DiagnosticArray)
         self.driver_status = []          # (receipt time, DriverStatus)
         self.node.create_subscription(DriverStatus, topics.DRIVER_STATUS,
-                                      lambda m: self.driver_status.append((time.monotonic(), m)), STREAM)
+                                      lambda m: self.driver_status.append((time.monotonic(), m)),
+                                      STREAM)
         self.node.create_subscription(JointState, topics.JOINT_STATES,
-                                      lambda m: self.joint_states.append((time.monotonic(), m)), STREAM)
+                                      lambda m: self.joint_states.append((time.monotonic(), m)),
+                                      STREAM)
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS,
-                                      lambda m: self.diagnostics.append((time.monotonic(), m)), STREAM)
+                                      lambda m: self.diagnostics.append((time.monotonic(), m)),
+                                      STREAM)
         self.cmd_pub = self.node.create_publisher(NeedleCommand, topics.NEEDLE_COMMAND, STREAM)
         self._clients = {}
         self._command = None             # (u1, u2) the commanding thread sends, None: silent
@@ -147,7 +154,8 @@ class Rig:
     def start(self, wait_active=True):
         path = self.tmp_path / 'robot_driver.yaml'
         path.write_text(yaml.safe_dump({DRIVER: {'ros__parameters': self.params}}))
-        self.proc = NodeProcess(DRIVER, 'driver_node', self.domain_id, params=path, log_path=self.log)
+        self.proc = NodeProcess(DRIVER, 'driver_node', self.domain_id, params=path,
+                                log_path=self.log)
         wait_for(lambda: self.cmd_pub.get_subscription_count() > 0 or not self.proc.alive(), 20,
                  what='driver command subscription')
         assert self.proc.alive(), self.log_text()
@@ -155,9 +163,10 @@ class Rig:
             end = time.monotonic() + 15
             while not all(d.state is State.OPERATION_ENABLED for d in self.drives):
                 if any(d.state is State.FAULT for d in self.drives):     # a host stall at start-up
-                    print(f'drive fault at start-up (host stall?): {self.drive_view()}; ~/recover: '
-                          f'{self.recover().message}')
-                assert time.monotonic() < end, f'drives not enabled: {self.drive_view()}\n{self.log_text()}'
+                    print(f'drive fault at start-up (host stall?): {self.drive_view()}; '
+                          f'~/recover: {self.recover().message}')
+                assert time.monotonic() < end, \
+                    f'drives not enabled: {self.drive_view()}\n{self.log_text()}'
                 time.sleep(0.01)
             self.wait(lambda: len(self.joint_states) > 10, 5, 'joint states')
         return self
@@ -247,7 +256,8 @@ class Rig:
         try:
             wait_for(predicate, timeout, period=0.002, what=what)
         except TimeoutError:
-            pytest.fail(f'timed out waiting for {what}; drives {self.drive_view()}\n{self.log_text()[-3000:]}')
+            pytest.fail(f'timed out waiting for {what}; drives '
+                        f'{self.drive_view()}\n{self.log_text()[-3000:]}')
 
     def drive_view(self):
         return [(d.state.name, round(d.velocity, 6)) for d in self.drives]
@@ -257,7 +267,8 @@ class Rig:
 
     def reported(self):
         """Velocities of the latest joint state."""
-        return tuple(self.joint_states[-1][1].velocity) if self.joint_states else (math.nan, math.nan)
+        return tuple(self.joint_states[-1][1].velocity) if self.joint_states else (math.nan,
+                                                                                   math.nan)
 
     def move(self, u1=U1, u2=U2, timeout=5.0):
         """Command (u1, u2) until the drives run at it; a fault the host caused on the way is recovered."""
@@ -269,7 +280,8 @@ class Rig:
         end = time.monotonic() + timeout
         while not near(self.velocities(), (u1, u2)):
             if any(d.state in (State.FAULT, State.QUICK_STOP_ACTIVE) for d in self.drives):
-                print(f'drives faulted or halted before the trial (host stall?): {self.drive_view()}; recovering')
+                print('drives faulted or halted before the trial (host stall?): '
+                      f'{self.drive_view()}; recovering')
                 res = self.recover()
                 assert res.success, res.message
             assert time.monotonic() < end, f'not moving at ({u1}, {u2}): {self.drive_view()}'
@@ -348,7 +360,8 @@ def test_starts_active_publishes_joint_states_and_reaches_the_commanded_speed(ri
     r = rig(**TOLERANT).start()
     assert r.lifecycle_state() == 'active'
     assert all(d.state is State.OPERATION_ENABLED for d in r.drives)
-    # per SYNC one rotation feedback TPDO2 (0x283) and one joint state stamped with the newest position
+    # per SYNC one rotation feedback TPDO2 (0x283) and one joint state stamped with the newest
+    # position
     # feedback: both counted by bus time, which a stall of this process does not shift
     tpdos, rpdos = [], []
     r.drives[0].network.subscribe(0x283, lambda can_id, data, stamp: tpdos.append(stamp))
@@ -358,13 +371,17 @@ def test_starts_active_publishes_joint_states_and_reaches_the_commanded_speed(ri
     def window():
         t0 = time.time() + 0.05
         t1 = t0 + 1.0
-        r.wait(lambda: r.joint_states and stamp_to_sec(r.joint_states[-1][1].header.stamp) > t1 + 0.05, 5.0,
+        r.wait(lambda: r.joint_states
+               and stamp_to_sec(r.joint_states[-1][1].header.stamp) > t1 + 0.05, 5.0,
                'a second of joint states')
-        received = [(t, m) for t, m in list(r.joint_states) if t0 <= stamp_to_sec(m.header.stamp) < t1]
+        received = [(t, m) for t, m in list(r.joint_states)
+                    if t0 <= stamp_to_sec(m.header.stamp) < t1]
         n_tpdo = len([s for s in tpdos if t0 <= s < t1])
-        assert abs(len(received) - n_tpdo) <= 2, (len(received), n_tpdo)      # one joint state per SYNC
+        # one joint state per SYNC
+        assert abs(len(received) - n_tpdo) <= 2, (len(received), n_tpdo)
         return received
-    for _ in range(ATTEMPTS):           # the SYNC rate is the master's: a host that starves it spoils a window
+    # the SYNC rate is the master's: a host that starves it spoils a window
+    for _ in range(ATTEMPTS):
         received = window()
         if len(received) >= 90:
             break
@@ -372,8 +389,9 @@ def test_starts_active_publishes_joint_states_and_reaches_the_commanded_speed(ri
     rate = len(received)
     t_rx, js = r.joint_states[-1]
     age = time.time() - stamp_to_sec(js.header.stamp) - (time.monotonic() - t_rx)
-    print(f'\njoint states at {rate:.1f} Hz by bus time, one per SYNC (nominal {1 / r.cfg.bus.sync_period:.0f} Hz); '
-          f'the latest stamped {age * 1000:.1f} ms before receipt')
+    print(f'\njoint states at {rate:.1f} Hz by bus time, one per SYNC (nominal '
+          f'{1 / r.cfg.bus.sync_period:.0f} Hz); the latest stamped {age * 1000:.1f} ms before '
+          'receipt')
     assert 90 <= rate <= 105
     stamps = [stamp_to_sec(m.header.stamp) for _, m in received]
     assert all(b > a for a, b in zip(stamps, stamps[1:]))           # one per SYNC, in order
@@ -398,13 +416,15 @@ def test_starts_active_publishes_joint_states_and_reaches_the_commanded_speed(ri
         end, gap = poll(there, begin, 2.0)
         start, wall_start = r.sent[n_sent]          # the first command of (U1, U2)
         first_rpdo = next((f for f, c in list(rpdos) if f >= wall_start - 0.0005 and c), math.inf)
-        if first_rpdo - wall_start > STALL:         # the command path stalled (figure measured below)
+        # the command path stalled (figure measured below)
+        if first_rpdo - wall_start > STALL:
             gap = math.inf
         return [t - start for t in reached], gap, (begin, end)
 
     reached = timed(r, trial)
-    print(f'5 mm/s reached and reported after {reached[0] * 1000:.1f} ms (bound {bounds[0] * 1000:.1f}), '
-          f'2 pi rad/s after {reached[1] * 1000:.1f} ms (bound {bounds[1] * 1000:.1f})')
+    print(f'5 mm/s reached and reported after {reached[0] * 1000:.1f} ms (bound '
+          f'{bounds[0] * 1000:.1f}), 2 pi rad/s after {reached[1] * 1000:.1f} ms (bound '
+          f'{bounds[1] * 1000:.1f})')
     assert reached[0] <= bounds[0] and reached[1] <= bounds[1]
     time.sleep(0.1)
     assert near(r.reported(), (U1, U2)) and near(r.velocities(), (U1, U2))
@@ -430,7 +450,8 @@ def test_starts_active_publishes_joint_states_and_reaches_the_commanded_speed(ri
     print(f'command -> RPDO on the bus over {len(latency)} commands: p50 {p50 * 1000:.2f} ms, '
           f'p99 {p99 * 1000:.2f} ms, max {latency[-1] * 1000:.2f} ms')
     assert len(latency) >= 0.95 * len(sent) and p50 < 0.005
-    ok = r.wait_status('command path', lambda s: s.level == DiagnosticStatus.OK, since=time.monotonic())
+    ok = r.wait_status('command path', lambda s: s.level == DiagnosticStatus.OK,
+                       since=time.monotonic())
     assert values(ok)['lifecycle'] == 'active' and values(ok)['motion_enabled'] == 'True'
     ins = r.status('insertion drive')
     assert ins.level == DiagnosticStatus.OK and values(ins)['state'] == 'OPERATION_ENABLED'
@@ -443,17 +464,22 @@ def test_killed_commander_both_axes_stop_within_150_ms_of_its_last_command(rig):
     which the driver's SYNC stalled is repeated."""
     r = rig(**TOLERANT).start()
     timeout = r.cfg.command_timeout
-    zeros, syncs = {0: [], 1: []}, []       # per drive: (bus time, drive time) of RPDOs with target 0
+    # per drive: (bus time, drive time) of RPDOs with target 0
+    zeros, syncs = {0: [], 1: []}, []
     for i, d in enumerate(r.drives):
-        d.network.subscribe(0x200 + r.cfg.drives[i].node_id, lambda can_id, data, stamp, i=i, d=d: zeros[i].append(
-            (stamp, d.time)) if not int.from_bytes(bytes(data[2:6]), 'little', signed=True) else None)
+        d.network.subscribe(
+            0x200 + r.cfg.drives[i].node_id,
+            lambda can_id, data, stamp, i=i, d=d: zeros[i].append((stamp, d.time))
+            if not int.from_bytes(bytes(data[2:6]), 'little', signed=True) else None)
     r.drives[0].network.subscribe(0x80, lambda can_id, data, stamp: syncs.append(stamp))
 
     def trial():
-        child = subprocess.Popen([sys.executable, '-c', COMMANDER, str(U1), str(U2)], env=ros_env(r.domain_id),
+        child = subprocess.Popen([sys.executable, '-c', COMMANDER, str(U1), str(U2)],
+                                 env=ros_env(r.domain_id),
                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         last = []
-        reader = threading.Thread(target=lambda: last.extend(float(x) for x in child.stdout if x[0].isdigit()),
+        reader = threading.Thread(target=lambda: last.extend(float(x) for x in child.stdout
+                                                             if x[0].isdigit()),
                                   daemon=True)
         try:
             assert child.stdout.readline().strip() == 'ready', child.stderr.read()
@@ -474,15 +500,19 @@ def test_killed_commander_both_axes_stop_within_150_ms_of_its_last_command(rig):
                 return None not in stop_sim
             poll(both, time.monotonic(), 2.0)
             if any(d.state is not State.OPERATION_ENABLED for d in r.drives):
-                return None                     # stopped by a fault a host stall caused, not the watchdog
+                # stopped by a fault a host stall caused, not the watchdog
+                return None
             stops = []
             for i in (0, 1):
                 bus_zero, sim_zero = next(z for z in zeros[i] if z[0] > t_last)
                 stops.append((bus_zero - t_last + stop_sim[i] - sim_zero, bus_zero - t_last))
-            window = sorted(t for t in syncs if t_last - 0.05 <= t <= max(z[0] for z in (zeros[0][-1], zeros[1][-1])))
+            window = sorted(t for t in syncs
+                            if t_last - 0.05 <= t <= max(z[0]
+                                                         for z in (zeros[0][-1], zeros[1][-1])))
             sync_gap = max((b - a for a, b in zip(window, window[1:])), default=math.inf)
             if sync_gap > r.cfg.bus.sync_period + STALL:
-                print(f'trial disturbed: the driver stalled ({sync_gap * 1000:.0f} ms between SYNCs), repeated')
+                print(f'trial disturbed: the driver stalled ({sync_gap * 1000:.0f} ms between '
+                      'SYNCs), repeated')
                 return None
             return max(stops), killed - t_last
         finally:
@@ -495,33 +525,38 @@ def test_killed_commander_both_axes_stop_within_150_ms_of_its_last_command(rig):
     else:
         pytest.fail('host too loaded: every trial stalled')
     (stop, zero_target), kill_lag = figures
-    print(f'\ncommanding process killed: both drives below 1 % of speed {stop * 1000:.1f} ms after its last '
-          f'command (zero target on the bus after {zero_target * 1000:.1f} ms; watchdog {timeout * 1000:.0f} ms; '
-          f'killed {kill_lag * 1000:.1f} ms after that command)')
+    print(f'\ncommanding process killed: both drives below 1 % of speed {stop * 1000:.1f} ms '
+          f'after its last command (zero target on the bus after {zero_target * 1000:.1f} ms; '
+          f'watchdog {timeout * 1000:.0f} ms; killed {kill_lag * 1000:.1f} ms after that command)')
     assert timeout <= stop <= 0.150
-    assert r.drives[0].state is State.OPERATION_ENABLED       # the watchdog zeroes, it does not disable
-    warn = r.wait_status('command path', lambda s: s.level == DiagnosticStatus.WARN and 'watchdog' in s.message)
+    # the watchdog zeroes, it does not disable
+    assert r.drives[0].state is State.OPERATION_ENABLED
+    warn = r.wait_status('command path',
+                         lambda s: s.level == DiagnosticStatus.WARN and 'watchdog' in s.message)
     assert int(values(warn)['watchdog_stops_total']) >= 1
 
 
 def test_killed_driver_drives_stop_on_the_lost_heartbeat(rig):
     r = rig(bus={'heartbeat_multiplier': 10.0}).start()      # the drives' 0.2 s consumer timeout
-    heartbeats = []                                          # drive time of each master heartbeat received
-    r.drives[0].network.subscribe(0x700 + r.cfg.bus.master_node_id, lambda *_: heartbeats.append(r.drives[0].time))
+    # drive time of each master heartbeat received
+    heartbeats = []
+    r.drives[0].network.subscribe(0x700 + r.cfg.bus.master_node_id,
+                                  lambda *_: heartbeats.append(r.drives[0].time))
     r.move()
     time.sleep(0.2)
     assert near(r.velocities(), (U1, U2)), r.drive_view()
     r.proc.kill()
     killed, killed_sim = time.monotonic(), r.drives[0].time
     at_stop = []
-    t_stop, _ = poll(lambda: stopped(r.velocities()) and not at_stop.append(r.drives[0].time), killed, 2.0)
+    t_stop, _ = poll(lambda: stopped(r.velocities()) and not at_stop.append(r.drives[0].time),
+                     killed, 2.0)
     stop, stop_sim = t_stop - killed, at_stop[0] - killed_sim
     after_heartbeat = at_stop[0] - heartbeats[-1]
     timeout = r.cfg.insertion.consumer_heartbeat_timeout
-    print(f'\ndriver killed: both drives below 1 % of speed after {stop_sim * 1000:.1f} ms of drive time '
-          f'({stop * 1000:.1f} ms wall clock), {after_heartbeat * 1000:.1f} ms after the last master heartbeat '
-          f'(consumer heartbeat timeout {timeout * 1000:.0f} ms, master heartbeat every '
-          f'{r.cfg.bus.master_heartbeat_period * 1000:.0f} ms)')
+    print(f'\ndriver killed: both drives below 1 % of speed after {stop_sim * 1000:.1f} ms of '
+          f'drive time ({stop * 1000:.1f} ms wall clock), {after_heartbeat * 1000:.1f} ms after '
+          f'the last master heartbeat (consumer heartbeat timeout {timeout * 1000:.0f} ms, master '
+          f'heartbeat every {r.cfg.bus.master_heartbeat_period * 1000:.0f} ms)')
     # the drives' clock: a stall of this process slows it down rather than the physics
     assert timeout <= after_heartbeat <= timeout + 0.05
     assert stop_sim <= timeout + 0.05
@@ -537,13 +572,18 @@ def test_emcy_fault_stops_both_axes_is_reported_and_recovered(rig):
     insertion.inject_fault(0x2310)
     r.wait(lambda: rotation.state is State.QUICK_STOP_ACTIVE, 1.0, 'rotation halted')
     r.wait(lambda: stopped(r.velocities()), 1.0, 'both axes stopped')
-    print(f'\nEMCY: both axes below 1 % of speed {(time.monotonic() - t_fault) * 1000:.1f} ms after the fault')
+    print(f'\nEMCY: both axes below 1 % of speed {(time.monotonic() - t_fault) * 1000:.1f} ms '
+          'after the fault')
     time.sleep(0.2)
-    assert stopped(r.velocities()) and insertion.state is State.FAULT      # commands go on: nothing moves
+    # commands go on: nothing moves
+    assert stopped(r.velocities()) and insertion.state is State.FAULT
     err = r.wait_status('insertion drive', lambda s: s.level == DiagnosticStatus.ERROR and
                         values(s)['state'] == 'FAULT', since=t_fault)
-    assert 'EMCY' in err.message and values(err)['emcy'] == '0x2310' and values(err)['state'] == 'FAULT'
-    assert r.status('rotation drive', since=t_fault).level == DiagnosticStatus.WARN      # halted, no fault
+    assert (
+        'EMCY' in err.message and values(err)['emcy'] == '0x2310'
+        and values(err)['state'] == 'FAULT')
+    # halted, no fault
+    assert r.status('rotation drive', since=t_fault).level == DiagnosticStatus.WARN
     assert r.status('command path', since=t_fault).level == DiagnosticStatus.WARN
     refused = r.trigger('enable')
     assert not refused.success and 'recover' in refused.message, refused.message
@@ -552,7 +592,8 @@ def test_emcy_fault_stops_both_axes_is_reported_and_recovered(rig):
     print(f'~/recover: {res.message}')
     assert all(d.state is State.OPERATION_ENABLED for d in r.drives)
     r.move()                                                        # motion possible again
-    ok = r.wait_status('insertion drive', lambda s: s.level == DiagnosticStatus.OK, since=time.monotonic())
+    ok = r.wait_status('insertion drive', lambda s: s.level == DiagnosticStatus.OK,
+                       since=time.monotonic())
     assert values(ok)['emcy'] == '' and values(ok)['fault'] == ''
 
 
@@ -561,10 +602,12 @@ def test_speed_limit_clamped_non_finite_refused_halt_and_enable(rig):
     limits = (r.cfg.insertion.limits.max_velocity, -r.cfg.rotation.limits.max_velocity)
     t0 = time.monotonic()
     r.command(0.05, -30.0)                                          # 2.5x and 2.4x the limits
-    r.wait(lambda: near(r.reported(), limits) and near(r.velocities(), limits), 3.0, 'speed at the limits')
+    r.wait(lambda: near(r.reported(), limits) and near(r.velocities(), limits), 3.0,
+           'speed at the limits')
     time.sleep(0.2)
     assert near(r.reported(), limits)
-    warn = r.wait_status('command path', lambda s: s.level == DiagnosticStatus.WARN and 'clamped' in s.message,
+    warn = r.wait_status('command path',
+                         lambda s: s.level == DiagnosticStatus.WARN and 'clamped' in s.message,
                          since=t0)
     assert int(values(warn)['clamped_total']) > 0
     print(f'\nclamped to {limits}; diagnostics: {warn.message}')
@@ -574,7 +617,8 @@ def test_speed_limit_clamped_non_finite_refused_halt_and_enable(rig):
     t_nan = time.monotonic()
     r.command(math.nan, U2)                                         # refused: zero
     r.wait(lambda: stopped(r.velocities()), 1.0, 'stop on a non-finite command')
-    print(f'non-finite command: both axes below 1 % after {(time.monotonic() - t_nan) * 1000:.1f} ms')
+    print(f'non-finite command: both axes below 1 % after {(time.monotonic() - t_nan) * 1000:.1f} '
+          'ms')
     warn = r.wait_status('command path', lambda s: 'refused non finite' in s.message, since=t_nan)
     assert int(values(warn)['refused_non_finite_total']) > 0
 
@@ -584,7 +628,8 @@ def test_speed_limit_clamped_non_finite_refused_halt_and_enable(rig):
     r.wait(lambda: stopped(r.velocities()), 1.0, 'halt')
     assert all(d.state is State.QUICK_STOP_ACTIVE for d in r.drives)
     time.sleep(0.2)
-    assert stopped(r.velocities())                                  # commands go on: halted stays halted
+    # commands go on: halted stays halted
+    assert stopped(r.velocities())
     t_enable = time.monotonic()
     res = r.trigger('enable')
     assert res.success, res.message
@@ -601,7 +646,8 @@ def test_enable_while_moving_stops_the_drives_before_its_set_up(rig):
     res = r.trigger('enable')
     assert res.success, res.message
     r.wait(lambda: stopped(r.velocities()), 1.0, 'both axes stopped by the enable')
-    print(f'\n~/enable while moving: both axes below 1 % after {(time.monotonic() - t_enable) * 1000:.0f} ms')
+    print('\n~/enable while moving: both axes below 1 % after '
+          f'{(time.monotonic() - t_enable) * 1000:.0f} ms')
     outcome = r.setup_outcome(t_enable)
     assert outcome.success, outcome.message
     r.move()
@@ -622,12 +668,14 @@ def test_lifecycle_services_no_motion_outside_active(rig):
     r.wait(lambda: stopped(r.velocities()), 1.0, 'stop on deactivate')
     time.sleep(0.3)
     assert stopped(r.velocities()), r.drive_view()                  # commands go on: ignored
-    assert r.wait_status('command path', lambda s: 'inactive' in s.message).level == DiagnosticStatus.WARN
+    assert r.wait_status('command path',
+                         lambda s: 'inactive' in s.message).level == DiagnosticStatus.WARN
     assert not r.trigger('enable').success
     assert r.change_state(Transition.TRANSITION_CLEANUP)
     assert r.lifecycle_state() == 'unconfigured'
     assert all(d.state is State.SWITCH_ON_DISABLED for d in r.drives)
-    assert r.change_state(Transition.TRANSITION_CONFIGURE) and r.change_state(Transition.TRANSITION_ACTIVATE)
+    assert (r.change_state(Transition.TRANSITION_CONFIGURE)
+            and r.change_state(Transition.TRANSITION_ACTIVATE))
     r.move()
 
 
@@ -640,7 +688,8 @@ def test_sigint_mid_motion_stops_and_disables_the_drives(rig):
     assert code == 0, r.log_text()
     assert stopped(r.velocities()), r.drive_view()
     assert all(d.state is State.SWITCH_ON_DISABLED for d in r.drives), r.drive_view()
-    time.sleep(0.7)                         # past the drives' consumer heartbeat timeout: released, no fault
+    # past the drives' consumer heartbeat timeout: released, no fault
+    time.sleep(0.7)
     assert all(d.state is State.SWITCH_ON_DISABLED for d in r.drives), r.drive_view()
     print(f'\nSIGINT: drives stopped and disabled, process exited 0 after {t_exit * 1000:.0f} ms')
     assert 'master closed' in r.log_text()
@@ -705,13 +754,15 @@ def test_lost_rpdos_the_drive_follows_the_current_command_within_two_sync_period
     t_first, cw_target = first_applied(insertion, end)
     lag = t_first - end
     r.wait(lambda: stopped(r.velocities()), 1.0, 'both axes stopped')
-    print(f'\nRPDOs lost for 0.3 s: following error reported {(t_trip - t_stop) * 1000:.0f} ms after the '
-          f'last command; the first RPDO after the window reached the drive {lag * 1000:.1f} ms after '
-          f'its end (SYNC every {r.cfg.bus.sync_period * 1000:.0f} ms), carrying the quick stop')
+    print(f'\nRPDOs lost for 0.3 s: following error reported {(t_trip - t_stop) * 1000:.0f} ms '
+          'after the last command; the first RPDO after the window reached the drive '
+          f'{lag * 1000:.1f} ms after its end (SYNC every {r.cfg.bus.sync_period * 1000:.0f} ms), '
+          'carrying the quick stop')
     assert lag <= 2 * r.cfg.bus.sync_period
     assert cw_target[CONTROLWORD] == CW_QUICK_STOP and cw_target[TARGET] == 0
     assert insertion.state is State.QUICK_STOP_ACTIVE and rotation.state is State.QUICK_STOP_ACTIVE
-    err = r.wait_status('insertion drive', lambda s: s.level == DiagnosticStatus.ERROR, since=t_stop)
+    err = r.wait_status('insertion drive', lambda s: s.level == DiagnosticStatus.ERROR,
+                        since=t_stop)
     assert 'following error' in err.message
     assert not latest_status(r, t_trip).motion_enabled
 
@@ -733,7 +784,8 @@ def test_a_foreign_rpdo_is_overwritten_within_two_sync_periods(rig, can_url):
             r.wait(lambda: first_applied(insertion, t0, lambda v: v[TARGET] == foreign_counts)[0],
                    1.0, 'the foreign RPDO applied')
             t_foreign, _ = first_applied(insertion, t0, lambda v: v[TARGET] == foreign_counts)
-            r.wait(lambda: first_applied(insertion, t_foreign, lambda v: v[TARGET] == own_counts)[0],
+            r.wait(lambda: first_applied(insertion, t_foreign,
+                                         lambda v: v[TARGET] == own_counts)[0],
                    1.0, 'the master RPDO applied')
             lags.append(first_applied(insertion, t_foreign, lambda v: v[TARGET] == own_counts)[0]
                         - t_foreign)
@@ -755,15 +807,15 @@ def test_a_rogue_sender_of_rpdos_trips_the_following_monitor_and_is_reported(rig
     rogue = can.Bus(interface='remote', channel=can_url)
     t0 = time.monotonic()
     try:
-        while time.monotonic() - t0 < 1.5 and not (latest_status(r, t0) and
-                                                   'following error' in latest_status(r, t0).reason):
+        while time.monotonic() - t0 < 1.5 and not (
+                latest_status(r, t0) and 'following error' in latest_status(r, t0).reason):
             rogue.send(can.Message(arbitration_id=0x202, is_extended_id=False, data=foreign))
             time.sleep(0.001)
     finally:
         rogue.shutdown()
     t_trip = wait_reason(r, 'following error', t0, timeout=1.0)
-    print(f'\nrogue RPDO1 every ms: following error, both axes halted, {(t_trip - t0) * 1000:.0f} ms '
-          f'after it began (following time {r.cfg.insertion.following_time} s)')
+    print(f'\nrogue RPDO1 every ms: following error, both axes halted, {(t_trip - t0) * 1000:.0f} '
+          f'ms after it began (following time {r.cfg.insertion.following_time} s)')
     r.wait(lambda: all(d.state is State.QUICK_STOP_ACTIVE for d in r.drives), 1.0, 'both halted')
     err = r.wait_status('insertion drive', lambda s: s.level == DiagnosticStatus.ERROR, since=t0)
     assert 'following error' in err.message
@@ -776,12 +828,14 @@ def test_a_mode_change_mid_run_halts_both_axes_within_100_ms(rig):
     def trial():
         r.move()
         t0 = time.monotonic()
-        rotation.set_mode(1)                # profile position: the rotation leaves the commanded speed
+        # profile position: the rotation leaves the commanded speed
+        rotation.set_mode(1)
         t_still, gap = poll(lambda: stopped(r.velocities()), t0, 1.0)
         r.wait(lambda: first_applied(insertion, t0, lambda v: v[CONTROLWORD] == CW_QUICK_STOP)[0],
                1.0, 'quick stop on the insertion drive')
         t_halt, _ = first_applied(insertion, t0, lambda v: v[CONTROLWORD] == CW_QUICK_STOP)
-        err = r.wait_status('rotation drive', lambda s: s.level == DiagnosticStatus.ERROR, since=t0)
+        err = r.wait_status('rotation drive', lambda s: s.level == DiagnosticStatus.ERROR,
+                            since=t0)
         assert 'mode of operation 1' in err.message, err.message
         reason = latest_status(r, t0).reason
         rotation.set_mode(3)
@@ -811,7 +865,8 @@ def test_sdo_answers_200_ms_late_keep_status_at_rate_and_services_answer_within_
         d.set_sdo_delay(0.2)
     t_start = time.monotonic()
     assert r.trigger('recover').success
-    r.wait_status('insertion drive', lambda s: 'set-up step' in s.message, timeout=10.0, since=t_start)
+    r.wait_status('insertion drive', lambda s: 'set-up step' in s.message, timeout=10.0,
+                  since=t_start)
     answers = []
     for service in ('enable', 'recover', 'halt'):
         if service == 'halt':
@@ -900,7 +955,8 @@ def test_the_can_server_killed_is_reported_within_a_heartbeat_period_and_reconne
         t_kill = server.kill()
         t_lost = wait_reason(r, 'CAN bus lost', t_kill, timeout=2.0)
         detect = t_lost - t_kill
-        err = r.wait_status('command path', lambda s: s.level == DiagnosticStatus.ERROR, since=t_kill)
+        err = r.wait_status('command path', lambda s: s.level == DiagnosticStatus.ERROR,
+                            since=t_kill)
         assert 'CAN bus lost' in err.message
         r.wait(lambda: stopped(r.velocities()), 2.0, 'drives stopped (master heartbeat lost)')
         time.sleep(1.0)
@@ -910,16 +966,18 @@ def test_the_can_server_killed_is_reported_within_a_heartbeat_period_and_reconne
         t_back = time.monotonic()
         server.start()
 
-        r.wait_status('command path', lambda s: values(s)['bus'] == 'ok', timeout=5.0, since=t_back)
+        r.wait_status('command path', lambda s: values(s)['bus'] == 'ok', timeout=5.0,
+                      since=t_back)
         back = time.monotonic() - t_back
         for name in ('insertion drive', 'rotation drive'):      # heard again
             r.wait_status(name, lambda s: values(s)['heartbeat_ok'] == 'True', since=t_back)
         res = r.recover()
         assert res.success, res.message
         r.move()
-        print(f'\nCAN server killed: bus loss on DriverStatus {detect * 1000:.1f} ms later (master '
-              f'heartbeat {r.cfg.bus.master_heartbeat_period * 1000:.0f} ms); server back: reconnected '
-              f'within {back:.2f} s (reconnect period {r.cfg.bus.reconnect_period} s); recovered and moving')
+        print(f'\nCAN server killed: bus loss on DriverStatus {detect * 1000:.1f} ms later '
+              f'(master heartbeat {r.cfg.bus.master_heartbeat_period * 1000:.0f} ms); server '
+              f'back: reconnected within {back:.2f} s (reconnect period '
+              f'{r.cfg.bus.reconnect_period} s); recovered and moving')
         assert detect <= r.cfg.bus.master_heartbeat_period + DDS_SLACK
     finally:
         if server.server is not None:

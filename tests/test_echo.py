@@ -48,7 +48,8 @@ def test_flat_message_exact_text():
 
 def test_nested_message_and_fixed_array():
     text = message_to_yaml(tip_state())
-    assert text.startswith('header:\n  stamp:\n    sec: 12\n    nanosec: 500\n  frame_id: needle_base\n')
+    assert text.startswith('header:\n  stamp:\n    sec: 12\n    nanosec: 500\n  frame_id: '
+                           'needle_base\n')
     assert 'pose:\n  position:\n    x: 0.0\n    y: 0.0\n    z: 0.085\n  orientation:\n' in text
     assert '    w: 1.0\n' in text
     cov = re.search(r'^covariance:\n((?:- .*\n)+)', text, re.M).group(1).splitlines()
@@ -64,7 +65,8 @@ def test_nested_message_and_fixed_array():
 def test_sequences_of_strings_numbers_and_messages():
     js = JointState(name=['insertion', 'rotation'], position=[0.01, -1.5])
     text = message_to_yaml(js)
-    assert 'name:\n- insertion\n- rotation\nposition:\n- 0.01\n- -1.5\nvelocity: []\neffort: []\n' in text
+    assert ('name:\n- insertion\n- rotation\nposition:\n- 0.01\n- -1.5\n'
+            'velocity: []\neffort: []\n') in text
     goal = Steer.Goal(mode=Steer.Goal.MODE_TRAJECTORY, tolerance=0.001)
     goal.trajectory = [TrajectoryPoint(), TrajectoryPoint()]
     goal.trajectory[1].time_from_start.sec = 2
@@ -92,7 +94,8 @@ def test_truncation_and_no_arr():
     text = message_to_yaml(tip_state(), truncate_length=3)
     assert "covariance:\n- 0.0\n- 0.0\n- 0.0\n- '...'\n" in text
     assert 'frame_id: nee...' in text
-    assert "covariance: '<array type: float64, shape: (36,)>'" in message_to_yaml(tip_state(), no_arr=True)
+    assert "covariance: '<array type: float64, shape: (36,)>'" in message_to_yaml(tip_state(),
+                                                                                  no_arr=True)
     assert "frame_id: '<string length: <11>>'" in message_to_yaml(tip_state(), no_str=True)
     assert len(re.findall(r'^- ', message_to_yaml(tip_state(), truncate_length=None), re.M)) == 36
 
@@ -152,7 +155,8 @@ class Proc:
     def __init__(self, cmd, domain_id, log):
         self.log, self.err_log = log, log.with_suffix('.err')
         self._fh, self._err = open(log, 'wb'), open(self.err_log, 'wb')
-        self.proc = subprocess.Popen([str(c) for c in cmd], env=ros_env(domain_id), stdin=subprocess.DEVNULL,
+        self.proc = subprocess.Popen([str(c) for c in cmd], env=ros_env(domain_id),
+                                     stdin=subprocess.DEVNULL,
                                      stdout=self._fh, stderr=self._err)
 
     def text(self):
@@ -184,16 +188,19 @@ def test_echo_tool_against_a_publisher(domain_id, tmp_path):
     pub = Proc([sys.executable, '-c', PUBLISHER], domain_id, tmp_path / 'pub.log')
     run = {
         'once': [ECHO, '/test/tip_state', '--once'],          # type from the graph
-        'field': [ECHO, '/test/tracker', 'needle_steering_msgs/msg/TrackerSample', '--once', '--field', 'position'],
+        'field': [ECHO, '/test/tracker', 'needle_steering_msgs/msg/TrackerSample', '--once',
+                  '--field', 'position'],
         'rate': [ECHO, 'test/tip_state', '--rate', '2', '--field', 'insertion_depth'],
         'bad_field': [ECHO, '/test/tip_state', '--once', '--field', 'pose.nope'],
     }
-    procs = {k: Proc(cmd, domain_id, tmp_path / f'{k}.log') for k, cmd in run.items() if k != 'rate'}
+    procs = {k: Proc(cmd, domain_id, tmp_path / f'{k}.log') for k, cmd in run.items()
+             if k != 'rate'}
     try:
         for key in ('once', 'field', 'bad_field'):
             procs[key].wait(20)
         procs['rate'] = Proc(run['rate'], domain_id, tmp_path / 'rate.log')
-        wait_for(lambda: '---' in procs['rate'].text(), 20, period=0.005, what='the first --rate message')
+        wait_for(lambda: '---' in procs['rate'].text(), 20, period=0.005,
+                 what='the first --rate message')
         t0 = time.monotonic()
         time.sleep(2.0)
         procs['rate'].close(signal.SIGINT)
@@ -210,7 +217,8 @@ def test_echo_tool_against_a_publisher(domain_id, tmp_path):
     for line in ('  frame_id: needle_base', '    z: 0.085', '- 1.0e-06', 'insertion_depth: 0.042',
                  'theta: -1.5', 'curvature: 7.8125', 'valid: true'):
         assert line in text.splitlines(), f'{line!r} not in:\n{text}'
-    assert yaml.safe_load(text.split('---\n')[0])['pose']['position'] == {'x': 0.0, 'y': 0.0, 'z': 0.085}
+    assert yaml.safe_load(text.split('---\n')[0])['pose']['position'] == {'x': 0.0, 'y': 0.0,
+                                                                          'z': 0.085}
 
     field = procs['field']
     assert field.proc.returncode == 0, field.text() + field.err()
@@ -224,11 +232,13 @@ def test_echo_tool_against_a_publisher(domain_id, tmp_path):
     assert 3 <= len(printed) <= 2 + 2 * window, rate.text()        # unthrottled: ~40
 
     bad = procs['bad_field']
-    assert bad.proc.returncode == 1 and "'nope'" in bad.err() and bad.text() == '', bad.text() + bad.err()
+    assert bad.proc.returncode == 1 and "'nope'" in bad.err() and bad.text() == '', \
+        bad.text() + bad.err()
 
 
 def test_echo_times_out_on_a_silent_topic(domain_id, tmp_path):
-    done = subprocess.run([str(ECHO), '/test/nothing', 'std_msgs/msg/String', '--once', '--timeout', '1.5',
+    done = subprocess.run([str(ECHO), '/test/nothing', 'std_msgs/msg/String', '--once',
+                           '--timeout', '1.5',
                            '--qos-reliability', 'reliable', '--qos-durability', 'volatile'],
                           env=ros_env(domain_id), capture_output=True, text=True, timeout=30)
     assert done.returncode == 1 and 'no message on /test/nothing' in done.stderr, done.stderr

@@ -38,7 +38,8 @@ class FakeRig:
         self.thread = threading.Thread(target=self.run, daemon=True)
 
     def pose(self, t):
-        return propagate(np.eye(3), np.zeros(3), U1, U2, K, max(t - self.t0, 0.0))   # still before t0
+        # still before t0
+        return propagate(np.eye(3), np.zeros(3), U1, U2, K, max(t - self.t0, 0.0))
 
     def run(self):
         n = 0
@@ -69,10 +70,12 @@ def test_estimator_tracks_and_marks_silence(test_node, domain_id, tmp_path):
     test_node.node.create_subscription(TipState, topics.TIP_STATE, states.append, 100)
     test_node.node.create_subscription(PointStamped, topics.CONTROLLER_TARGET, targets.append, 100)
     test_node.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, diags.append, 10)
-    est = NodeProcess('needle_estimator', 'estimator_node', domain_id, log_path=tmp_path / 'est.log')
+    est = NodeProcess('needle_estimator', 'estimator_node', domain_id,
+                      log_path=tmp_path / 'est.log')
     rig = FakeRig(test_node.node)
     try:
-        wait_for(lambda: all(p.get_subscription_count() > 0 for p in (rig.samples, rig.joints, rig.targets)),
+        wait_for(lambda: all(p.get_subscription_count() > 0
+                             for p in (rig.samples, rig.joints, rig.targets)),
                  20, what='estimator subscriptions')
         rig.t0 = float('inf')                            # the needle stands still
         rig.thread.start()
@@ -83,28 +86,34 @@ def test_estimator_tracks_and_marks_silence(test_node, domain_id, tmp_path):
         time.sleep(4.0)
         recent = [s for s in states[-50:] if s.valid]   # the last 0.5 s
         assert len(recent) > 40, (tmp_path / 'est.log').read_text()
-        errs = [np.linalg.norm(frame(s.pose)[1] - rig.pose(s.header.stamp.sec + s.header.stamp.nanosec * 1e-9)[1])
+        errs = [np.linalg.norm(frame(s.pose)[1]
+                               - rig.pose(s.header.stamp.sec + s.header.stamp.nanosec * 1e-9)[1])
                 for s in recent]
         rms = np.sqrt(np.mean(np.square(errs)))
-        print(f'estimate RMS error over the last 0.5 s: {rms * 1e3:.3f} mm (samples: 0.433 mm 3-D RMS)')
+        print(f'estimate RMS error over the last 0.5 s: {rms * 1e3:.3f} mm (samples: 0.433 mm 3-D '
+              'RMS)')
         assert rms < 0.2e-3
         last = recent[-1]
         assert abs(last.insertion_depth - U1 * 4.0) < 2e-3 and abs(last.theta - U2 * 4.0) < 0.3
         assert np.trace(np.reshape(last.covariance, (6, 6))) > 0
 
         assert len(targets) > 0.9 * len(rig.target_stamps) > 50     # each coil sample filtered
-        assert all(t.header.frame_id == topics.BASE_FRAME and stamp_to_sec(t.header.stamp) in rig.target_stamps
+        assert all(t.header.frame_id == topics.BASE_FRAME
+                   and stamp_to_sec(t.header.stamp) in rig.target_stamps
                    for t in targets)
-        target_rms = np.sqrt(np.mean([np.sum((xyz(t.point) - TARGET) ** 2) for t in targets[-40:]]))
+        target_rms = np.sqrt(np.mean([np.sum((xyz(t.point) - TARGET) ** 2)
+                                      for t in targets[-40:]]))
         print(f'filtered target RMS error over the last 1 s: {target_rms * 1e3:.3f} mm '
               f'(coil samples: 0.433 mm 3-D RMS)')
         assert target_rms < 0.2e-3
 
         rig.silent.set()                       # tracker silent: predictions go on, marked invalid
         t_silent = time.time()
-        wait_for(lambda: states and not states[-1].valid, 2.0, what='an invalid state after silence')
+        wait_for(lambda: states and not states[-1].valid, 2.0,
+                 what='an invalid state after silence')
         age = states[-1].measurement_age
-        print(f'state invalid {time.time() - t_silent:.3f} s after the tracker fell silent (age {age:.3f} s)')
+        print(f'state invalid {time.time() - t_silent:.3f} s after the tracker fell silent (age '
+              f'{age:.3f} s)')
         assert 0.1 <= age < 0.2
         rig.silent.clear()
         wait_for(lambda: states[-1].valid, 2.0, what='valid states once samples resume')

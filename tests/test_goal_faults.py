@@ -27,7 +27,8 @@ MM = 1e3
 
 
 def true_error(bag, target):
-    return float(np.linalg.norm(xyz(bag[topics.GROUND_TRUTH][-1].pose.position) - np.asarray(target)))
+    return float(np.linalg.norm(xyz(bag[topics.GROUND_TRUTH][-1].pose.position)
+                                - np.asarray(target)))
 
 
 def no_false_success(result, bag, target):
@@ -59,7 +60,8 @@ def publish_samples(trial, positions, ahead=0.0, gap=0.0):
     wait_for(lambda: pub.get_subscription_count() >= 2, 10, what='estimator and recorder matched')
     for p in positions:
         msg = TrackerSample(position=point(p), tangent=vector3([0.0, 0.0, 1.0]), visible=True)
-        msg.header.stamp, msg.header.frame_id = sec_to_stamp(time.time() + ahead), topics.BASE_FRAME
+        msg.header.stamp, msg.header.frame_id = (sec_to_stamp(time.time() + ahead),
+                                                 topics.BASE_FRAME)
         pub.publish(msg)
         time.sleep(gap)
 
@@ -173,7 +175,8 @@ def test_a_killed_driver_ends_the_goal_within_the_hold_timeout_and_its_restart_m
     assert result.reason_code == R.REASON_DRIVER_LOST
     assert took <= HOLD_TIMEOUT + 0.5
     driver = NodeProcess('robot_driver', 'driver_node', trial.domain_id,
-                         params=trial.params / 'robot_driver.yaml', log_path=trial.logs / 'driver2.log')
+                         params=trial.params / 'robot_driver.yaml',
+                         log_path=trial.logs / 'driver2.log')
     trial.graph.procs['robot_driver'] = driver
     # the drives faulted on the lost master heartbeat: reset them
     assert_still_after_recovery(trial, tmp_path, 'the restart')

@@ -5,11 +5,13 @@ import pytest
 
 
 def test_each_sample_is_followed_through_its_state_and_changed_command_to_the_next_frame():
-    samples = [(1.000, 0.990),      # fused: state at 1.002, command at 1.003 (changed), frame at 1.004
+    # fused: state at 1.002, command at 1.003 (changed), frame at 1.004
+    samples = [(1.000, 0.990),
                (1.100, 1.090),      # fused, but its command repeats the one before: no new frame
                (1.200, 1.190),      # never fused (rejected): no state carries its stamp
                (1.300, 1.290)]      # fused, changed command, frame 1.5 ms later
-    states = [(1.0005, 0.900),      # an older state (prediction) published after the sample: not its state
+    # an older state (prediction) published after the sample: not its state
+    states = [(1.0005, 0.900),
               (1.002, 0.990), (1.101, 1.090), (1.301, 1.290)]
     commands = [(1.003, 0.005, 1.0), (1.102, 0.005, 1.0), (1.302, 0.005, -1.0)]
     frames = [1.0035, 1.0040, 1.2, 1.3035]

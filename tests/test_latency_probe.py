@@ -16,7 +16,8 @@ def test_the_probe_takes_every_message_with_its_publication_time(test_node, doma
         pubs = {t: test_node.node.create_publisher(t, topic, STREAM) for t, topic in
                 ((TrackerSample, topics.TRACKER_SAMPLE), (TipState, topics.TIP_STATE),
                  (NeedleCommand, topics.NEEDLE_COMMAND))}
-        wait_for(lambda: all(p.get_subscription_count() for p in pubs.values()), 10, what='the probe')
+        wait_for(lambda: all(p.get_subscription_count() for p in pubs.values()), 10,
+                 what='the probe')
         published = []
         for i in range(25):                       # 2.5 s over several take periods
             sample = TrackerSample()
@@ -34,7 +35,8 @@ def test_the_probe_takes_every_message_with_its_publication_time(test_node, doma
         probe.close()
     samples, states, commands = probe.records()
     assert [s[1] for s in samples] == [100.0 + i for i in range(25)]
-    assert [round(s[1], 6) for s in states] == [100.0 + i for i in range(25)]     # stamp - measurement_age
+    # stamp - measurement_age
+    assert [round(s[1], 6) for s in states] == [100.0 + i for i in range(25)]
     assert [(c[1], c[2]) for c in commands] == [(0.001 * i, -1.0) for i in range(25)]
     for (t0, t1), s, c in zip(published, samples, commands):
         assert t0 <= s[0] <= c[0] <= t1      # the DDS source times of the publications
@@ -45,7 +47,8 @@ def test_traced_frames_are_the_drives_rpdo1_frames_inside_the_window(tmp_path):
     writer = can.Logger(str(path))
     for t, cob_id in ((9.0, RPDO1 + 2), (10.0, RPDO1 + 2), (10.5, 0x080), (11.0, RPDO1 + 3),
                       (11.5, RPDO1 + 4), (12.5, RPDO1 + 3)):
-        writer.on_message_received(can.Message(timestamp=t, arbitration_id=cob_id, data=b'\x0f\x00',
+        writer.on_message_received(can.Message(timestamp=t, arbitration_id=cob_id,
+                                               data=b'\x0f\x00',
                                                is_extended_id=False, channel='sim_can'))
     writer.stop()
     frames, n_frames = traced_frames(path, (2, 3), 10.0, 12.0)

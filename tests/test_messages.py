@@ -46,7 +46,8 @@ def fill(msg, rng):
 
 
 def _sequence_element(msg, name):
-    kind = msg.get_fields_and_field_types()[name]          # e.g. sequence<needle_steering_msgs/TrajectoryPoint>
+    # e.g. sequence<needle_steering_msgs/TrajectoryPoint>
+    kind = msg.get_fields_and_field_types()[name]
     pkg, typ = kind[len('sequence<'):-1].split('/')
     return getattr(importlib.import_module(f'{pkg}.msg'), typ)
 

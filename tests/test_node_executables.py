@@ -21,8 +21,8 @@ def console_scripts():
     for setup in sorted((REPO / 'src').glob('*/setup.py')):
         tree = ast.parse(setup.read_text())
         for node in ast.walk(tree):
-            if isinstance(node, ast.Constant) and isinstance(node.value, str) and ' = ' in node.value \
-                    and ':' in node.value:
+            if (isinstance(node, ast.Constant) and isinstance(node.value, str)
+                    and ' = ' in node.value and ':' in node.value):
                 out.append((setup.parent.name, node.value.split(' = ')[0].strip()))
     return out
 

@@ -72,7 +72,8 @@ TOPICS = {
 }
 """
 
-# argv: COUNT (0 = until SIGINT/SIGTERM) RATE_HZ LOG_JSON [TOPICS THAT MUST HAVE A SUBSCRIBER, comma-separated]
+# argv: COUNT (0 = until SIGINT/SIGTERM) RATE_HZ LOG_JSON [TOPICS THAT MUST HAVE A SUBSCRIBER,
+# comma-separated]
 PUBLISHER = CONTENT + r"""
 import json, signal, sys, time
 import rclpy
@@ -91,7 +92,8 @@ qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=Reliabil
                  durability=DurabilityPolicy.VOLATILE)
 pubs = {t: node.create_publisher(type(make(0)), t, qos) for t, (_, make) in TOPICS.items()}
 end = time.monotonic() + 20
-while not stop and time.monotonic() < end and any(pubs[t].get_subscription_count() == 0 for t in await_topics):
+while not stop and time.monotonic() < end and any(
+        pubs[t].get_subscription_count() == 0 for t in await_topics):
     time.sleep(0.02)
 if any(pubs[t].get_subscription_count() == 0 for t in await_topics):
     print('no subscriber matched', flush=True)
@@ -149,7 +151,8 @@ class Proc:
         self.log = Path(log)
         self._fh = open(self.log, 'wb')
         self.proc = subprocess.Popen([str(c) for c in cmd], env=ros_env(domain_id),
-                                     stdin=subprocess.DEVNULL, stdout=self._fh, stderr=subprocess.STDOUT)
+                                     stdin=subprocess.DEVNULL, stdout=self._fh,
+                                     stderr=subprocess.STDOUT)
 
     def text(self):
         return self.log.read_text(errors='replace')
@@ -176,7 +179,8 @@ class Proc:
 
 
 def publisher(domain_id, tmp, count, rate, await_topics=TOPICS):
-    return Proc([sys.executable, '-c', PUBLISHER, count, rate, tmp / 'published.json', ','.join(await_topics)],
+    return Proc([sys.executable, '-c', PUBLISHER, count, rate, tmp / 'published.json',
+                 ','.join(await_topics)],
                 domain_id, tmp / 'publisher.log')
 
 
@@ -237,7 +241,8 @@ def test_read_back_with_rosbags_anyreader(recorded):
             assert deserialize_message(bytes(raw), type(expected)) == expected, f'{conn.topic}#{i}'
             # and canonical CDR: rosbags' serialisation plus the wire's padding to 4 bytes
             canonical = reader.typestore.serialize_cdr(msg, conn.msgtype)
-            assert bytes(raw[:len(canonical)]) == bytes(canonical) and len(raw) - len(canonical) < 4
+            assert (bytes(raw[:len(canonical)]) == bytes(canonical)
+                    and len(raw) - len(canonical) < 4)
             assert not any(raw[len(canonical):]), f'{conn.topic}#{i}: padding is not zero'
             assert abs(stamp - time.time_ns()) < 120e9        # the receive time, not header.stamp
             seen[conn.topic].append(i)
@@ -295,16 +300,19 @@ def test_sqlite3_storage_exclude_and_header_stamps(domain_id, tmp_path):
     from rosbags.highlevel import AnyReader
     kept = {t: v for t, v in TOPICS.items() if t != '/robot/joint_states'}
     bag, out = record_bag(domain_id, tmp_path, 20, expect=kept,
-                          extra=['--storage', 'sqlite3', '--exclude', '^/robot/', '--use-header-stamp'])
+                          extra=['--storage', 'sqlite3', '--exclude', '^/robot/',
+                                 '--use-header-stamp'])
     assert (bag / 'bag.db3').is_file() and (bag / 'metadata.yaml').is_file()
     assert '/robot/joint_states' not in out
     counts = {}
     with AnyReader([bag]) as reader:
         assert '/robot/joint_states' not in {c.topic for c in reader.connections}
-        for conn, stamp, raw in reader.messages(connections=[c for c in reader.connections if c.topic in kept]):
+        for conn, stamp, raw in reader.messages(connections=[c for c in reader.connections
+                                                             if c.topic in kept]):
             msg = reader.deserialize(raw, conn.msgtype)
             assert_same(TOPICS[conn.topic][1](index_of(msg)), msg)
-            assert stamp == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec      # --use-header-stamp
+            # --use-header-stamp
+            assert stamp == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
             counts[conn.topic] = counts.get(conn.topic, 0) + 1
     assert counts == {t: 20 for t in kept}
 
@@ -353,8 +361,10 @@ def test_sigterm_mid_run_keeps_99_percent(domain_id, tmp_path):
     assert code == 0, out
     assert (bag / 'metadata.yaml').is_file(), out       # finished cleanly
     with AnyReader([bag]) as reader:
-        got = _indices_in((c.topic, reader.deserialize(raw, c.msgtype)) for c, _, raw in reader.messages())
-    again = _indices_in((m.channel.topic, m.ros_msg) for m in read_ros2_messages(str(bag / 'bag.mcap')))
+        got = _indices_in((c.topic, reader.deserialize(raw, c.msgtype))
+                          for c, _, raw in reader.messages())
+    again = _indices_in((m.channel.topic, m.ros_msg)
+                        for m in read_ros2_messages(str(bag / 'bag.mcap')))
     assert again == got                                 # the second reader sees the same bag
     published = len(before) * len(TOPICS)
     kept = sum(len(got[t] & before) for t in TOPICS)
@@ -375,20 +385,23 @@ def test_sigkill_leaves_a_recoverable_bag(domain_id, tmp_path):
     assert info.returncode == 0 and 'UNFINISHED' in info.stdout, info.stdout + info.stderr
     counted = int(re.search(r'^Messages:\s+(\d+)$', info.stdout, re.M).group(1))
     fixed = tmp_path / 'bag_recovered'
-    done = subprocess.run([str(BAG_INFO), str(bag), '--recover'], capture_output=True, text=True, timeout=60)
+    done = subprocess.run([str(BAG_INFO), str(bag), '--recover'], capture_output=True, text=True,
+                          timeout=60)
     assert done.returncode == 0, done.stdout + done.stderr
     assert (fixed / 'metadata.yaml').is_file()
     with AnyReader([fixed]) as reader:
         assert reader.message_count == counted
-        got = _indices_in((c.topic, reader.deserialize(raw, c.msgtype)) for c, _, raw in reader.messages())
-    again = _indices_in((m.channel.topic, m.ros_msg) for m in read_ros2_messages(str(fixed / 'bag_recovered.mcap')))
+        got = _indices_in((c.topic, reader.deserialize(raw, c.msgtype))
+                          for c, _, raw in reader.messages())
+    again = _indices_in((m.channel.topic, m.ros_msg)
+                        for m in read_ros2_messages(str(fixed / 'bag_recovered.mcap')))
     assert again == got
     published = len(before) * len(TOPICS)
     kept = sum(len(got[t] & before) for t in TOPICS)
     # everything published up to the last flush (--flush-interval 0.2 s) survives; allow 0.5 s
     lost_allowed = int(200 * 0.5) * len(TOPICS)
-    print(f'SIGKILL mid-run at 200 Hz x {len(TOPICS)} topics: recovered {kept} of {published} messages '
-          f'published before the kill = {kept / published:.4%} (lost {published - kept})')
+    print(f'SIGKILL mid-run at 200 Hz x {len(TOPICS)} topics: recovered {kept} of {published} '
+          f'messages published before the kill = {kept / published:.4%} (lost {published - kept})')
     assert kept >= published - lost_allowed
     for topic in TOPICS:       # what survives is a prefix: nothing missing in the middle
         assert got[topic] == set(range(len(got[topic]))), topic
@@ -401,15 +414,18 @@ def test_topic_selection_like_ros2_bag_record():
     def wanted(args, name):
         return Recorder._wanted(SimpleNamespace(opts=parse_args(args)), name)
 
-    assert wanted([], '/estimator/tip_state') and wanted(['-a'], '/diagnostics')     # --all by default
+    # --all by default
+    assert wanted([], '/estimator/tip_state') and wanted(['-a'], '/diagnostics')
     assert not wanted([], '/controller/steer/_action/feedback')                        # hidden
     assert wanted(['--include-hidden-topics'], '/controller/steer/_action/feedback')
     assert not wanted(['--exclude', '^/robot/'], '/robot/joint_states')
     assert wanted(['--exclude', '^/robot/'], '/needle/command')
-    only = ['needle/command', '/tracker/tip_sample']                                   # explicit topics
+    # explicit topics
+    only = ['needle/command', '/tracker/tip_sample']
     assert wanted(only, '/needle/command') and wanted(only, '/tracker/tip_sample')
     assert not wanted(only, '/estimator/tip_state')
-    assert wanted(['-e', '^/estimator/'], '/estimator/tip_state') and not wanted(['-e', '^/estimator/'], '/x')
+    assert (wanted(['-e', '^/estimator/'], '/estimator/tip_state')
+            and not wanted(['-e', '^/estimator/'], '/x'))
     opts = parse_args(['-o', 'out', '-s', 'sqlite3'])
     assert opts.output == Path('out').absolute() and opts.storage == 'sqlite3'
     assert parse_args([]).output.name.startswith('rosbag2_')

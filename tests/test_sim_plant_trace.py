@@ -6,19 +6,23 @@ from needle_experiments.node_processes import NodeProcess, wait_for
 from sim_plant.can_server import free_port, listening, url
 import yaml
 
-FRAME = can.Message(arbitration_id=0x123, data=b'\x01\x02\x03', is_extended_id=False)   # no CANopen object
+# no CANopen object
+FRAME = can.Message(arbitration_id=0x123, data=b'\x01\x02\x03', is_extended_id=False)
 BOOT_UP = 0x700       # + node id, data 00: sent as each simulated drive starts
 
 
 def _start(tmp_path, domain_id, trace):
     port = free_port()
     params = tmp_path / 'sim_plant.yaml'
-    params.write_text(yaml.safe_dump({'sim_plant': {'ros__parameters': {'can': {'port': port, 'trace': trace}}}}))
-    node = NodeProcess('sim_plant', 'sim_plant_node', domain_id, params=params, log_path=tmp_path / 'node.log')
+    params.write_text(yaml.safe_dump(
+        {'sim_plant': {'ros__parameters': {'can': {'port': port, 'trace': trace}}}}))
+    node = NodeProcess('sim_plant', 'sim_plant_node', domain_id, params=params,
+                       log_path=tmp_path / 'node.log')
     return node, port
 
 
-def test_the_trace_holds_a_frame_a_client_sent_with_its_time_and_the_drives_boot_up(domain_id, tmp_path):
+def test_the_trace_holds_a_frame_a_client_sent_with_its_time_and_the_drives_boot_up(domain_id,
+                                                                                    tmp_path):
     trace = tmp_path / 'can.log'
     node, port = _start(tmp_path, domain_id, str(trace))
     try:
@@ -35,8 +39,10 @@ def test_the_trace_holds_a_frame_a_client_sent_with_its_time_and_the_drives_boot
     frames = list(can.LogReader(trace))
     sent = [m for m in frames if m.arbitration_id == FRAME.arbitration_id]
     assert len(sent) == 1 and bytes(sent[0].data) == bytes(FRAME.data)
-    assert before <= sent[0].timestamp <= after + 0.5      # the time the bus took it, not when it was written
-    boot_ups = {m.arbitration_id - BOOT_UP for m in frames if m.arbitration_id > BOOT_UP and bytes(m.data) == b'\x00'}
+    # the time the bus took it, not when it was written
+    assert before <= sent[0].timestamp <= after + 0.5
+    boot_ups = {m.arbitration_id - BOOT_UP for m in frames if m.arbitration_id > BOOT_UP
+                and bytes(m.data) == b'\x00'}
     assert boot_ups == {2, 3}        # traced from before the drives started
 
 

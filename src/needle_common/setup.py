@@ -12,7 +12,8 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
-    description='ROS glue shared by the needle steering nodes: parameters with descriptors, node main with clean shutdown, QoS, conversions.',
+    description='ROS glue shared by the needle steering nodes: parameters with descriptors, node '
+                'main with clean shutdown, QoS, conversions.',
     license='Apache-2.0',
     entry_points={'console_scripts': [
     ]},

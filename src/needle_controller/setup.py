@@ -12,7 +12,8 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
-    description='Sliding-mode needle steering laws (Rucker et al. 2013, eq. 4-24) and the controller node.',
+    description='Sliding-mode needle steering laws (Rucker et al. 2013, eq. 4-24) and the '
+                'controller node.',
     license='Apache-2.0',
     entry_points={'console_scripts': [
         'design_study = needle_controller.design_study:main',

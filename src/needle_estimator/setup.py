@@ -12,7 +12,8 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
-    description='Error-state Kalman filter on SE(3) fusing 5-DOF tip samples with model (1); curvature calibration; estimator node.',
+    description='Error-state Kalman filter on SE(3) fusing 5-DOF tip samples with model (1); '
+                'curvature calibration; estimator node.',
     license='Apache-2.0',
     entry_points={'console_scripts': [
         'estimator_study = needle_estimator.estimator_study:main',

@@ -12,7 +12,8 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
-    description='Pure kinematic model of a bevel-tipped needle: unicycle model (1), closed form (7)-(9), tip error (2)-(3).',
+    description='Pure kinematic model of a bevel-tipped needle: unicycle model (1), closed form '
+                '(7)-(9), tip error (2)-(3).',
     license='Apache-2.0',
     entry_points={'console_scripts': [
     ]},

@@ -13,7 +13,8 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
-    description='CANopen CiA 402 master for the needle insertion and rotation drives, and the driver node.',
+    description='CANopen CiA 402 master for the needle insertion and rotation drives, and the '
+                'driver node.',
     license='Apache-2.0',
     entry_points={'console_scripts': [
         'driver_node = robot_driver.driver_node:main',

@@ -12,7 +12,8 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
-    description='Simulated needle rig: CiA 402 drives on a python-can bus, the true tip through model (1), a simulated 5-DOF tracker.',
+    description='Simulated needle rig: CiA 402 drives on a python-can bus, the true tip through '
+                'model (1), a simulated 5-DOF tracker.',
     license='Apache-2.0',
     entry_points={'console_scripts': [
         'sim_plant_node = sim_plant.sim_plant_node:main',

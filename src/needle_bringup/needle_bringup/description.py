@@ -41,7 +41,8 @@ class NodeSpec:
     gate: bool = False  # the next node starts only once this one is ready
     latency_path: bool = False  # on the tracker sample -> CAN frame path: raised priority
     stands_for_hardware: bool = False  # simulates hardware timing: real time, above the path
-    guards_motion: bool = False  # its heartbeat keeps the drives enabled: above the rest of the path
+    # its heartbeat keeps the drives enabled: above the rest of the path
+    guards_motion: bool = False
     lifecycle: str = ''  # how the node reaches its working state
     rig_ready: str = ''  # the readiness check on the rig, where it differs from ``ready``
 

@@ -80,7 +80,8 @@ class GraphProcesses:
 
     def _wait(self, readiness, spec, timeout, say):
         check = spec.ready_check(self.profile)
-        readiness.wait(check, self.node_params(spec.package), timeout, alive=lambda: not self.dead())
+        readiness.wait(check, self.node_params(spec.package), timeout,
+                       alive=lambda: not self.dead())
         say(f'{spec.package} ready: {description.READY_CHECKS[check]}')
 
     def dead(self) -> List[str]:

@@ -40,7 +40,8 @@ class Readiness:
         self.node.create_subscription(DriverStatus, topics.DRIVER_STATUS, self._on_driver, STREAM)
         self.node.create_subscription(TipState, topics.TIP_STATE, self._on_tip, STREAM)
         self.raw_sample = None
-        self.node.create_subscription(TrackerSample, topics.TRACKER_RAW_SAMPLE, self._on_raw, STREAM)
+        self.node.create_subscription(TrackerSample, topics.TRACKER_RAW_SAMPLE, self._on_raw,
+                                      STREAM)
         self.steer = ActionClient(self.node, Steer, topics.STEER_ACTION)
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self.node)

@@ -53,7 +53,8 @@ class Param:
                 return 'must be an integer'
             if not math.isfinite(value):
                 return 'must be finite'
-            if self.min is not None and (value < self.min or (self.min_exclusive and value == self.min)):
+            if self.min is not None and (value < self.min
+                                         or (self.min_exclusive and value == self.min)):
                 return f"must be {'>' if self.min_exclusive else '>='} {self.min}"
             if self.max is not None and value > self.max:
                 return f'must be <= {self.max}'

@@ -12,9 +12,11 @@ def _descriptor(p: Param) -> ParameterDescriptor:
     lo = -1e300 if p.min is None else p.min
     hi = 1e300 if p.max is None else p.max
     if isinstance(p.default, int):
-        d.integer_range = [IntegerRange(from_value=int(max(lo, -2**62)), to_value=int(min(hi, 2**62)), step=0)]
+        d.integer_range = [IntegerRange(from_value=int(max(lo, -2**62)),
+                                        to_value=int(min(hi, 2**62)), step=0)]
     else:
-        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi),
+                                                     step=0.0)]
     return d
 
 
@@ -28,7 +30,8 @@ def declare(node, spec) -> dict:
         try:
             node.declare_parameter(p.name, p.default, _descriptor(p))
         except InvalidParameterTypeException as exc:
-            raise ConfigError(f"parameter '{p.name}': wrong type ({exc}); default is {p.default!r}") from None
+            raise ConfigError(f"parameter '{p.name}': wrong type ({exc}); "
+                              f'default is {p.default!r}') from None
         except InvalidParameterValueException as exc:
             raise ConfigError(f"parameter '{p.name}' out of range: {exc}; {p.text()}") from None
     return validate(spec, {p.name: node.get_parameter(p.name).value for p in spec})

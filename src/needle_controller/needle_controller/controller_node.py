@@ -154,7 +154,8 @@ class _Goal:
         self.depth0 = self.theta0 = 0.0
         self.radius = math.nan          # ||e|| [m] within which stopping at e_z <= 0 succeeds
         self.e = np.full(3, np.nan)     # last error (2) from an estimated state [m]
-        self.previous = None            # (stamp [s], p [m], insertion joint [m]) of the last state steered on
+        # (stamp [s], p [m], insertion joint [m]) of the last state steered on
+        self.previous = None
         self.settled_since = t0         # node time since states were usable without a hold [s]
         self.driver_lost = LossTimer()  # time the drives did not follow commands, summed [s]
         self.holding_since = None       # node time the current hold began [s]
@@ -163,7 +164,8 @@ class _Goal:
         self.code = None                # result reason code once ended
         self.reason = ''
         self.by_client = False          # ended by the client's cancel request
-        self.ended = Future()           # result set when the goal ends; its execute callback awaits it
+        # result set when the goal ends; its execute callback awaits it
+        self.ended = Future()
         self.returned = False           # the execute callback has returned the result
 
     @property
@@ -179,10 +181,12 @@ class ControllerNode(Node):
         self.params = p = declare(self, SPEC)
         check_rules(p)
         self._law_name = p['law']
-        base = SlidingModeLaw(p['lambda1'], p['lambda2'], 0.0 if p['law'] == 'sign' else p['epsilon'])
+        base = SlidingModeLaw(p['lambda1'], p['lambda2'],
+                              0.0 if p['law'] == 'sign' else p['epsilon'])
         self._point_law = (RotationLimitedLaw(base, p['theta_max'], p['alpha'])
                            if p['law'] == 'rotation_limited' else base)
-        self._tracking_law = TrackingLaw(p['lambda1'], p['lambda2'], p['k_p'], p['u1_max'], p['epsilon'])
+        self._tracking_law = TrackingLaw(p['lambda1'], p['lambda2'], p['k_p'], p['u1_max'],
+                                         p['epsilon'])
         self._period = 1.0 / p['rate']
         self._max_speed = 2.0 * max(p['lambda1'], p['u1_max'])   # [m/s], margin for the ramps
 
@@ -198,30 +202,37 @@ class ControllerNode(Node):
         self._registration = RegistrationWatch(topics.BASE_FRAME)
 
         self._cmd_pub = self.create_publisher(NeedleCommand, topics.NEEDLE_COMMAND, STREAM)
-        self._status_pub = self.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS, STREAM)
+        self._status_pub = self.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS,
+                                                 STREAM)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STREAM)
         self.create_subscription(TipState, topics.TIP_STATE, self._on_tip_state, STREAM)
         self.create_subscription(PointStamped, topics.CONTROLLER_TARGET, self._on_target, STREAM)
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, STREAM)
-        self.create_subscription(DriverStatus, topics.DRIVER_STATUS, lambda m: self._driver.on_status(
-            self._now(), m.motion_enabled, m.reason or m.lifecycle), STREAM)
-        self.create_subscription(Registration, topics.TRACKER_REGISTRATION, self._on_registration, LATCHED)
+        self.create_subscription(
+            DriverStatus, topics.DRIVER_STATUS,
+            lambda m: self._driver.on_status(self._now(), m.motion_enabled,
+                                             m.reason or m.lifecycle),
+            STREAM)
+        self.create_subscription(Registration, topics.TRACKER_REGISTRATION, self._on_registration,
+                                 LATCHED)
         self.create_timer(self._period, self._on_timer)
-        self._goal_node = Node('needle_controller_goals', context=self.context, start_parameter_services=False)
+        self._goal_node = Node('needle_controller_goals', context=self.context,
+                               start_parameter_services=False)
         self._action = ActionServer(
             self._goal_node, Steer, topics.STEER_ACTION, execute_callback=self._execute,
             goal_callback=lambda _goal: GoalResponse.ACCEPT, cancel_callback=self._on_cancel)
         self._goal_executor = SingleThreadedExecutor(context=self.context)
         self._goal_executor.add_node(self._goal_node)
         self._goal_thread_stop = threading.Event()
-        self._goal_thread = threading.Thread(target=self._spin_goals, name='steer_action', daemon=True)
+        self._goal_thread = threading.Thread(target=self._spin_goals, name='steer_action',
+                                             daemon=True)
         self._goal_thread.start()
 
         warning = bound_warning(p['lambda1'], p['lambda2'], p['curvature'])
         beta = error_bound(p['lambda1'], p['lambda2'], p['curvature'])
         self.get_logger().info(
-            f"law {p['law']}: lambda1 {p['lambda1'] * 1e3:.3g} mm/s, lambda2 {p['lambda2']:.4g} rad/s, "
-            f"epsilon {math.degrees(p['epsilon']):.3g} deg, k {p['curvature']:.4g} 1/m, "
+            f"law {p['law']}: lambda1 {p['lambda1'] * 1e3:.3g} mm/s, lambda2 {p['lambda2']:.4g} "
+            f"rad/s, epsilon {math.degrees(p['epsilon']):.3g} deg, k {p['curvature']:.4g} 1/m, "
             f"bound (14) {float(beta) * 1e3:.3g} mm; rate {p['rate']:g} Hz, "
             f"state timeout {p['state_timeout']:g} s, hold timeout {p['hold_timeout']:g} s")
         if warning:
@@ -256,7 +267,8 @@ class ControllerNode(Node):
             return tip.problem
         age = now - tip.stamp
         if age > self.params['state_timeout']:
-            return f"tip state stale: {age:.3f} s old > timeout {self.params['state_timeout']:.3f} s"
+            return (f'tip state stale: {age:.3f} s old > timeout '
+                    f"{self.params['state_timeout']:.3f} s")
         if age < -self.params['state_timeout']:
             return f'tip state stamped {-age:.3f} s in the future'
         return None
@@ -279,7 +291,8 @@ class ControllerNode(Node):
             self._registration.on_goal_end(now)
         self._zero(now)
         text = f'goal {g.id} ended: {reason}; error {_mm(g.e)}'
-        if code in SUCCEEDED:     # one call site per severity: rclpy refuses a change at a call site
+        # one call site per severity: rclpy refuses a change at a call site
+        if code in SUCCEEDED:
             self.get_logger().info(text)
         else:
             self.get_logger().warning(text)
@@ -298,7 +311,8 @@ class ControllerNode(Node):
             self._finish(g, R.REASON_DRIVER_LOST, f'driver lost: {why}', now)
         elif lost >= timeout:
             self._finish(g, R.REASON_DRIVER_LOST,
-                         f'driver lost: {why}; {lost:.2f} s in all >= hold_timeout {timeout:g} s', now)
+                         f'driver lost: {why}; {lost:.2f} s in all >= hold_timeout {timeout:g} s',
+                         now)
         else:
             self._hold(g, now, why)
         return False
@@ -328,7 +342,8 @@ class ControllerNode(Node):
         with self._lock:
             now = self._now()
             if self._goal is not None and self._goal.active:
-                self._finish(self._goal, R.REASON_ABORTED, f'aborted: internal error in {where}: {exc!r}', now)
+                self._finish(self._goal, R.REASON_ABORTED,
+                             f'aborted: internal error in {where}: {exc!r}', now)
             else:
                 self._zero(now)
 
@@ -377,8 +392,8 @@ class ControllerNode(Node):
             self._finish(g, R.REASON_ESTIMATE_UNRELIABLE,
                          f'estimate unreliable: the tip estimate moved {moved * 1e3:.3f} mm with '
                          f'{inserted * 1e3:.3f} mm of insertion (allowed {allowed * 1e3:.3f} mm: '
-                         f"max_unexplained_jump {self.params['max_unexplained_jump'] * 1e3:g} mm + "
-                         f'{JUMP_SIGMAS:g} sigma of the estimate)', now)
+                         f"max_unexplained_jump {self.params['max_unexplained_jump'] * 1e3:g} mm "
+                         f'+ {JUMP_SIGMAS:g} sigma of the estimate)', now)
             return
         e = tip_error(tip.r, tip.p, p_d)
         g.controller.set_measured(tip.depth - g.depth0, tip.theta - g.theta0)
@@ -388,12 +403,15 @@ class ControllerNode(Node):
         if stop != Stop.RUNNING:
             code, why = STOP_TO_RESULT[stop]
             criteria = g.controller.criteria
-            why = why.format(tolerance=criteria.tolerance * 1e3, depth_limit=criteria.depth_limit * 1e3)
-            self._finish(g, *self._judged(g, code, f'{why}; ||e|| = {np.linalg.norm(e) * 1e3:.3f} mm', now),
+            why = why.format(tolerance=criteria.tolerance * 1e3,
+                             depth_limit=criteria.depth_limit * 1e3)
+            self._finish(g, *self._judged(g, code,
+                                          f'{why}; ||e|| = {np.linalg.norm(e) * 1e3:.3f} mm', now),
                          now)
         elif g.trajectory is not None and t >= g.trajectory.end:
             self._finish(g, *self._judged(g, R.REASON_TRAJECTORY_END,
-                                          f'trajectory end at t = {g.trajectory.end:.3f} s', now), now)
+                                          f'trajectory end at t = {g.trajectory.end:.3f} s', now),
+                         now)
         else:
             self._publish_command(u1, u2, now)
             if g.holding_since is not None:
@@ -409,8 +427,8 @@ class ControllerNode(Node):
             return code, why
         if settled < settle_time:
             return (R.REASON_ESTIMATE_UNRELIABLE,
-                    f'estimate unreliable: {why}, but the tip state was held {settled:.3f} s before '
-                    f'the end (settle_time {settle_time:g} s)')
+                    f'estimate unreliable: {why}, but the tip state was held {settled:.3f} s '
+                    f'before the end (settle_time {settle_time:g} s)')
         norm = float(np.linalg.norm(g.e))
         if code in (R.REASON_PASSED_TARGET, R.REASON_TRAJECTORY_END) and not norm <= g.radius:
             return (R.REASON_MISSED,
@@ -440,7 +458,8 @@ class ControllerNode(Node):
                 return
             if msg.header.frame_id not in ('', topics.BASE_FRAME):
                 self.get_logger().warning(f"target in frame '{msg.header.frame_id}' ignored "
-                                          f"(need '{topics.BASE_FRAME}')", throttle_duration_sec=1.0)
+                                          f"(need '{topics.BASE_FRAME}')",
+                                          throttle_duration_sec=1.0)
             elif not np.isfinite(p_d).all():
                 self.get_logger().warning('non-finite target ignored', throttle_duration_sec=1.0)
             else:
@@ -460,7 +479,8 @@ class ControllerNode(Node):
                             self._hold(g, now, problem,
                                        unsettles=self._tip is None or bool(self._tip.problem))
                         elif now - self._last_cmd_time > 1.5 * self._period:
-                            self._cmd_pub.publish(self._last_cmd)     # zero-order hold, original stamp
+                            # zero-order hold, original stamp
+                            self._cmd_pub.publish(self._last_cmd)
                             self._last_cmd_time = now
                     if g.active and now - g.last_feedback >= FEEDBACK_PERIOD:
                         g.last_feedback = now
@@ -512,7 +532,8 @@ class ControllerNode(Node):
         tip = self._tip
         problem = self._problem(tip, now)
         driver = self._driver.problem(now)
-        depth_limit = req.max_insertion_depth if req.max_insertion_depth != 0 else p['max_insertion_depth']
+        depth_limit = (req.max_insertion_depth if req.max_insertion_depth != 0
+                       else p['max_insertion_depth'])
         tolerance = req.tolerance if req.tolerance != 0 else p['tolerance']
         refusal, code = None, R.REASON_REFUSED
         unmatched = self._commands_unmatched()
@@ -537,18 +558,21 @@ class ControllerNode(Node):
             if not reach.ok:
                 refusal = reach.message
             else:
-                g.controller = Controller(self._point_law, StopCriteria(tolerance, depth_limit, True))
+                g.controller = Controller(self._point_law,
+                                          StopCriteria(tolerance, depth_limit, True))
         elif req.mode == Steer.Goal.MODE_TRAJECTORY:
             try:
                 g.trajectory = Trajectory.from_samples(
                     [stamp_to_sec(q.time_from_start) for q in req.trajectory],
-                    [xyz(q.position) for q in req.trajectory], [xyz(q.velocity) for q in req.trajectory])
+                    [xyz(q.position) for q in req.trajectory],
+                    [xyz(q.velocity) for q in req.trajectory])
             except ValueError as exc:
                 refusal = str(exc)
             else:
                 g.e = tip_error(tip.r, tip.p, g.trajectory.at(0.0)[0])
                 # tracking (22): no stop at e_z <= 0 nor at a tolerance; ends at the last time
-                g.controller = Controller(self._tracking_law, StopCriteria(0.0, depth_limit, False))
+                g.controller = Controller(self._tracking_law,
+                                          StopCriteria(0.0, depth_limit, False))
         else:
             refusal = f'unknown mode {req.mode}'
         if refusal:
@@ -558,12 +582,14 @@ class ControllerNode(Node):
             g.previous = (tip.stamp, tip.p, tip.depth)
             g.settled_since = self._usable_since if self._usable_since is not None else now
             beta = float(error_bound(p['lambda1'], p['lambda2'], p['curvature']))
-            g.radius = tolerance if tolerance > 0 else max(p['success_tolerance'], beta if math.isfinite(beta)
+            g.radius = tolerance if tolerance > 0 else max(p['success_tolerance'],
+                                                           beta if math.isfinite(beta)
                                                            else 0.0)
             what = (f'trajectory of {len(req.trajectory)} points, {g.trajectory.end:.2f} s'
                     if g.trajectory is not None else f'target {_mm(g.target)}')
             self.get_logger().info(f'goal {g.id} accepted ({g.law_name}): {what}; '
-                                   f'initial error {_mm(g.e)}, depth limit {depth_limit * 1e3:.1f} mm')
+                                   f'initial error {_mm(g.e)}, depth limit '
+                                   f'{depth_limit * 1e3:.1f} mm')
         return g
 
     async def _execute(self, handle):
@@ -601,7 +627,8 @@ class ControllerNode(Node):
             g = self._goal
             if g is None or not g.active or g.handle is not handle:
                 return CancelResponse.REJECT
-            self._finish(g, R.REASON_CANCELED, 'canceled by the client', self._now(), by_client=True)
+            self._finish(g, R.REASON_CANCELED, 'canceled by the client', self._now(),
+                         by_client=True)
         return CancelResponse.ACCEPT
 
     def on_shutdown(self):
@@ -640,10 +667,12 @@ class ControllerNode(Node):
     def _bound(self):
         """(beta [m] or NaN, warning or None) for the gains and the curvature estimate."""
         p, tip = self.params, self._tip
-        k = tip.curvature if tip is not None and math.isfinite(tip.curvature) and tip.curvature > 0 \
-            else p['curvature']
+        k = (tip.curvature
+             if tip is not None and math.isfinite(tip.curvature) and tip.curvature > 0
+             else p['curvature'])
         beta = float(error_bound(p['lambda1'], p['lambda2'], k))
-        return (beta if math.isfinite(beta) else math.nan), bound_warning(p['lambda1'], p['lambda2'], k)
+        return (beta if math.isfinite(beta) else math.nan), bound_warning(p['lambda1'],
+                                                                          p['lambda2'], k)
 
     def _status(self):
         s = ControllerStatus()
@@ -684,7 +713,8 @@ class ControllerNode(Node):
         level = DiagnosticStatus.WARN if ('WARNING' in status.reason
                                           or status.state == ControllerStatus.STATE_HOLDING) \
             else DiagnosticStatus.OK
-        d = DiagnosticStatus(level=level, name=self.get_fully_qualified_name(), message=status.reason,
+        d = DiagnosticStatus(level=level, name=self.get_fully_qualified_name(),
+                             message=status.reason,
                              hardware_id='needle_controller')
         d.values = [KeyValue(key='state', value=names.get(status.state, str(status.state))),
                     KeyValue(key='law', value=status.law),

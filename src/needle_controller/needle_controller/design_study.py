@@ -48,9 +48,10 @@ def report_study(args):
     if args.convergence:
         half = run_study(args.runs, args.seed, args.step / 2)
         change = abs(half.max_ratio - res.max_ratio) / res.max_ratio
-        print(f'  convergence, step {args.step / 2:g}: violations {half.violations}, largest ratio '
-              f'{half.max_ratio:.4f} (relative change {change:.1e}), max |change of k||e|||| '
-              f'{np.max(np.abs(half.error - res.error)):.1e}, runtime {half.runtime:.3f} s')
+        print(f'  convergence, step {args.step / 2:g}: violations {half.violations}, largest '
+              f'ratio {half.max_ratio:.4f} (relative change {change:.1e}), max |change of '
+              f'k||e|||| {np.max(np.abs(half.error - res.error)):.1e}, runtime {half.runtime:.3f} '
+              's')
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     lam = np.geomspace(1.05, 100, 400)

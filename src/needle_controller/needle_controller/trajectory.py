@@ -29,7 +29,8 @@ class Trajectory:
         if len(t) < 2:
             raise ValueError(f'trajectory needs at least 2 points, got {len(t)}')
         if not (len(p) == len(v) == len(t)):
-            raise ValueError(f'trajectory has {len(t)} times, {len(p)} positions, {len(v)} velocities')
+            raise ValueError(f'trajectory has {len(t)} times, {len(p)} positions, {len(v)} '
+                             'velocities')
         for name, a in (('time_from_start', t), ('position', p), ('velocity', v)):
             bad = np.flatnonzero(~np.isfinite(a).reshape(len(t), -1).all(axis=1))
             if len(bad):

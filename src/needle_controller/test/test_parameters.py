@@ -56,7 +56,8 @@ def test_set_measured_replaces_the_integration_over_the_interval():
     c = Controller(SlidingModeLaw(0.005, 1.0), StopCriteria(depth_limit=0.010))
     e = np.array([0.0, -0.01, 0.05])
     c.update(0.0, e)
-    c.set_measured(0.004, 0.25)             # measured at t = 1 s (integration would give 0.005 more)
+    # measured at t = 1 s (integration would give 0.005 more)
+    c.set_measured(0.004, 0.25)
     u1, _ = c.update(1.0, e)
     assert c.depth == 0.004 and c.state.theta == 0.25 and u1 == 0.005
     c.set_measured(0.010, 0.25)             # the depth limit on the measured depth

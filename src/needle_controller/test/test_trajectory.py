@@ -13,7 +13,8 @@ def test_linear_interpolation_and_clamping():
     assert np.allclose(p, [0, 0, 0.005]) and np.allclose(v, [0, 0, 0.01])
     p, v = traj.at(2.0)
     assert np.allclose(p, [0, -0.005, 0.02]) and np.allclose(v, [0, -0.0025, 0.01])
-    assert np.allclose(traj.at(-1.0)[0], [0, 0, 0]) and np.allclose(traj.at(10.0)[0], [0, -0.01, 0.03])
+    assert np.allclose(traj.at(-1.0)[0], [0, 0, 0]) and np.allclose(traj.at(10.0)[0],
+                                                                    [0, -0.01, 0.03])
 
 
 @pytest.mark.parametrize('t, p, words', [

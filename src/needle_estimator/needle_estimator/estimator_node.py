@@ -48,7 +48,8 @@ class EstimatorNode(Node):
         p = self.params = declare(self, SPEC)
         self.filter = TipFilter(
             p['curvature'],
-            process_noise=ProcessNoise(p['insertion_slip'], p['insertion_angle'], p['rotation_angle'],
+            process_noise=ProcessNoise(p['insertion_slip'], p['insertion_angle'],
+                                       p['rotation_angle'],
                                        p['time_position'], p['time_angle']),
             tracker_noise=TrackerNoise(p['position_noise'], p['tangent_noise']),
             gate_probability=p['gate_probability'], feedback_timeout=p['feedback_timeout'],
@@ -89,7 +90,8 @@ class EstimatorNode(Node):
                       f'positions: names {names}, {len(msg.position)} positions',
                       throttle_duration_sec=5.0)
             return
-        vel = (msg.velocity[i], msg.velocity[r]) if len(msg.velocity) == len(names) else (None, None)
+        vel = ((msg.velocity[i], msg.velocity[r]) if len(msg.velocity) == len(names)
+               else (None, None))
         stamp, now = stamp_to_sec(msg.header.stamp), self.now()
         values = position + tuple(v for v in vel if v is not None)
         if not all(map(math.isfinite, values)) or stamp - now > self.params['future_tolerance']:
@@ -108,7 +110,8 @@ class EstimatorNode(Node):
                                            xyz(msg.tangent), msg.visible)
         now = self.now()
         outcome = self.filter.update(sample, now)
-        if outcome in (SampleOutcome.FUSED, SampleOutcome.INITIALISED, SampleOutcome.REINITIALISED):
+        if outcome in (SampleOutcome.FUSED, SampleOutcome.INITIALISED,
+                       SampleOutcome.REINITIALISED):
             self.publish_prediction()
         if outcome is SampleOutcome.FUSED:
             return
@@ -157,7 +160,8 @@ class EstimatorNode(Node):
         status = DiagnosticStatus(name='needle_estimator: tip filter', hardware_id='tracker')
         age = self.now() - d.last_fused_stamp if f.initialised else float('inf')
         if not f.initialised:
-            status.level, status.message = DiagnosticStatus.WARN, 'waiting for a usable tracker sample'
+            status.level, status.message = DiagnosticStatus.WARN, \
+                'waiting for a usable tracker sample'
         elif not f.motion.has_feedback:
             status.level, status.message = DiagnosticStatus.WARN, 'waiting for joint states'
         elif f.motion.feedback_age(self.now()) > self.params['max_joint_age']:
@@ -166,15 +170,19 @@ class EstimatorNode(Node):
             status.level, status.message = DiagnosticStatus.WARN, \
                 f'reacquiring: {d.consecutive_rejections} samples rejected in a row'
         elif age > self.params['max_prediction_time']:
-            status.level, status.message = DiagnosticStatus.WARN, f'no sample fused for {age:.3f} s'
+            status.level, status.message = DiagnosticStatus.WARN, \
+                f'no sample fused for {age:.3f} s'
         else:
             status.level, status.message = DiagnosticStatus.OK, 'tracking'
-        values = {'fused': d.fused, 'rejected': d.rejected, 'skipped': d.skipped, 'dropped': d.dropped,
+        values = {'fused': d.fused, 'rejected': d.rejected, 'skipped': d.skipped,
+                  'dropped': d.dropped,
                   'future': d.future, 'expired': d.expired, 'replays': d.replays,
                   'joint_states_dropped': self.joint_states_dropped,
-                  'reinitialisations': d.reinitialisations, 'target_restarts': self.target.restarts,
+                  'reinitialisations': d.reinitialisations,
+                  'target_restarts': self.target.restarts,
                   'nis': d.nis,
-                  'innovation': ' '.join(f'{v:.3e}' for v in d.innovation), 'time_since_sample': age}
+                  'innovation': ' '.join(f'{v:.3e}' for v in d.innovation),
+                  'time_since_sample': age}
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = self.get_clock().now().to_msg()
@@ -183,7 +191,8 @@ class EstimatorNode(Node):
     def on_reset(self, request, response):
         self.filter.initial_rotation = rot_z(self.params['initial_roll'])
         self.filter.reset()
-        response.success, response.message = True, 'tip filter reset; the next usable sample initialises'
+        response.success, response.message = \
+            True, 'tip filter reset; the next usable sample initialises'
         return response
 
 

@@ -41,7 +41,8 @@ class JointMotion:
         self.feedback_timeout = feedback_timeout   # s
         self.history = history                     # s of joint states kept
         self.command_horizon = command_horizon     # s of commanded motion past the latest feedback
-        self._states = collections.deque()   # kept joint states (stamp, position (2,), velocity (2,))
+        # kept joint states (stamp, position (2,), velocity (2,))
+        self._states = collections.deque()
         self._command = np.zeros(2)
         self._handed = None        # (stamp, joint position (2,)) the filter has integrated up to
         self._start = math.nan     # stamp of ``start``
@@ -143,7 +144,8 @@ class JointMotion:
     def _position(self, stamp):
         """Joint position at ``stamp`` from the kept joint states (see the module's docstring)."""
         states = self._states
-        i = len(states) if stamp >= states[-1][0] else bisect.bisect_right(states, stamp, key=lambda j: j[0])
+        i = len(states) if stamp >= states[-1][0] else bisect.bisect_right(states, stamp,
+                                                                           key=lambda j: j[0])
         if i > 0 and states[i - 1][0] == stamp:
             return states[i - 1][1]
         if 0 < i < len(states):

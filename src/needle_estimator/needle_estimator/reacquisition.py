@@ -48,5 +48,6 @@ class Reacquisition:
         tb = np.asarray(b.tangent, dtype=float) / np.linalg.norm(b.tangent)
         moved = np.asarray(b.position, dtype=float) - np.asarray(a.position, dtype=float) - ta * ds
         turned = math.acos(min(1.0, max(-1.0, float(ta @ tb))))
-        return (float(np.linalg.norm(moved)) <= self.position_tolerance + 0.5 * self.curvature * ds * ds
+        return (float(np.linalg.norm(moved))
+                <= self.position_tolerance + 0.5 * self.curvature * ds * ds
                 and turned <= self.tangent_tolerance + self.curvature * abs(ds))

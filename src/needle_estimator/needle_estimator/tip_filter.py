@@ -131,7 +131,8 @@ class TipFilter:
         self.max_sample_age = max_sample_age
         self.max_consecutive_rejections = max_consecutive_rejections
         self.reacquisition = Reacquisition(curvature, tracker_noise.position_sigma,
-                                           tracker_noise.tangent_sigma, reinit_samples, reinit_span)
+                                           tracker_noise.tangent_sigma, reinit_samples,
+                                           reinit_span)
         self.last_reinitialisation = ''         # why the filter last re-initialised
         self._kf = KalmanFilter(dim_x=6, dim_z=5)
         self._kf.H = JACOBIAN

@@ -8,7 +8,8 @@ Z = np.array([0.0, 0.0, 1.0])
 
 
 def sample(stamp, position, tangent=Z):
-    return TrackerSample(stamp, np.asarray(position, dtype=float), np.asarray(tangent, dtype=float))
+    return TrackerSample(stamp, np.asarray(position, dtype=float),
+                         np.asarray(tangent, dtype=float))
 
 
 def test_motion_along_the_tangent_by_the_insertion_agrees():

@@ -40,7 +40,8 @@ def test_static_target_noise_is_averaged():
         final.append(np.linalg.norm(est[-1] - x[-1]))
         raw.append(np.linalg.norm(z[-1] - x[-1]))
     rms, raw_rms = np.sqrt(np.mean(np.square(final))), np.sqrt(np.mean(np.square(raw)))
-    print(f'static target after 10 s: filtered {rms * 1e3:.3f} mm RMS, raw sample {raw_rms * 1e3:.3f} mm')
+    print(f'static target after 10 s: filtered {rms * 1e3:.3f} mm RMS, raw sample '
+          f'{raw_rms * 1e3:.3f} mm')
     assert rms < 0.1e-3 < 0.3e-3 < raw_rms
 
 

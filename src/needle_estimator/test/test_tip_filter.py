@@ -70,14 +70,17 @@ def test_predicted_is_a_prediction_that_leaves_the_filter_alone():
     flt = started(process_noise=ProcessNoise())
     flt.motion.set_command(0.005, 3.0)
     flt.predict(0.2)
-    before = (flt.time, flt.rotation.copy(), flt.position.copy(), flt.covariance(), flt.motion.travelled.copy())
+    before = (flt.time, flt.rotation.copy(), flt.position.copy(), flt.covariance(),
+              flt.motion.travelled.copy())
     ahead = flt.predicted(0.35)
     assert (flt.time, flt.motion.travelled.tolist()) == (before[0], before[4].tolist())
     assert np.array_equal(flt.rotation, before[1]) and np.array_equal(flt.position, before[2])
     assert np.array_equal(flt.covariance(), before[3])
-    flt.predict(0.35)                                     # the same as predicting the filter itself
+    # the same as predicting the filter itself
+    flt.predict(0.35)
     assert ahead.time == flt.time and np.allclose(ahead.motion.travelled, flt.motion.travelled)
-    assert np.array_equal(ahead.rotation, flt.rotation) and np.array_equal(ahead.position, flt.position)
+    assert np.array_equal(ahead.rotation, flt.rotation) and np.array_equal(ahead.position,
+                                                                           flt.position)
     assert np.array_equal(ahead.covariance(), flt.covariance())
 
 
@@ -178,7 +181,8 @@ def test_late_joint_feedback_replaces_the_commanded_motion(delay, drive_rate):
     d = flt.diagnostics
     assert d.replays == 1 and d.fused == int(flt.time / 0.025) and d.skipped == 1
     assert flt.motion.travelled[1] == pytest.approx(joint(flt.time)[0], abs=1e-9)
-    assert np.allclose(rot_z(flt.motion.travelled[1]), flt.rotation, atol=1e-9)   # the roll followed
+    # the roll followed
+    assert np.allclose(rot_z(flt.motion.travelled[1]), flt.rotation, atol=1e-9)
 
 
 def test_a_rejected_sample_leaves_the_time_where_it_was():
@@ -190,7 +194,8 @@ def test_a_rejected_sample_leaves_the_time_where_it_was():
     assert flt.update(TrackerSample(0.025, np.zeros(3), Z)) is SampleOutcome.FUSED
 
 
-@pytest.mark.parametrize('stamp, outcome', [(10.2, SampleOutcome.FUTURE), (8.5, SampleOutcome.EXPIRED)])
+@pytest.mark.parametrize('stamp, outcome',
+                         [(10.2, SampleOutcome.FUTURE), (8.5, SampleOutcome.EXPIRED)])
 def test_stamps_are_judged_against_the_clock(stamp, outcome):
     flt = TipFilter(K, future_tolerance=0.05, max_sample_age=1.0)
     assert flt.update(TrackerSample(stamp, np.zeros(3), Z), now=10.0) is outcome
@@ -239,7 +244,8 @@ def test_agreeing_samples_over_the_span_reinitialise_with_the_cause():
     assert outcomes[-1] is SampleOutcome.REINITIALISED
     assert SampleOutcome.REINITIALISED not in outcomes[:-1]
     assert not flt.reacquiring and np.allclose(flt.position, [0.02, 0, 0])
-    assert flt.diagnostics.reinitialisations == 1 and 'rejected in a row' in flt.last_reinitialisation
+    assert (flt.diagnostics.reinitialisations == 1
+            and 'rejected in a row' in flt.last_reinitialisation)
 
 
 def test_without_joint_feedback_nothing_reinitialises():

@@ -85,7 +85,8 @@ def _size(n: int) -> str:
 
 def _stamp(ns: int) -> str:
     sec, frac = divmod(ns, 1_000_000_000)
-    return f"{time.strftime('%b %e %Y %H:%M:%S', time.localtime(sec))}.{frac:09d} ({sec}.{frac:09d})"
+    return (f"{time.strftime('%b %e %Y %H:%M:%S', time.localtime(sec))}.{frac:09d} "
+            f'({sec}.{frac:09d})')
 
 
 def format_summary(s: dict) -> str:
@@ -111,7 +112,8 @@ def format_summary(s: dict) -> str:
     for i, t in enumerate(s['topics']):
         head = label if i == 0 else ''
         lines.append(f"{head:<{pad}}Topic: {t['name']:<{width}} | Type: {t['type']:<{twidth}} | "
-                     f"Count: {t['count']:>{cwidth}} | Serialization Format: {t['serialization_format']}")
+                     f"Count: {t['count']:>{cwidth}} | Serialization Format: "
+                     f"{t['serialization_format']}")
     if not s['topics']:
         lines.append(f'{label:<{pad}}')
     return '\n'.join(lines) + '\n'
@@ -124,8 +126,10 @@ def main(argv=None):
     parser.add_argument('bag', help='bag directory (or its .mcap / .db3 file)')
     parser.add_argument('--json', action='store_true', help='print the summary as JSON')
     parser.add_argument('--recover', action='store_true',
-                        help='copy the readable messages of an unfinished bag into a new finished bag')
-    parser.add_argument('-o', '--output', help='with --recover: the new bag (default BAG_recovered)')
+                        help='copy the readable messages of an unfinished bag into a new finished '
+                             'bag')
+    parser.add_argument('-o', '--output',
+                        help='with --recover: the new bag (default BAG_recovered)')
     args = parser.parse_args(argv)
     try:
         if args.recover:
@@ -148,7 +152,8 @@ def main(argv=None):
     except Exception as exc:    # rosbags ReaderError and friends: name the bag
         print(f'bag_info: {args.bag}: {type(exc).__name__}: {exc}', file=sys.stderr)
         return 1
-    print(json.dumps(summary, indent=2) if args.json else format_summary(summary), end='\n' if args.json else '')
+    print(json.dumps(summary, indent=2) if args.json else format_summary(summary),
+          end='\n' if args.json else '')
     return 0
 
 

@@ -102,7 +102,8 @@ def _type_hash(msgtype: str, text: str, encoding: str) -> str:
         try:
             store = get_typestore(Stores.EMPTY)
             store.register(get_types_from_msg(text, msgtype))
-            if not re.search(r'^\s*char\b', text, re.M):   # rosbags hashes char fields unlike rosidl
+            # rosbags hashes char fields unlike rosidl
+            if not re.search(r'^\s*char\b', text, re.M):
                 return store.hash_rihs01(msgtype)
         except Exception:       # an odd definition must not stop the recovery
             pass
@@ -126,7 +127,8 @@ def iter_mcap(path: Path, scan: ScanResult):
                 name, encoding, text = schemas.get(record.schema_id, ('', 'ros2msg', ''))
                 scan.topics[record.id] = ScannedTopic(
                     record.topic, name, record.message_encoding, text, encoding,
-                    _type_hash(name, text, encoding), record.metadata.get('offered_qos_profiles', ''))
+                    _type_hash(name, text, encoding),
+                    record.metadata.get('offered_qos_profiles', ''))
                 yield ('channel', record.id)
             elif isinstance(record, Message):
                 yield ('message', record.channel_id, record.log_time, record.data)
@@ -145,16 +147,19 @@ def iter_sqlite3(path: Path, scan: ScanResult):
     try:
         cols = {row[1] for row in conn.execute('PRAGMA table_info(topics)')}
         defs = {}
-        if conn.execute("SELECT name FROM sqlite_master WHERE name='message_definitions'").fetchone():
+        if conn.execute(
+                "SELECT name FROM sqlite_master WHERE name='message_definitions'").fetchone():
             for typ, enc, text, digest in conn.execute(
-                    'SELECT topic_type, encoding, encoded_message_definition, type_description_hash '
-                    'FROM message_definitions'):
+                    'SELECT topic_type, encoding, encoded_message_definition, '
+                    'type_description_hash FROM message_definitions'):
                 defs[typ] = (enc, text, digest)
         query = 'SELECT id, name, type, serialization_format, offered_qos_profiles' + (
-            ', type_description_hash' if 'type_description_hash' in cols else ", ''") + ' FROM topics'
+            ', type_description_hash' if 'type_description_hash' in cols
+            else ", ''") + ' FROM topics'
         for tid, name, typ, fmt, qos, digest in conn.execute(query):
             enc, text, ddigest = defs.get(typ, ('ros2msg', '', ''))
-            scan.topics[tid] = ScannedTopic(name, typ, fmt, text, enc, digest or ddigest, qos or '')
+            scan.topics[tid] = ScannedTopic(name, typ, fmt, text, enc, digest or ddigest,
+                                            qos or '')
             yield ('channel', tid)
         for tid, stamp, blob in conn.execute(
                 'SELECT topic_id, timestamp, data FROM messages ORDER BY timestamp, id'):
@@ -197,7 +202,8 @@ def recover_bag(bag, out, storage=None) -> ScanResult:
     """Copy every readable message of BAG into a new finished bag OUT; return what was copied."""
     out = Path(out)
     scan, events = _events(bag)
-    plugin = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}[storage or scan.storage]
+    plugin = {'mcap': StoragePlugin.MCAP,
+              'sqlite3': StoragePlugin.SQLITE3}[storage or scan.storage]
     writer = Writer(out, version=9, storage_plugin=plugin)
     writer.open()
     conns = {}

@@ -84,7 +84,8 @@ def fit_samples(samples, what):
 def fit_bag(bag_path):
     """(CurvatureFit, inliers) of the bag's tracker samples, and the bevel offset phi0 [rad]
     from its raw samples and rotation joint (None without raw samples)."""
-    bag = read_bag(bag_path, (topics.TRACKER_SAMPLE, topics.TRACKER_RAW_SAMPLE, topics.JOINT_STATES))
+    bag = read_bag(bag_path,
+                   (topics.TRACKER_SAMPLE, topics.TRACKER_RAW_SAMPLE, topics.JOINT_STATES))
     fit, n, _, _ = fit_samples(bag[topics.TRACKER_SAMPLE], bag_path)
     if not bag[topics.TRACKER_RAW_SAMPLE]:
         return fit, n, None
@@ -150,7 +151,8 @@ def write_parameter(path: Path, package: str, key: str, value: float, unit: str,
     line = re.compile(rf'^(    {re.escape(key)}:\s*)([^#\n]*)#?.*$', re.M)
     text = f'{value:.6g}'
     text, n = line.subn(lambda m: f'{m[1]}{text}{" " * max(1, len(m[2]) - len(text))}'
-                                  f'# [{unit}] calibrate_curvature: {note}', path.read_text(), count=1)
+                                  f'# [{unit}] calibrate_curvature: {note}', path.read_text(),
+                        count=1)
     if n != 1:
         raise ValueError(f'{path}: no {key} line to update')
     if yaml.safe_load(text)[package]['ros__parameters'][key] != float(f'{value:.6g}'):
@@ -161,8 +163,10 @@ def write_parameter(path: Path, package: str, key: str, value: float, unit: str,
 def main(argv=None):
     ap = argparse.ArgumentParser(prog='calibrate_curvature', description=__doc__.split('\n\n')[0])
     ap.add_argument('bag', nargs='?', type=Path, help='a recorded bag (without --run)')
-    ap.add_argument('--run', action='store_true', help='record a straight insertion against the sim plant')
-    ap.add_argument('--plant', default='table1', help='experiment whose plant settings to use with --run')
+    ap.add_argument('--run', action='store_true',
+                    help='record a straight insertion against the sim plant')
+    ap.add_argument('--plant', default='table1',
+                    help='experiment whose plant settings to use with --run')
     ap.add_argument('--depth', type=float, default=0.08, help='insertion depth [m] (--run)')
     ap.add_argument('--speed', type=float, default=0.005, help='insertion speed [m/s] (--run)')
     ap.add_argument('--out', type=Path, default=Path('/tmp/curvature_calibration'))
@@ -170,7 +174,8 @@ def main(argv=None):
                     help='estimator parameter file to update or create (default %(const)s)')
     ap.add_argument('--write-bevel', type=Path, nargs='?', const=default_output('needle_tracker'),
                     help='tracker parameter file to put the bevel offset in (default %(const)s)')
-    ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) or 44)
+    ap.add_argument('--domain', type=int,
+                    default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) or 44)
     args = ap.parse_args(argv)
     if args.run == (args.bag is not None):
         sys.exit('calibrate_curvature: give a BAG or --run')
@@ -190,7 +195,8 @@ def main(argv=None):
         print(f'wrote curvature {fit.curvature:.4f} 1/m to {args.write}')
     if args.write_bevel:
         if phi0 is None:
-            sys.exit(f'calibrate_curvature: {bag} has no {topics.TRACKER_RAW_SAMPLE}: no bevel offset')
+            sys.exit(f'calibrate_curvature: {bag} has no {topics.TRACKER_RAW_SAMPLE}: no bevel '
+                     'offset')
         write_parameter(args.write_bevel, 'needle_tracker', 'bevel_offset', phi0, 'rad',
                         f'from {bag}')
         print(f'wrote bevel offset {phi0:.4f} rad to {args.write_bevel}')

@@ -19,8 +19,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
-RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE, 'best_effort': ReliabilityPolicy.BEST_EFFORT}
-DURABILITY = {'volatile': DurabilityPolicy.VOLATILE, 'transient_local': DurabilityPolicy.TRANSIENT_LOCAL}
+RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
+               'best_effort': ReliabilityPolicy.BEST_EFFORT}
+DURABILITY = {'volatile': DurabilityPolicy.VOLATILE,
+              'transient_local': DurabilityPolicy.TRANSIENT_LOCAL}
 
 
 def split_ros_args(argv=None):
@@ -40,7 +42,8 @@ def adapted_qos(publishers, depth, reliability=None, durability=None) -> QoSProf
                        else ReliabilityPolicy.RELIABLE)
     if durability is None:
         durability = (DurabilityPolicy.TRANSIENT_LOCAL
-                      if offered and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
+                      if offered
+                      and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
                       else DurabilityPolicy.VOLATILE)
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=reliability, durability=durability)

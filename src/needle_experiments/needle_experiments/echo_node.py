@@ -25,17 +25,22 @@ from .msg_yaml import DEFAULT_TRUNCATE_LENGTH, get_field, to_yaml
 
 
 def parse_args(args):
-    p = argparse.ArgumentParser(prog='echo', description="Print a topic's messages (like ros2 topic echo).")
+    p = argparse.ArgumentParser(prog='echo',
+                                description="Print a topic's messages (like ros2 topic echo).")
     p.add_argument('topic', help='topic name')
     p.add_argument('type', nargs='?', help="message type 'pkg/msg/Name' (default: from the graph)")
     p.add_argument('--once', action='store_true', help='print the first message and exit')
-    p.add_argument('--field', help="print only this field, e.g. 'pose.position' (like ros2 topic echo --field)")
+    p.add_argument('--field', help="print only this field, e.g. 'pose.position' (like ros2 topic "
+                                   'echo --field)')
     p.add_argument('--rate', type=float, metavar='HZ', help='print at most HZ messages per second')
     p.add_argument('--timeout', type=float, metavar='S',
                    help='exit 1 when no message was printed within S seconds')
-    p.add_argument('--qos-reliability', choices=sorted(RELIABILITY), help='default: adapted to the publishers')
-    p.add_argument('--qos-durability', choices=sorted(DURABILITY), help='default: adapted to the publishers')
-    p.add_argument('--qos-depth', type=int, default=100, help='subscription queue depth (default 100)')
+    p.add_argument('--qos-reliability', choices=sorted(RELIABILITY),
+                   help='default: adapted to the publishers')
+    p.add_argument('--qos-durability', choices=sorted(DURABILITY),
+                   help='default: adapted to the publishers')
+    p.add_argument('--qos-depth', type=int, default=100,
+                   help='subscription queue depth (default 100)')
     p.add_argument('--truncate-length', type=int, default=DEFAULT_TRUNCATE_LENGTH,
                    help=f'shorten longer strings and arrays (default {DEFAULT_TRUNCATE_LENGTH})')
     p.add_argument('--full-length', action='store_true', help='never shorten strings and arrays')
@@ -56,7 +61,8 @@ def parse_args(args):
 
 class Echo(Node):
     def __init__(self, opts, out=sys.stdout):
-        super().__init__(f'_echo_{os.getpid()}', enable_rosout=False, start_parameter_services=False)
+        super().__init__(f'_echo_{os.getpid()}', enable_rosout=False,
+                         start_parameter_services=False)
         self.opts = opts
         self.out = out
         self.done = False
@@ -89,7 +95,8 @@ class Echo(Node):
         forced = o.qos_reliability and o.qos_durability
         if msgtype is None or (not publishers and not forced):
             if not self._warned and time.monotonic() - self._started > 1.0:
-                print(f'echo: waiting for topic {o.topic} to be published...', file=sys.stderr, flush=True)
+                print(f'echo: waiting for topic {o.topic} to be published...', file=sys.stderr,
+                      flush=True)
                 self._warned = True
             return
         try:

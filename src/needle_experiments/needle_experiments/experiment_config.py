@@ -115,6 +115,8 @@ def load(path) -> Experiment:
     if not isinstance(reps, int) or reps < 1:
         raise ConfigError(f'{where}: repetitions = {reps!r}: must be an integer >= 1')
     return Experiment(name=str(raw['name']), title=str(raw.get('title', raw['name'])), goals=goals,
-                      plant=dict(raw.get('plant') or {}), controller=dict(raw.get('controller') or {}),
-                      estimator=dict(raw.get('estimator') or {}), driver=dict(raw.get('driver') or {}),
+                      plant=dict(raw.get('plant') or {}),
+                      controller=dict(raw.get('controller') or {}),
+                      estimator=dict(raw.get('estimator') or {}),
+                      driver=dict(raw.get('driver') or {}),
                       repetitions=reps, seed=int(raw.get('seed', 1)))

@@ -39,7 +39,8 @@ def write_params(folder: Path, overrides: dict, profile: str = 'sim') -> Path:
         pkg = spec.package
         params = profiles.merge(profiles.load(profile, pkg), profiles.nest(links.get(pkg, {})))
         params = profiles.merge(params, profiles.nest(overrides.get(pkg, {})))
-        (folder / f'{pkg}.yaml').write_text(yaml.safe_dump({pkg: {'ros__parameters': params}}, sort_keys=False))
+        (folder / f'{pkg}.yaml').write_text(yaml.safe_dump({pkg: {'ros__parameters': params}},
+                                                           sort_keys=False))
     return folder
 
 

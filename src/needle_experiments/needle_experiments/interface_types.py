@@ -116,7 +116,8 @@ def installed_definitions(msgtype: str):
         own = {'Goal': goal, 'Result': result, 'Feedback': feedback}
         full = f'{pkg}/action/{base}_'
         derived = {
-            'FeedbackMessage': [('goal_id', _UUID), ('feedback', (Nodetype.NAME, full + 'Feedback'))],
+            'FeedbackMessage': [('goal_id', _UUID),
+                                ('feedback', (Nodetype.NAME, full + 'Feedback'))],
             'SendGoal_Request': [('goal_id', _UUID), ('goal', (Nodetype.NAME, full + 'Goal'))],
             'SendGoal_Response': [('accepted', (Nodetype.BASE, ('bool', 0))), ('stamp', _TIME)],
             'GetResult_Request': [('goal_id', _UUID)],
@@ -242,7 +243,8 @@ class TypeRegistry:
         msgtype = self.ensure(msgtype)
         nested = {}
         text = self._definition_text(msgtype, nested)
-        parts = [text] + [f"{'=' * 80}\nMSG: {_short(name)}\n{body}" for name, body in nested.items()]
+        parts = [text] + [f"{'=' * 80}\nMSG: {_short(name)}\n{body}"
+                          for name, body in nested.items()]
         installed = installed_type_hash(msgtype)
         if installed and any(self._has_char(t) for t in [msgtype, *nested]):
             return ''.join(parts), installed

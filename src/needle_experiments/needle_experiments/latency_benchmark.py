@@ -54,7 +54,8 @@ RPDO1 = 0x200
 #: (SCHED_IDLE): they timestamp nothing themselves (DDS source times, the CAN trace), so their
 #: delays cost no accuracy, and they must not take the CPU from the path they measure. Deep
 #: queues keep every message.
-PROBE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+PROBE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                       reliability=ReliabilityPolicy.RELIABLE)
 CLK_TCK = os.sysconf('SC_CLK_TCK')
 #: A rig's graph runs long before an insertion; this one starts for each. Its start-up work
 #: (DDS discovery, the driver's configuration, the nodes' first full garbage collections, seen
@@ -72,7 +73,8 @@ class Probe:
     second probe spun by an executor raised the p99 it measures by 1.0 ms), and decodes them
     after the insertion.
     """
-    TOPICS = {'samples': (TrackerSample, topics.TRACKER_SAMPLE), 'states': (TipState, topics.TIP_STATE),
+    TOPICS = {'samples': (TrackerSample, topics.TRACKER_SAMPLE),
+              'states': (TipState, topics.TIP_STATE),
               'commands': (NeedleCommand, topics.NEEDLE_COMMAND),
               'diagnostics': (DiagnosticArray, topics.DIAGNOSTICS)}
     TAKE_PERIOD = 0.1   # [s]
@@ -80,8 +82,10 @@ class Probe:
     def __init__(self, domain_id):
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node('latency_probe', context=self.context, start_parameter_services=False)
-        self._subs = {name: self.node.create_subscription(msg_type, topic, lambda _msg: None, PROBE_QOS, raw=True)
+        self.node = rclpy.create_node('latency_probe', context=self.context,
+                                      start_parameter_services=False)
+        self._subs = {name: self.node.create_subscription(msg_type, topic, lambda _msg: None,
+                                                          PROBE_QOS, raw=True)
                       for name, (msg_type, topic) in self.TOPICS.items()}
         self._taken = {name: [] for name in self.TOPICS}
         self._stop = threading.Event()
@@ -108,12 +112,14 @@ class Probe:
 
     def decoded(self, name):
         """(source time, message) of topic ``name`` of :attr:`TOPICS`."""
-        return [(t, deserialize_message(raw, self.TOPICS[name][0])) for t, raw in self._taken[name]]
+        return [(t, deserialize_message(raw, self.TOPICS[name][0]))
+                for t, raw in self._taken[name]]
 
     def records(self):
         """(samples, states, commands) as :func:`chains` takes them, decoded."""
         return ([(t, stamp_to_sec(m.header.stamp)) for t, m in self.decoded('samples')],
-                [(t, stamp_to_sec(m.header.stamp) - m.measurement_age) for t, m in self.decoded('states')],
+                [(t, stamp_to_sec(m.header.stamp) - m.measurement_age)
+                 for t, m in self.decoded('states')],
                 [(t, m.u1, m.u2) for t, m in self.decoded('commands')])
 
     def tracker_delays(self):
@@ -128,7 +134,8 @@ class Probe:
 
 def traced_frames(path, node_ids, start, end):
     """(times of the drives' RPDO1 frames, number of all frames) in the CAN trace from ``start`` to ``end``."""
-    frames = [(m.timestamp, m.arbitration_id) for m in can.LogReader(path) if start <= m.timestamp <= end]
+    frames = [(m.timestamp, m.arbitration_id) for m in can.LogReader(path)
+              if start <= m.timestamp <= end]
     return [t for t, cob_id in frames if cob_id - RPDO1 in node_ids], len(frames)
 
 
@@ -141,11 +148,13 @@ def chains(samples, states, commands, frames):
     """
     states = sorted(states)
     commands = sorted(commands)
-    changed = np.array([c[0] for prev, c in zip([(0, None, None)] + commands, commands) if c[1:] != prev[1:]])
+    changed = np.array([c[0] for prev, c in zip([(0, None, None)] + commands, commands)
+                        if c[1:] != prev[1:]])
     commands, frames = np.array([c[0] for c in commands]), np.sort(frames)
     out, followed = [], []
     for published, stamp in samples:
-        state = next((t for t, fused in states if t >= published and abs(fused - stamp) < 1e-6), None)
+        state = next((t for t, fused in states if t >= published
+                      and abs(fused - stamp) < 1e-6), None)
         if state is None:
             continue      # rejected, dropped or not visible: no state was caused by it
         i = np.searchsorted(commands, state)
@@ -155,7 +164,8 @@ def chains(samples, states, commands, frames):
             continue      # the same velocity again: no new frame
         j = np.searchsorted(frames, commands[i])
         if j < len(frames):
-            out.append((state - published, commands[i] - state, frames[j] - commands[i], frames[j] - published))
+            out.append((state - published, commands[i] - state, frames[j] - commands[i],
+                        frames[j] - published))
             followed.append(published)
     return np.array(followed), np.array(out).reshape(-1, 4)
 
@@ -237,7 +247,8 @@ def insertion(exp, trial, domain_id, out, settle):
         client.close()
         graph.stop()       # the sim plant closes its trace
     plant = yaml.safe_load((params / 'sim_plant.yaml').read_text())['sim_plant']['ros__parameters']
-    frames, n_frames = traced_frames(trace, (plant['insertion']['node_id'], plant['rotation']['node_id']),
+    frames, n_frames = traced_frames(trace,
+                                     (plant['insertion']['node_id'], plant['rotation']['node_id']),
                                      start, end)
     frame_rate = n_frames / wall
     samples, states, commands = probe.records()
@@ -248,20 +259,24 @@ def insertion(exp, trial, domain_id, out, settle):
           f'first command -> CAN '
           f'{first * 1e3:.2f} ms; {len(samples)} samples, '
           f'{len(lat)} followed to the CAN bus (p99 {np.percentile(lat[:, 3], 99) * 1e3:.2f} ms); '
-          f'CAN {frame_rate:.0f} frames/s; benchmark CPU {cpu["benchmark (probe, client)"] * 100:.0f} %; '
-          f'tracker reply -> sample p50 {tracker[0] * 1e3:.3f} ms, p99 {tracker[1] * 1e3:.3f} ms', flush=True)
+          f'CAN {frame_rate:.0f} frames/s; benchmark CPU '
+          f'{cpu["benchmark (probe, client)"] * 100:.0f} %; tracker reply -> sample p50 '
+          f'{tracker[0] * 1e3:.3f} ms, p99 {tracker[1] * 1e3:.3f} ms', flush=True)
     return published, lat * 1e3, cpu, wall, first * 1e3, np.array(tracker) * 1e3
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog='latency_benchmark', description=__doc__.split('\n\n')[0])
     ap.add_argument('--trials', type=int, nargs='+', default=list(range(1, 10)),
-                    help='Table I trials (targets) to insert to, a fresh graph each (default: all nine, '
-                         'about 3 minutes; a p99 over fewer samples moves more between runs)')
-    ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) or 43)
+                    help='Table I trials (targets) to insert to, a fresh graph each (default: all '
+                         'nine, about 3 minutes; a p99 over fewer samples moves more between '
+                         'runs)')
+    ap.add_argument('--domain', type=int,
+                    default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) or 43)
     ap.add_argument('--out', type=Path, default=Path('/tmp/latency_benchmark'))
     ap.add_argument('--settle', type=float, default=SETTLE,
-                    help='seconds from the graph being ready to the insertion (default %(default)s)')
+                    help='seconds from the graph being ready to the insertion (default '
+                         '%(default)s)')
     ap.add_argument('--load', type=int, default=0, metavar='N',
                     help='CPU hogs beside the graph, busy loops at normal priority (default 0)')
     ap.add_argument('--load-limit', type=float, default=900.0,
@@ -278,22 +293,26 @@ def main(argv=None):
     speed.append(host_speed_ms())
     lat = np.vstack([r[1] for r in runs])
     walls = np.array([r[3] for r in runs])
-    header = 'trial,sample_published_s,sample_to_state_ms,state_to_command_ms,command_to_frame_ms,sample_to_frame_ms'
-    rows = [np.column_stack([np.full(len(r[0]), t), r[0], r[1]]) for t, r in zip(args.trials, runs)]
-    np.savetxt(args.out / 'latency.csv', np.vstack(rows), delimiter=',', header=header, comments='', fmt='%.6f')
-    print(f'{len(runs)} insertions, {walls.sum():.1f} s, {len(lat)} samples followed (all in {args.out}/latency.csv); '
-          f'host speed: reference loop {speed[0]:.0f} ms before, {speed[1]:.0f} ms after '
-          f'(quiet host: about 80); load: {args.load} CPU hog(s)')
+    header = ('trial,sample_published_s,sample_to_state_ms,state_to_command_ms,'
+              'command_to_frame_ms,sample_to_frame_ms')
+    rows = [np.column_stack([np.full(len(r[0]), t), r[0], r[1]])
+            for t, r in zip(args.trials, runs)]
+    np.savetxt(args.out / 'latency.csv', np.vstack(rows), delimiter=',', header=header,
+               comments='', fmt='%.6f')
+    print(f'{len(runs)} insertions, {walls.sum():.1f} s, {len(lat)} samples followed (all in '
+          f'{args.out}/latency.csv); host speed: reference loop {speed[0]:.0f} ms before, '
+          f'{speed[1]:.0f} ms after (quiet host: about 80); load: {args.load} CPU hog(s)')
     firsts = [r[4] for r in runs]
     worst = max(firsts, key=lambda v: math.inf if math.isnan(v) else v)
     print(f"  goal's first command -> CAN frame: worst {worst:.2f} ms over {len(runs)} "
           f'insertions '
           f'({", ".join(f"{v:.1f}" for v in firsts)} ms)')
-    for name, col in (('sample -> tip state', 0), ('tip state -> command', 1), ('command -> CAN frame', 2),
+    for name, col in (('sample -> tip state', 0), ('tip state -> command', 1),
+                      ('command -> CAN frame', 2),
                       ('sample -> CAN frame', 3)):
         v = lat[:, col]
-        print(f'  {name:22s} p50 {np.percentile(v, 50):6.2f} ms   p99 {np.percentile(v, 99):6.2f} ms   '
-              f'max {v.max():6.2f} ms')
+        print(f'  {name:22s} p50 {np.percentile(v, 50):6.2f} ms   p99 {np.percentile(v, 99):6.2f} '
+              f'ms   max {v.max():6.2f} ms')
     cpu = {n: sum(r[2][n] * r[3] for r in runs) / walls.sum() for n in runs[0][2]}
     for name, share in cpu.items():
         print(f'  CPU {name:26s} {share * 100:5.1f} % of one core')
@@ -309,7 +328,8 @@ def main(argv=None):
           f'{"met" if worst <= TARGET_FIRST_MS else "NOT met"} ({worst:.2f}); '
           f'sample -> CAN frame p99 <= {TARGET_P99_MS:g} ms '
           f'{"met" if p99 <= TARGET_P99_MS else "NOT met"} '
-          f'({p99:.2f}); graph < {TARGET_CPU * 100:g} % of one core {"met" if graph_cpu < TARGET_CPU else "NOT met"} '
-          f'({graph_cpu * 100:.1f} %); tracker reply -> sample p99 <= {TARGET_TRACKER_MS:g} ms '
+          f'({p99:.2f}); graph < {TARGET_CPU * 100:g} % of one core '
+          f'{"met" if graph_cpu < TARGET_CPU else "NOT met"} ({graph_cpu * 100:.1f} %); tracker '
+          f'reply -> sample p99 <= {TARGET_TRACKER_MS:g} ms '
           f'{"met" if tracker_p99 <= TARGET_TRACKER_MS else "NOT met"} ({tracker_p99:.3f})')
     return 0

@@ -34,7 +34,8 @@ def _convert(value, truncate_length, no_arr, no_str):
         return message_to_dict(value, truncate_length, no_arr, no_str)
     if isinstance(value, (bytes, bytearray)):         # 'byte' fields
         more = truncate_length is not None and len(value) > truncate_length
-        return ''.join(chr(c) for c in (value[:truncate_length] if more else value)) + ('...' if more else '')
+        return ''.join(chr(c) for c in (value[:truncate_length] if more
+                                        else value)) + ('...' if more else '')
     if isinstance(value, str):
         if no_str:
             return f'<string length: <{len(value)}>>'
@@ -47,7 +48,8 @@ def _convert(value, truncate_length, no_arr, no_str):
                 return f'<array type: {value.typecode}[{len(value)}]>'
             if isinstance(value, numpy.ndarray):
                 return f'<array type: {value.dtype}, shape: {value.shape}>'
-            return f'<sequence type: {type(value[0]).__name__ if len(value) else "?"}, length: {len(value)}>'
+            return (f'<sequence type: {type(value[0]).__name__ if len(value) else "?"}, '
+                    f'length: {len(value)}>')
         items = list(value)
         more = truncate_length is not None and len(items) > truncate_length
         if more:
@@ -99,7 +101,8 @@ def get_field(msg, path: str):
                                  f"{' at ' + '.'.join(done) if done else ''} has no field "
                                  f"'{part}' (fields: {fields})")
             value = getattr(value, part)
-        elif isinstance(value, (list, tuple, array.array, numpy.ndarray)) and part.lstrip('-').isdigit():
+        elif (isinstance(value, (list, tuple, array.array, numpy.ndarray))
+              and part.lstrip('-').isdigit()):
             try:
                 value = value[int(part)]
             except IndexError:

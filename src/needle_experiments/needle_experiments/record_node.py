@@ -61,8 +61,10 @@ def parse_args(args):
     p.add_argument('-e', '--regex', help='record the topics matching this regular expression')
     p.add_argument('-x', '--exclude', '--exclude-regex', dest='exclude',
                    help='do not record the topics matching this regular expression (with -a / -e)')
-    p.add_argument('-o', '--output', help='bag directory to create (default rosbag2_YYYY_MM_DD-HH_MM_SS)')
-    p.add_argument('-s', '--storage', choices=sorted(STORAGES), default='mcap', help='storage (default mcap)')
+    p.add_argument('-o', '--output',
+                   help='bag directory to create (default rosbag2_YYYY_MM_DD-HH_MM_SS)')
+    p.add_argument('-s', '--storage', choices=sorted(STORAGES), default='mcap',
+                   help='storage (default mcap)')
     p.add_argument('--include-hidden-topics', action='store_true',
                    help='also record hidden topics (e.g. /controller/steer/_action/feedback)')
     p.add_argument('--include-unpublished-topics', action='store_true',
@@ -72,7 +74,8 @@ def parse_args(args):
     p.add_argument('--use-header-stamp', action='store_true',
                    help='bag timestamp = header.stamp for types starting with a std_msgs/Header '
                         '(default: receive time)')
-    p.add_argument('--qos-depth', type=int, default=1000, help='subscription queue depth (default 1000)')
+    p.add_argument('--qos-depth', type=int, default=1000,
+                   help='subscription queue depth (default 1000)')
     p.add_argument('--qos-reliability', choices=sorted(RELIABILITY),
                    help='force the subscription reliability (default: adapted to the publishers)')
     p.add_argument('--flush-interval', type=float, default=0.2, metavar='S',
@@ -83,7 +86,8 @@ def parse_args(args):
     p.add_argument('--fsync', action='store_true',
                    help='fsync at every flush (survives a power cut, not only a killed process)')
     opts = p.parse_args(args)
-    opts.topics = [t if t.startswith('/') else '/' + t for t in opts.topics_positional + opts.topics]
+    opts.topics = [t if t.startswith('/') else '/' + t
+                   for t in opts.topics_positional + opts.topics]
     opts.record_all = opts.all or (not opts.topics and not opts.regex)
     try:
         opts.regex = re.compile(opts.regex) if opts.regex else None
@@ -179,7 +183,8 @@ class Recorder(Node):
             msgtype = self.registry.ensure(types[0])
             msgdef, digest = self.registry.message_definition(msgtype)
             cls = import_message_class(msgtype)
-        except Exception as exc:    # UnknownType, a bad name, an odd definition: skip this topic only
+        # UnknownType, a bad name, an odd definition: skip this topic only
+        except Exception as exc:
             _log(f'warning: not recording {name}: {exc}')
             self._skipped.add(name)
             return

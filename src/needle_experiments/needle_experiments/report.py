@@ -27,7 +27,8 @@ def _mm(v):
 
 
 def write_csv(path: Path, records):
-    fields = ['trial', 'seed', 'target_x_m', 'target_y_m', 'target_z_m', 'paper_error_m', 'true_error_m',
+    fields = ['trial', 'seed', 'target_x_m', 'target_y_m', 'target_z_m', 'paper_error_m',
+              'true_error_m',
               'sensed_error_m', 'insertion_time_s', 'insertion_depth_m', 'target_displacement_m',
               'rms_true_tracking_m', 'rms_sensed_tracking_m', 'stop_reason']
     with path.open('w', newline='') as f:
@@ -36,36 +37,44 @@ def write_csv(path: Path, records):
         for r in records:
             m, g = r['metrics'], r['goal']
             target = g.get('target') or [None] * 3
-            w.writerow([r['trial'], r['seed'], *target, g.get('paper_error'), m['true_error'], m['sensed_error'],
+            w.writerow([r['trial'], r['seed'], *target, g.get('paper_error'), m['true_error'],
+                        m['sensed_error'],
                         m['insertion_time'], m['insertion_depth'], m['target_displacement'],
                         m['rms_true_tracking'], m['rms_sensed_tracking'], r['result']['reason']])
 
 
 def markdown(exp, records) -> str:
-    lines = [f'# {exp.title}', '', f'Experiment `{exp.name}`, seed {exp.seed}, {len(records)} trial(s); '
-             'errors in mm; "true" is the simulated ground truth, "sensed" what the estimator believed '
-             '(the paper reports the filtered, sensed error).', '']
+    lines = [f'# {exp.title}', '',
+             f'Experiment `{exp.name}`, seed {exp.seed}, {len(records)} trial(s); '
+             'errors in mm; "true" is the simulated ground truth, "sensed" what the estimator '
+             'believed (the paper reports the filtered, sensed error).', '']
     trajectory = any('trajectory' in r['goal'] for r in records)
     if trajectory:
-        lines += ['| Trial | RMS true tracking error after 2 s | RMS sensed | final true error | stop reason |',
+        lines += ['| Trial | RMS true tracking error after 2 s | RMS sensed | final true error | '
+                  'stop reason |',
                   '|---|---|---|---|---|']
         for r in records:
             m = r['metrics']
-            lines.append(f"| {r['trial']} | {_mm(m['rms_true_tracking'])} | {_mm(m['rms_sensed_tracking'])} | "
-                         f"{_mm(m['true_error'])} | {r['result']['reason']} |")
+            lines.append(f"| {r['trial']} | {_mm(m['rms_true_tracking'])} | "
+                         f"{_mm(m['rms_sensed_tracking'])} | {_mm(m['true_error'])} | "
+                         f"{r['result']['reason']} |")
     else:
         moving = any('moving' in r['goal'] for r in records)
         head = '| Trial | Target (mm) |' + (' Target displacement (mm) |' if moving else '') + \
-            ' Paper tip error | Our true error | Our sensed error | Insertion time (s) | Stop reason |'
+            (' Paper tip error | Our true error | Our sensed error | Insertion time (s) |'
+             ' Stop reason |')
         lines += [head, '|' + '---|' * (head.count('|') - 1)]
         for r in records:
             m, g = r['metrics'], r['goal']
             target = ' '.join(f'{v * MM:g}' for v in g['target'])
-            row = f"| {r['trial']} | [{target}] |" + (f" {_mm(m['target_displacement'])} |" if moving else '')
-            row += (f" {_mm(g.get('paper_error'))} | {_mm(m['true_error'])} | {_mm(m['sensed_error'])} | "
-                    f"{m['insertion_time']:.1f} | {r['result']['reason']} |")
+            row = f"| {r['trial']} | [{target}] |" + (f" {_mm(m['target_displacement'])} |"
+                                                      if moving else '')
+            row += (f" {_mm(g.get('paper_error'))} | {_mm(m['true_error'])} | "
+                    f"{_mm(m['sensed_error'])} | {m['insertion_time']:.1f} | "
+                    f"{r['result']['reason']} |")
             lines.append(row)
-        paper = [r['goal']['paper_error'] for r in records if r['goal'].get('paper_error') is not None]
+        paper = [r['goal']['paper_error'] for r in records
+                 if r['goal'].get('paper_error') is not None]
         lines += ['', f"Mean: paper {_mm(np.mean(paper)) if paper else '-'} mm, ours true "
                   f"{_mm(np.mean([r['metrics']['true_error'] for r in records]))} mm (max "
                   f"{_mm(np.max([r['metrics']['true_error'] for r in records]))} mm), ours sensed "
@@ -82,13 +91,17 @@ def plots(out: Path, records) -> list:
     for r in records:
         bag = bags[r['trial']]
         p = np.array([xyz(m.pose.position) for m in bag[topics.GROUND_TRUTH]]) * MM
-        s = np.array([xyz(m.pose.position) for m in bag[topics.TIP_STATE] if m.valid]).reshape(-1, 3) * MM
-        ax.plot(p[:, 0], p[:, 1], p[:, 2], lw=1.2, label='true tip, a colour per trial' if r is records[0] else None)
-        ax.plot(s[:, 0], s[:, 1], s[:, 2], 'k:', lw=0.8, label='sensed (filtered)' if r is records[0] else None)
+        s = np.array([xyz(m.pose.position) for m in bag[topics.TIP_STATE]
+                      if m.valid]).reshape(-1, 3) * MM
+        ax.plot(p[:, 0], p[:, 1], p[:, 2], lw=1.2,
+                label='true tip, a colour per trial' if r is records[0] else None)
+        ax.plot(s[:, 0], s[:, 1], s[:, 2], 'k:', lw=0.8,
+                label='sensed (filtered)' if r is records[0] else None)
         target = (xyz(bag[TARGET_TRUTH][-1].point) * MM if bag[TARGET_TRUTH]
                   else np.asarray(r['goal'].get('target') or p[-1] / MM) * MM)
         ax.scatter(*target, s=60, facecolors='none', edgecolors='r')
-    ax.set(xlabel='x (mm)', ylabel='y (mm)', zlabel='z (mm)', title='Tip paths and targets (cf. Fig. 5)')
+    ax.set(xlabel='x (mm)', ylabel='y (mm)', zlabel='z (mm)',
+           title='Tip paths and targets (cf. Fig. 5)')
     ax.legend(loc='upper left', fontsize=8)
     made.append(_save(fig, out / 'fig5_tip_paths.png'))
 
@@ -119,10 +132,12 @@ def plots(out: Path, records) -> list:
             bag, tr = bags[r['trial']], trajectory_from(r['goal']['trajectory'])
             d = tr.position(tr.times()) * MM
             p = np.array([xyz(m.pose.position) for m in bag[topics.GROUND_TRUTH]
-                          if trajectory_start(bag) <= m.header.stamp.sec + m.header.stamp.nanosec * 1e-9]) * MM
+                          if trajectory_start(bag)
+                          <= m.header.stamp.sec + m.header.stamp.nanosec * 1e-9]) * MM
             ax.plot(*d.T, 'r', lw=2, label='desired p_d(t), eq. 24')
             ax.plot(*p.T, 'b', lw=1, label='actual (true tip)')
-        ax.set(xlabel='x (mm)', ylabel='y (mm)', zlabel='z (mm)', title='Desired and actual trajectory (cf. Fig. 6)')
+        ax.set(xlabel='x (mm)', ylabel='y (mm)', zlabel='z (mm)',
+               title='Desired and actual trajectory (cf. Fig. 6)')
         ax.legend(fontsize=8)
         made.append(_save(fig, out / 'fig6_trajectory.png'))
 
@@ -133,7 +148,8 @@ def plots(out: Path, records) -> list:
             bag = bags[r['trial']]
             t, p = series(bag[TARGET_TRUTH], lambda m: xyz(m.point))
             ax.plot(t - t[0], np.linalg.norm(p - p[0], axis=1) * MM, label=f"trial {r['trial']}")
-        ax.set(xlabel='time (s)', ylabel='target displacement (mm)', title='Target motion (cf. Fig. 8)')
+        ax.set(xlabel='time (s)', ylabel='target displacement (mm)',
+               title='Target motion (cf. Fig. 8)')
         ax.legend(fontsize=8)
         made.append(_save(fig, out / 'fig8_target_motion.png'))
     return made

@@ -67,7 +67,8 @@ def goal_record(goal) -> dict:
         return {'trajectory': dict(vars(goal.trajectory), form='eq24')}
     rec = {'target': list(goal.target), 'paper_error': goal.paper_error}
     if goal.moving:
-        rec['moving'] = {'displacement': list(goal.moving.displacement), 'start': goal.moving.start,
+        rec['moving'] = {'displacement': list(goal.moving.displacement),
+                         'start': goal.moving.start,
                          'duration': goal.moving.duration}
     return rec
 
@@ -211,7 +212,8 @@ def main(argv=None):
     if args.domain is None:
         env = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
         args.domain = env if env or args.running_graph else 42
-    signal.signal(signal.SIGTERM, signal.default_int_handler)   # SIGTERM stops the graph as Ctrl-C does
+    # SIGTERM stops the graph as Ctrl-C does
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     try:
         exp = load(experiment_path(args.experiment))
     except ConfigError as exc:
@@ -228,7 +230,8 @@ def main(argv=None):
     for number, goal, _, seed in trials:
         if number not in chosen:
             continue
-        rec = run_trial(exp, number, goal, seed, out / f'trial_{number:02d}', args.domain, len(trials), started)
+        rec = run_trial(exp, number, goal, seed, out / f'trial_{number:02d}', args.domain,
+                        len(trials), started)
         print(trial_line(rec), flush=True)
         records.append(rec)
     summary = report.write(out, exp, records)

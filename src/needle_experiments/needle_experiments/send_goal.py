@@ -111,7 +111,8 @@ def parse_args(argv):
     ap.add_argument('--max-depth', type=_length, default=0.0,
                     help="insertion depth limit of the goal [m] (0: the controller's)")
     ap.add_argument('--register', action='store_true',
-                    help='first register the tracker (/needle_tracker/register), reset the estimator')
+                    help='first register the tracker (/needle_tracker/register), reset the '
+                         'estimator')
     ap.add_argument('--rate', type=float, default=2.0, help='progress lines per second (0: none)')
     ap.add_argument('--wait', type=float, default=10.0,
                     help='seconds to wait for the action server')

@@ -72,7 +72,8 @@ def point_metrics(bag, target) -> TrialMetrics:
     true_target = xyz(bag[TARGET_TRUTH][-1].point) if bag[TARGET_TRUTH] else np.asarray(target)
     used_target = xyz(bag[topics.CONTROLLER_TARGET][-1].point) if bag[topics.CONTROLLER_TARGET] \
         else np.asarray(target)
-    moved = np.linalg.norm(true_target - xyz(bag[TARGET_TRUTH][0].point)) if bag[TARGET_TRUTH] else 0.0
+    moved = (np.linalg.norm(true_target - xyz(bag[TARGET_TRUTH][0].point)) if bag[TARGET_TRUTH]
+             else 0.0)
     return TrialMetrics(
         true_error=float(np.linalg.norm(xyz(truth[-1].pose.position) - true_target)),
         sensed_error=float(np.linalg.norm(xyz(est[-1].pose.position) - used_target)),

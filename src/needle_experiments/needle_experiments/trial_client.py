@@ -39,8 +39,10 @@ def goal_message(goal) -> Steer.Goal:
 class TrialClient(BackgroundNode):
     """The runner's node on the experiment's domain: latest tip state, the Steer client."""
 
-    #: what a trial's bag must hold from the goal's start on (the recorder subscribes as topics appear)
-    RECORDED = (topics.GROUND_TRUTH, topics.TRACKER_SAMPLE, topics.TIP_STATE, topics.NEEDLE_COMMAND,
+    #: what a trial's bag must hold from the goal's start on (the recorder subscribes as topics
+    #: appear)
+    RECORDED = (topics.GROUND_TRUTH, topics.TRACKER_SAMPLE, topics.TIP_STATE,
+                topics.NEEDLE_COMMAND,
                 topics.CONTROLLER_STATUS)
 
     def __init__(self, domain_id, name='experiment_runner'):
@@ -51,7 +53,8 @@ class TrialClient(BackgroundNode):
         self._followed = None           # its handle when followed by id (acceptance lost)
         self.status = None              # GoalStatus of the latest result
         self.node.create_subscription(TipState, topics.TIP_STATE, self._on_state, STREAM)
-        self.node.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS, self._on_status, STREAM)
+        self.node.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS, self._on_status,
+                                      STREAM)
         self.client = ActionClient(self.node, Steer, topics.STEER_ACTION)
 
     def _on_state(self, msg):
@@ -64,7 +67,8 @@ class TrialClient(BackgroundNode):
         """The controller reports a goal active (steering or holding), freshly."""
         if self.controller is None or time.monotonic() - self.controller[0] > max_age:
             return False
-        return self.controller[1].state in (ControllerStatus.STATE_STEERING, ControllerStatus.STATE_HOLDING)
+        return self.controller[1].state in (ControllerStatus.STATE_STEERING,
+                                            ControllerStatus.STATE_HOLDING)
 
     def wait_ready(self, timeout=60.0, alive=lambda: True, recorded=(), after=-math.inf):
         """Wait until the graph can take a goal; raise TimeoutError after ``timeout`` s.
@@ -82,15 +86,16 @@ class TrialClient(BackgroundNode):
                     and all(self._subscribed(RECORDER, topic) for topic in recorded)):
                 return
             time.sleep(0.05)
-        raise TimeoutError('the graph did not come up (no valid tip state, no controller, or a topic of '
-                           f'{list(recorded)} not recorded)')
+        raise TimeoutError('the graph did not come up (no valid tip state, no controller, or a '
+                           f'topic of {list(recorded)} not recorded)')
 
     def published(self, names):
         """Return the topics of ``names`` that have a publisher now."""
         return tuple(t for t in names if self.node.get_publishers_info_by_topic(t))
 
     def _subscribed(self, node_name, topic):
-        return any(i.node_name == node_name for i in self.node.get_subscriptions_info_by_topic(topic))
+        return any(i.node_name == node_name
+                   for i in self.node.get_subscriptions_info_by_topic(topic))
 
     def run(self, goal, on_feedback=None, timeout=300.0, attempts=20):
         """Send ``goal`` (Steer.Goal); return its result, or raise TimeoutError.
@@ -105,7 +110,8 @@ class TrialClient(BackgroundNode):
         feedback = (lambda fb: on_feedback(fb.feedback)) if on_feedback else None
         for attempt in range(attempts):
             goal_id = UUID(uuid=list(uuid.uuid4().bytes))
-            future = self.client.send_goal_async(goal, feedback_callback=feedback, goal_uuid=goal_id)
+            future = self.client.send_goal_async(goal, feedback_callback=feedback,
+                                                 goal_uuid=goal_id)
             try:
                 self._sent, self._followed = future, None
                 handle = self._wait(future, 5.0, 'goal acceptance')
@@ -192,7 +198,8 @@ class TrialClient(BackgroundNode):
         """
         end = time.monotonic() + timeout
         while True:
-            response = self._wait(handle.get_result_async(), max(0.0, end - time.monotonic()), what)
+            response = self._wait(handle.get_result_async(),
+                                  max(0.0, end - time.monotonic()), what)
             if response.status != GoalStatus.STATUS_UNKNOWN:
                 break
             if time.monotonic() > end:

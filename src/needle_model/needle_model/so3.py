@@ -66,7 +66,8 @@ def exp_coefficients_of(theta: float):
         t2 = theta * theta
         return 1.0 - t2 / 6.0, 0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0
     s = math.sin(theta)
-    return s / theta, (1.0 - math.cos(theta)) / (theta * theta), (theta - s) / (theta * theta * theta)
+    return (s / theta, (1.0 - math.cos(theta)) / (theta * theta),
+            (theta - s) / (theta * theta * theta))
 
 
 def components(v, depth: int):

@@ -41,7 +41,8 @@ def relative_motion(u1, u2, k, t):
         u1, u2, k, t = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (u1, u2, k, t)))
         x, z, s = k * u1 * t, u2 * t, u1 * t
         a, b, c = exp_coefficients(np.sqrt(x * x + z * z))
-    return stacked(rodrigues(x, 0.0, z, a, b), 2), stacked([c * x * z * s, -b * x * s, s - c * x * x * s], 1)
+    return stacked(rodrigues(x, 0.0, z, a, b), 2), stacked([c * x * z * s, -b * x * s,
+                                                            s - c * x * x * s], 1)
 
 
 def propagate(r, p, u1, u2, k, t):

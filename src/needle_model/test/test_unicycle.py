@@ -44,7 +44,8 @@ def rk4_model(r, p, u1, u2, k, t, steps):
 def test_matches_paper_eq8():
     rng = np.random.default_rng(1)
     for _ in range(200):
-        u1, u2, k, t = rng.uniform(0, 0.02), rng.uniform(-7, 7), rng.uniform(1, 20), rng.uniform(0, 5)
+        u1, u2, k, t = (rng.uniform(0, 0.02), rng.uniform(-7, 7), rng.uniform(1, 20),
+                        rng.uniform(0, 5))
         r_star, p_star = relative_motion(u1, u2, k, t)
         r_ref, p_ref = paper_closed_form(u1, u2, k, t)
         assert np.allclose(r_star, r_ref, atol=1e-12)
@@ -57,7 +58,8 @@ def test_closed_form_equals_fine_integration_to_1e9_m():
     for _ in range(30):
         r0 = exp_so3(rng.normal(size=3))
         p0 = rng.normal(scale=0.05, size=3)
-        u1, u2, k, t = rng.uniform(0, 0.01), rng.uniform(-6.3, 6.3), rng.uniform(1, 20), rng.uniform(0.1, 2)
+        u1, u2, k, t = (rng.uniform(0, 0.01), rng.uniform(-6.3, 6.3), rng.uniform(1, 20),
+                        rng.uniform(0.1, 2))
         r1, p1 = propagate(r0, p0, u1, u2, k, t)
         r2, p2 = rk4_model(r0, p0, u1, u2, k, t, steps=4000)
         worst = max(worst, np.abs(p1 - p2).max())
@@ -115,7 +117,8 @@ def test_batched():
     rb, pb = propagate(r0, p0, u1, u2, k, 0.3)
     for i in range(n):
         ri, pi = propagate(r0[i], p0[i], u1[i], u2[i], k[i], 0.3)
-        assert np.allclose(rb[i], ri, rtol=0, atol=1e-15) and np.allclose(pb[i], pi, rtol=0, atol=1e-15)
+        assert np.allclose(rb[i], ri, rtol=0, atol=1e-15) and np.allclose(pb[i], pi, rtol=0,
+                                                                          atol=1e-15)
 
 
 @pytest.mark.parametrize('angle', [0.0, 1e-9, 5e-7, 2e-6, 0.3, 2.0, np.pi - 1e-7, np.pi])
@@ -127,8 +130,8 @@ def test_one_rotation_and_a_batch_agree(angle):
     rs = exp_so3(phis)
     quats = quat_from_matrix(rs)
     scaled = quats * rng.uniform(0.5, 2.0, (20, 1))        # matrix_from_quat normalises
-    for phi, r, q, s, rb, mb, hb, lb in zip(phis, rs, quats, scaled, exp_so3(phis), matrix_from_quat(scaled),
-                                           hat(phis), log_so3(rs)):
+    for phi, r, q, s, rb, mb, hb, lb in zip(phis, rs, quats, scaled, exp_so3(phis),
+                                            matrix_from_quat(scaled), hat(phis), log_so3(rs)):
         assert np.allclose(exp_so3(phi), rb, rtol=0, atol=1e-15)
         assert np.allclose(quat_from_matrix(r), q, rtol=0, atol=1e-15) and q[3] >= 0
         assert np.allclose(matrix_from_quat(s), mb, rtol=0, atol=1e-15)
@@ -147,7 +150,8 @@ def test_error_coefficients_match_propagation():
     t = rng.uniform(0, 30, (n, 4))
     q, a, b, c, d = error_coefficients(e0, u1, u2, k)
     qt = (q[:, None] * t)[..., None]
-    closed = a[:, None] * np.sin(qt) + b[:, None] * np.cos(qt) + c[:, None] * t[..., None] + d[:, None]
+    closed = (a[:, None] * np.sin(qt) + b[:, None] * np.cos(qt) + c[:, None] * t[..., None]
+              + d[:, None])
     exact = propagate_error(e0[:, None], u1[:, None], u2[:, None], k[:, None], t)
     assert np.allclose(closed, exact, atol=1e-12)
 
@@ -157,9 +161,12 @@ def test_non_finite_input_gives_nan_on_both_paths(bad):
     """No exception on the float path (math.sin(inf) would raise): the batch's NaNs."""
     with np.errstate(all='ignore'):
         for one, batch in [(exp_so3([bad, 0.0, 0.0]), exp_so3([[bad, 0.0, 0.0]])[0]),
-                           (matrix_from_quat([0.0, 0.0, 0.0, 0.0]), matrix_from_quat([[0.0, 0.0, 0.0, 0.0]])[0]),
-                           (matrix_from_quat([bad, 0.0, 0.0, 1.0]), matrix_from_quat([[bad, 0.0, 0.0, 1.0]])[0]),
+                           (matrix_from_quat([0.0, 0.0, 0.0, 0.0]),
+                            matrix_from_quat([[0.0, 0.0, 0.0, 0.0]])[0]),
+                           (matrix_from_quat([bad, 0.0, 0.0, 1.0]),
+                            matrix_from_quat([[bad, 0.0, 0.0, 1.0]])[0]),
                            (propagate(np.eye(3), np.zeros(3), bad, 0.0, 7.8, 0.01)[1],
-                            propagate(np.eye(3)[None], np.zeros((1, 3)), [bad], [0.0], [7.8], 0.01)[1][0])]:
+                            propagate(np.eye(3)[None], np.zeros((1, 3)), [bad], [0.0],
+                                      [7.8], 0.01)[1][0])]:
             assert np.isnan(one).any()
             np.testing.assert_array_equal(one, batch)       # NaN where the batch has NaN

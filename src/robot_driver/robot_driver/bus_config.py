@@ -33,15 +33,19 @@ def _drive_spec(name: str, node_id: int, max_velocity: float, max_acceleration: 
     identity = ('the set-up refuses a drive whose {} differs; -1: not checked')
     return [
         Param(f'{name}.node_id', node_id, 'CANopen node id of the drive', min=1, max=127),
-        Param(f'{name}.heartbeat_period', 0.05, 'heartbeat period the drive produces (0x1017)', 's',
+        Param(f'{name}.heartbeat_period', 0.05, 'heartbeat period the drive produces (0x1017)',
+              's',
               min=0.001, max=65.535),
         Param(f'{name}.consumer_heartbeat_timeout', 0.2,
               "the drive stops when the master's heartbeat is missing this long (0x1016)", 's',
               min=0.001, max=65.535),
         Param(f'{name}.counts_per_rev', 4096, 'motor encoder counts per motor revolution', min=1),
-        Param(f'{name}.gear_ratio', 1.0, 'motor revolutions per output revolution', min=0.0, min_exclusive=True),
-        Param(f'{name}.max_velocity', max_velocity, 'speed limit', f'{unit}/s', min=0.0, min_exclusive=True),
-        Param(f'{name}.max_acceleration', max_acceleration, 'acceleration and deceleration limit', f'{unit}/s^2',
+        Param(f'{name}.gear_ratio', 1.0, 'motor revolutions per output revolution', min=0.0,
+              min_exclusive=True),
+        Param(f'{name}.max_velocity', max_velocity, 'speed limit', f'{unit}/s', min=0.0,
+              min_exclusive=True),
+        Param(f'{name}.max_acceleration', max_acceleration, 'acceleration and deceleration limit',
+              f'{unit}/s^2',
               min=0.0, min_exclusive=True),
         Param(f'{name}.following_tolerance', tolerance,
               'following monitor: the actual velocity (0x606C) may leave the target by this much',
@@ -51,7 +55,8 @@ def _drive_spec(name: str, node_id: int, max_velocity: float, max_acceleration: 
               'this long', 's', min=0.0, max=2.0, min_exclusive=True),
         Param(f'{name}.device_type', -1, identity.format('device type (0x1000)'), min=-1,
               max=UINT32_MAX),
-        Param(f'{name}.vendor_id', -1, identity.format('vendor id (0x1018:1)'), min=-1, max=UINT32_MAX),
+        Param(f'{name}.vendor_id', -1, identity.format('vendor id (0x1018:1)'), min=-1,
+              max=UINT32_MAX),
         Param(f'{name}.product_code', -1, identity.format('product code (0x1018:2)'), min=-1,
               max=UINT32_MAX),
     ]
@@ -60,20 +65,26 @@ def _drive_spec(name: str, node_id: int, max_velocity: float, max_acceleration: 
 SPEC = [
     Param('command_timeout', 0.1, 'no command for this long means zero velocity on both axes', 's',
           min=0.0, max=1.0, min_exclusive=True),
-    Param('bus.interface', 'remote', 'python-can interface (rig: socketcan)', check=_known_interface),
+    Param('bus.interface', 'remote', 'python-can interface (rig: socketcan)',
+          check=_known_interface),
     Param('bus.channel', 'ws://127.0.0.1:54321/', 'python-can channel (rig: can0)'),
     Param('bus.bitrate', 1000000, 'CAN bit rate', 'bit/s', min=10000, max=1000000),
-    Param('bus.sync_period', 0.01, 'SYNC period; the drives send their feedback on every SYNC', 's',
+    Param('bus.sync_period', 0.01, 'SYNC period; the drives send their feedback on every SYNC',
+          's',
           min=0.001, max=1.0),
     Param('bus.master_node_id', 1, "node id of the master's heartbeat", min=1, max=127),
-    Param('bus.master_heartbeat_period', 0.05, 'heartbeat period the master produces', 's', min=0.001, max=65.535),
-    Param('bus.heartbeat_multiplier', 3.0, 'a drive is lost after this many of its heartbeat periods of silence',
+    Param('bus.master_heartbeat_period', 0.05, 'heartbeat period the master produces', 's',
+          min=0.001, max=65.535),
+    Param('bus.heartbeat_multiplier', 3.0,
+          'a drive is lost after this many of its heartbeat periods of silence',
           min=1.0, min_exclusive=True),
     Param('bus.sdo_timeout', 0.5, 'an SDO without answer this long is tried again', 's', min=0.01,
           max=5.0),
-    Param('bus.sdo_attempts', 3, 'tries of one set-up SDO that got no answer (an abort is not tried again)',
+    Param('bus.sdo_attempts', 3,
+          'tries of one set-up SDO that got no answer (an abort is not tried again)',
           min=1, max=10),
-    Param('bus.setup_timeout', 30.0, 'deadline of a set-up (SDO and state machine of both drives, in '
+    Param('bus.setup_timeout', 30.0,
+          'deadline of a set-up (SDO and state machine of both drives, in '
           'parallel)', 's', min=1.0, max=300.0),
     Param('bus.reconnect_period', 0.5, 'after the bus is lost, it is opened again this often', 's',
           min=0.05, max=10.0),
@@ -142,7 +153,8 @@ def _flatten(values: Mapping[str, Any], prefix: str = '') -> dict:
 def _drive(v: dict, name: str, scaling: AxisScaling, **travel) -> DriveConfig:
     g = {k.split('.', 1)[1]: x for k, x in v.items() if k.startswith(name + '.')}
     limits = AxisLimits(g['max_velocity'], g['max_acceleration'], **travel)
-    drive = DriveConfig(name, g['node_id'], g['heartbeat_period'], g['consumer_heartbeat_timeout'], scaling,
+    drive = DriveConfig(name, g['node_id'], g['heartbeat_period'], g['consumer_heartbeat_timeout'],
+                        scaling,
                         limits, g['following_tolerance'], g['following_time'], g['device_type'],
                         g['vendor_id'], g['product_code'])
     for key, value, limit in (('max_velocity', limits.max_velocity, INT32_MAX),
@@ -163,22 +175,25 @@ def _check_consistency(cfg: DriverConfig) -> None:
         ids[key] = drive.node_id
         if drive.consumer_heartbeat_timeout <= cfg.bus.master_heartbeat_period:
             raise ConfigError(f"parameter '{drive.name}.consumer_heartbeat_timeout' = "
-                              f'{drive.consumer_heartbeat_timeout!r}: must exceed bus.master_heartbeat_period '
-                              f'({cfg.bus.master_heartbeat_period!r})')
+                              f'{drive.consumer_heartbeat_timeout!r}: must exceed '
+                              f'bus.master_heartbeat_period ({cfg.bus.master_heartbeat_period!r})')
     ins = cfg.insertion.limits
     if not ins.min_position < ins.max_position:
-        raise ConfigError(f"parameter 'insertion.max_position' = {ins.max_position!r}: must exceed "
-                          f'insertion.min_position ({ins.min_position!r})')
+        raise ConfigError(f"parameter 'insertion.max_position' = {ins.max_position!r}: must "
+                          f'exceed insertion.min_position ({ins.min_position!r})')
 
 
 def load(values: Mapping[str, Any]) -> DriverConfig:
     """Validate the parameters (nested as in the YAML, or flat with dots) into a DriverConfig."""
     v = validate(SPEC, _flatten(values))
     bus = BusConfig(**{k.split('.', 1)[1]: x for k, x in v.items() if k.startswith('bus.')})
-    insertion = _drive(v, 'insertion', AxisScaling.lead_screw(v['insertion.pitch'], v['insertion.counts_per_rev'],
+    insertion = _drive(v, 'insertion', AxisScaling.lead_screw(v['insertion.pitch'],
+                                                              v['insertion.counts_per_rev'],
                                                               v['insertion.gear_ratio']),
-                       min_position=v['insertion.min_position'], max_position=v['insertion.max_position'])
-    rotation = _drive(v, 'rotation', AxisScaling.rotary(v['rotation.counts_per_rev'], v['rotation.gear_ratio']))
+                       min_position=v['insertion.min_position'],
+                       max_position=v['insertion.max_position'])
+    rotation = _drive(v, 'rotation',
+                      AxisScaling.rotary(v['rotation.counts_per_rev'], v['rotation.gear_ratio']))
     cfg = DriverConfig(bus, insertion, rotation, v['command_timeout'])
     _check_consistency(cfg)
     return cfg

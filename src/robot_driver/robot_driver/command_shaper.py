@@ -41,7 +41,8 @@ def stopping_speed(distance: float, deceleration: float, reaction_time: float) -
 class CommandShaper:
     """Shapes the two axes' commands into targets, at each command and on every cycle."""
 
-    def __init__(self, limits: Sequence[AxisLimits], timeout: float, feedback_age: float, period: float):
+    def __init__(self, limits: Sequence[AxisLimits], timeout: float, feedback_age: float,
+                 period: float):
         """``feedback_age``: how old positions may be; ``period``: time to the next update (s)."""
         self.limits = tuple(limits)
         self.timeout = timeout
@@ -108,4 +109,5 @@ class CommandShaper:
             self.target[i] = target
             flags.append((clamped, target != goal, soft))
         clamped, accel, soft = zip(*flags)
-        return CommandResult(tuple(self.requested), tuple(self.target), clamped, accel, soft, enabled)
+        return CommandResult(tuple(self.requested), tuple(self.target), clamped, accel, soft,
+                             enabled)

@@ -98,7 +98,8 @@ EVENT_MIN_GAP = 0.02           # [s] between event-driven publications (a set-up
 JOINTS = {'insertion': topics.INSERTION_JOINT, 'rotation': topics.ROTATION_JOINT}
 FAULT_STATE_NAMES = {s.name for s in FAULT_STATES}
 #: Loggers bridged into the ROS log: the core's, and the libraries' it runs on
-BRIDGED_LOGGERS = {'robot_driver': logging.INFO, 'canopen': logging.WARNING, 'can': logging.WARNING}
+BRIDGED_LOGGERS = {'robot_driver': logging.INFO, 'canopen': logging.WARNING,
+                   'can': logging.WARNING}
 
 
 class _RosLogHandler(logging.Handler):
@@ -131,7 +132,8 @@ class _CommandStats:
         self._lock = threading.Lock()
         self.total = dict.fromkeys(self.FIELDS, 0)
         self._reported = dict(self.total)
-        self.last_command = -math.inf       # monotonic time of the last command passed to the master
+        # monotonic time of the last command passed to the master
+        self.last_command = -math.inf
         self._moving = False                # the last command asked for motion
         self._watchdog_counted = True
 
@@ -173,7 +175,8 @@ def _transition(fn):
     def wrapper(self, state):
         try:
             return fn(self, state)
-        except Exception as exc:  # noqa: BLE001 - reported, then the error transition closes the master
+        # reported, then the error transition closes the master
+        except Exception as exc:  # noqa: BLE001
             self.get_logger().error(f'{fn.__name__} failed: {type(exc).__name__}: {exc}')
             return ERROR
     return wrapper
@@ -217,10 +220,12 @@ class DriverNode(LifecycleNode):
             lib.propagate = False
         self._event = threading.Event()     # the master had news: publish status at once
         self._publish_lock = threading.Lock()
-        self._setup_wanted = False          # autostart: set up again while the drives do not answer
+        # autostart: set up again while the drives do not answer
+        self._setup_wanted = False
         self._setup_started = -math.inf
         self._node_params = declare(self, NODE_SPEC)
-        self._values = None                 # validated SPEC values, declared at the first configure
+        # validated SPEC values, declared at the first configure
+        self._values = None
         self._config_error = None
         self._constructing = True
         self.cfg = None
@@ -242,7 +247,8 @@ class DriverNode(LifecycleNode):
         self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics)
         self.create_timer(STATUS_PERIOD, self._on_status_timer)
         self._closing = False
-        self._pusher = threading.Thread(target=self._push_events, name='driver_events', daemon=True)
+        self._pusher = threading.Thread(target=self._push_events, name='driver_events',
+                                        daemon=True)
         self._pusher.start()
 
         self._autostart_timer = None
@@ -271,11 +277,13 @@ class DriverNode(LifecycleNode):
         if self._lifecycle == 'unconfigured':
             self.trigger_configure()
         if self._lifecycle == 'inactive':
-            faults = [f'{name}: {s.fault or s.state}' for name, s in self.master.joint_state().drives.items()
+            faults = [f'{name}: {s.fault or s.state}'
+                      for name, s in self.master.joint_state().drives.items()
                       if s.state in FAULT_STATE_NAMES]
             if faults:
-                self.get_logger().error(f"autostart: not activating, drive in FAULT ({'; '.join(faults)}): "
-                                        'call ~/recover', throttle_duration_sec=10.0)
+                self.get_logger().error('autostart: not activating, drive in FAULT '
+                                        f"({'; '.join(faults)}): call ~/recover",
+                                        throttle_duration_sec=10.0)
             else:
                 self.trigger_activate()
         if self._lifecycle in ('active', 'finalized') and self._autostart_timer is not None:
@@ -307,7 +315,8 @@ class DriverNode(LifecycleNode):
             master.open()
         except Exception as exc:  # noqa: BLE001 - OSError, can.CanError, ... of whatever interface
             self.get_logger().error(f"cannot open the CAN bus (interface '{b.interface}', channel "
-                                    f"'{b.channel}'): {type(exc).__name__}: {exc}", throttle_duration_sec=10.0)
+                                    f"'{b.channel}'): {type(exc).__name__}: {exc}",
+                                    throttle_duration_sec=10.0)
             try:
                 master.close()
             except Exception:  # noqa: BLE001 - half open: nothing more to release
@@ -397,20 +406,23 @@ class DriverNode(LifecycleNode):
         log = self.get_logger()
         if master is None or self._lifecycle != 'active':
             self._stats.count('ignored_inactive')
-            log.warning(f'command ignored: node {self._lifecycle}', throttle_duration_sec=LOG_THROTTLE)
+            log.warning(f'command ignored: node {self._lifecycle}',
+                        throttle_duration_sec=LOG_THROTTLE)
             return
         u1, u2 = msg.u1, msg.u2
         self._stats.count('received')
         if not (math.isfinite(u1) and math.isfinite(u2)):
             self._stats.count('refused_non_finite')
-            log.error(f'non-finite command ({u1}, {u2}) refused: zero velocity', throttle_duration_sec=LOG_THROTTLE)
+            log.error(f'non-finite command ({u1}, {u2}) refused: zero velocity',
+                      throttle_duration_sec=LOG_THROTTLE)
             u1 = u2 = 0.0
         else:
             age = time.time() - stamp_to_sec(msg.header.stamp)
             if abs(age) > self.cfg.command_timeout:
                 self._stats.count('refused_stale')
-                log.warning(f'command stamped {age:.3f} s ago refused (limit {self.cfg.command_timeout} s): '
-                            'zero velocity', throttle_duration_sec=LOG_THROTTLE)
+                log.warning(f'command stamped {age:.3f} s ago refused (limit '
+                            f'{self.cfg.command_timeout} s): zero velocity',
+                            throttle_duration_sec=LOG_THROTTLE)
                 u1 = u2 = 0.0
         try:
             result = master.command(u1, u2)
@@ -424,24 +436,29 @@ class DriverNode(LifecycleNode):
             clamped = [math.copysign(min(abs(u), m), u) for u, m in zip((u1, u2), limits)]
             log.warning(f'command ({u1:.6g} m/s, {u2:.6g} rad/s) exceeds the speed limits '
                         f'({limits[0]:.6g} m/s, {limits[1]:.6g} rad/s): clamped to '
-                        f'({clamped[0]:.6g}, {clamped[1]:.6g})', throttle_duration_sec=LOG_THROTTLE)
+                        f'({clamped[0]:.6g}, {clamped[1]:.6g})',
+                        throttle_duration_sec=LOG_THROTTLE)
         if any(result.soft_limited):
             self._stats.count('soft_limited')
-            log.warning('insertion slowed or stopped at its travel limit', throttle_duration_sec=LOG_THROTTLE)
+            log.warning('insertion slowed or stopped at its travel limit',
+                        throttle_duration_sec=LOG_THROTTLE)
         if not result.enabled and (u1 or u2):
             log.warning('command not executed: drives halted or faulted (~/enable or ~/recover)',
                         throttle_duration_sec=LOG_THROTTLE)
 
     def _check_watchdog(self) -> None:
-        if self.cfg is not None and self._stats.check_watchdog(time.monotonic(), self.cfg.command_timeout):
-            self.get_logger().warning(f'no command for {self.cfg.command_timeout:.3f} s: both axes stopped '
-                                      '(watchdog)', throttle_duration_sec=LOG_THROTTLE)
+        if self.cfg is not None and self._stats.check_watchdog(time.monotonic(),
+                                                               self.cfg.command_timeout):
+            self.get_logger().warning(f'no command for {self.cfg.command_timeout:.3f} s: both '
+                                      'axes stopped (watchdog)',
+                                      throttle_duration_sec=LOG_THROTTLE)
 
     # --- services --------------------------------------------------------------
     @_service
     def _on_enable(self, request, response):
         if self._lifecycle != 'active' or self.master is None:
-            response.success, response.message = False, f'node {self._lifecycle}: activate it first'
+            response.success, response.message = (
+                False, f'node {self._lifecycle}: activate it first')
             return response
         self._stats.zeroed()
         refused = self.master.start_setup()
@@ -453,7 +470,8 @@ class DriverNode(LifecycleNode):
     @_service
     def _on_halt(self, request, response):
         if self.master is None:
-            response.success, response.message = False, f'node {self._lifecycle}: no bus to halt on'
+            response.success, response.message = (
+                False, f'node {self._lifecycle}: no bus to halt on')
             return response
         self.master.halt()
         self._setup_wanted = False
@@ -466,7 +484,8 @@ class DriverNode(LifecycleNode):
     def _on_recover(self, request, response):
         master = self.master
         if master is None:
-            response.success, response.message = False, f'node {self._lifecycle}: configure it first'
+            response.success, response.message = (
+                False, f'node {self._lifecycle}: configure it first')
             return response
         if master.joint_state().setup_running:
             response.success = False
@@ -580,15 +599,18 @@ class DriverNode(LifecycleNode):
                 arr.status.append(self._drive_status(d, js.drives[d.name], js))
         else:
             for name in JOINTS:
-                arr.status.append(DiagnosticStatus(level=DiagnosticStatus.STALE, name=f'robot_driver: {name} drive',
+                arr.status.append(DiagnosticStatus(level=DiagnosticStatus.STALE,
+                                                   name=f'robot_driver: {name} drive',
                                                    message=f'node {self._lifecycle}: no bus'))
         arr.status.append(self._command_status(master, js, count=not event))
         with self._publish_lock:
             self._diag_pub.publish(arr)
 
     def _drive_status(self, d, s, js) -> DiagnosticStatus:
-        status = DiagnosticStatus(name=f'robot_driver: {d.name} drive', hardware_id=f'CANopen node {d.node_id}')
-        if s.fault or s.state in FAULT_STATE_NAMES:       # a lost heartbeat the master judged is a fault
+        status = DiagnosticStatus(name=f'robot_driver: {d.name} drive',
+                                  hardware_id=f'CANopen node {d.node_id}')
+        # a lost heartbeat the master judged is a fault
+        if s.fault or s.state in FAULT_STATE_NAMES:
             status.level, status.message = DiagnosticStatus.ERROR, s.fault or s.state
         elif s.setup.startswith('set-up failed'):
             status.level, status.message = DiagnosticStatus.ERROR, s.setup
@@ -597,7 +619,8 @@ class DriverNode(LifecycleNode):
         elif js.setup_error and self._lifecycle == 'active':
             status.level, status.message = DiagnosticStatus.WARN, \
                 f'{s.state}: not enabled, set-up failed: {js.setup_error}'
-        elif not s.heartbeat_ok:                            # not yet judged (or a stall of this process)
+        # not yet judged (or a stall of this process)
+        elif not s.heartbeat_ok:
             status.level, status.message = DiagnosticStatus.WARN, f'{s.state}, no recent heartbeat'
         elif self._lifecycle == 'active' and s.state != 'OPERATION_ENABLED':
             status.level, status.message = DiagnosticStatus.WARN, s.state
@@ -618,20 +641,25 @@ class DriverNode(LifecycleNode):
         total = self._stats.total
         age = time.monotonic() - self._stats.last_command
         lateness = master.cycle_lateness() if master is not None and count else math.nan
-        problems = [f'{recent[k]} {k.replace("_", " ")}' for k in
-                    ('clamped', 'refused_non_finite', 'refused_stale', 'watchdog_stops', 'soft_limited') if recent[k]]
+        problems = [f'{recent[k]} {k.replace("_", " ")}'
+                    for k in ('clamped', 'refused_non_finite', 'refused_stale', 'watchdog_stops',
+                              'soft_limited')
+                    if recent[k]]
         if js is not None and js.bus_error:
             status.level, status.message = DiagnosticStatus.ERROR, f'CAN bus lost ({js.bus_error})'
         elif self._lifecycle != 'active':
-            status.level, status.message = DiagnosticStatus.WARN, f'node {self._lifecycle}: commands ignored'
+            status.level, status.message = (DiagnosticStatus.WARN,
+                                            f'node {self._lifecycle}: commands ignored')
         elif problems:
-            status.level, status.message = DiagnosticStatus.WARN, 'since last report: ' + ', '.join(problems)
+            status.level, status.message = (DiagnosticStatus.WARN,
+                                            'since last report: ' + ', '.join(problems))
         elif js is not None and not js.enabled:
             status.level, status.message = DiagnosticStatus.WARN, \
                 f'motion disabled: {self._not_moving(js)}'
         else:
             status.level, status.message = DiagnosticStatus.OK, 'commands passed on'
-        values = {'lifecycle': self._lifecycle, 'motion_enabled': bool(js is not None and js.enabled),
+        values = {'lifecycle': self._lifecycle,
+                  'motion_enabled': bool(js is not None and js.enabled),
                   'bus': (f'lost: {js.bus_error}' if js.bus_error else 'ok') if js else 'closed',
                   **{f'{k}_total': v for k, v in total.items()},
                   'last_command_age': f'{age:.3f}' if math.isfinite(age) else 'inf',

@@ -5,7 +5,8 @@ from .bus_config import SPEC
 
 #: Parameters of the node itself, not of the bus (``bus_config.load`` takes SPEC's only).
 NODE_SPEC = [
-    Param('autostart', True, 'configure and activate at start-up, retrying every second until active '
+    Param('autostart', True,
+          'configure and activate at start-up, retrying every second until active '
           '(no lifecycle manager needed); false: wait for ~/change_state'),
 ]
 

@@ -26,14 +26,16 @@ def _merge(base: dict, overrides: dict) -> dict:
 
 
 def _make_config(interface: str, channel: str, **overrides) -> bus_config.DriverConfig:
-    return bus_config.load(_merge({'bus': {'interface': interface, 'channel': channel}}, overrides))
+    return bus_config.load(_merge({'bus': {'interface': interface, 'channel': channel}},
+                                  overrides))
 
 
 class SimDrives:
     """Simulated insertion and rotation drives on the configured bus, advanced in real time."""
 
     def __init__(self, cfg: bus_config.DriverConfig, lag: float = 0.002):
-        self.drives = [SimDrive(open_bus(cfg.bus.interface, cfg.bus.channel, cfg.bus.bitrate), d.node_id,
+        self.drives = [SimDrive(open_bus(cfg.bus.interface, cfg.bus.channel, cfg.bus.bitrate),
+                                d.node_id,
                                 d.scaling, lag) for d in cfg.drives]
         self.runner = DriveRunner(self.drives).start()
 
@@ -77,7 +79,8 @@ class Rig:
     """Master and two simulated drives on a virtual bus of their own."""
 
     def __init__(self, lag: float = 0.002, **overrides):
-        self.cfg = _make_config('virtual', 'rig-' + uuid.uuid4().hex, **_merge(TOLERANT, overrides))
+        self.cfg = _make_config('virtual', 'rig-' + uuid.uuid4().hex,
+                                **_merge(TOLERANT, overrides))
         self.lag = lag
         self.sim = SimDrives(self.cfg, lag)
         self.drives = self.sim.drives
@@ -108,14 +111,16 @@ class Rig:
     def reach(self, u1: float, u2: float, timeout: float = 2.0):
         """Command (u1, u2) until both are reported within 1 %."""
         def there():
-            return all(abs(v - u) <= 0.01 * abs(u) for v, u in zip(self.master.joint_state().velocity, (u1, u2)))
+            return all(abs(v - u) <= 0.01 * abs(u)
+                       for v, u in zip(self.master.joint_state().velocity, (u1, u2)))
         self.wait_for(there, timeout, f'speed ({u1}, {u2})', command=(u1, u2))
 
     def wait_for(self, predicate, timeout: float = 2.0, what: str = 'condition', command=None):
         """Poll ``predicate()``, commanding ``command`` (u1, u2) meanwhile if given."""
         end = time.monotonic() + timeout
         while not predicate():
-            assert time.monotonic() < end, f'timed out waiting for {what}: {self.master.joint_state()}'
+            assert time.monotonic() < end, \
+                f'timed out waiting for {what}: {self.master.joint_state()}'
             if command is not None:
                 self.master.command(*command)
             time.sleep(0.002)

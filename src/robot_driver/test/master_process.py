@@ -11,7 +11,8 @@ from robot_driver import bus_config
 from robot_driver.drive_master import DriveMaster
 
 url, u1, u2 = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
-master = DriveMaster(bus_config.load({'bus': {'interface': 'remote', 'channel': url, 'heartbeat_multiplier': 6.0}}))
+master = DriveMaster(bus_config.load({'bus': {'interface': 'remote', 'channel': url,
+                                              'heartbeat_multiplier': 6.0}}))
 master.open()
 master.enable()
 announced = False

@@ -34,7 +34,8 @@ def test_without_the_workaround_canopen_cannot_update_a_remote_heartbeat(remote_
 
 
 def test_with_the_workaround_the_updated_heartbeat_goes_on_the_bus(remote_url):
-    tx, rx = open_bus('remote', remote_url, 1000000), can.Bus(interface='remote', channel=remote_url)
+    tx, rx = (open_bus('remote', remote_url, 1000000),
+              can.Bus(interface='remote', channel=remote_url))
     try:
         task = canopen.Network(tx).send_periodic(HEARTBEAT, [0x7F], PERIOD)
         assert {data for _, data in frames(rx, 0.1)} == {b'\x7f'}
@@ -51,7 +52,8 @@ def test_with_the_workaround_the_updated_heartbeat_goes_on_the_bus(remote_url):
 SENDER = f"""
 import sys, time, canopen
 from robot_driver.can_bus import open_bus
-canopen.Network(open_bus('remote', sys.argv[1], 1000000)).send_periodic({HEARTBEAT}, [0x05], {PERIOD})
+canopen.Network(open_bus('remote', sys.argv[1], 1000000)).send_periodic(
+    {HEARTBEAT}, [0x05], {PERIOD})
 print('sending', flush=True)
 time.sleep(60)
 """
@@ -62,14 +64,17 @@ def test_periodic_frames_end_with_the_killed_sender(remote_url, child_env):
     rx = can.Bus(interface='remote', channel=remote_url)
     child = None
     try:
-        child = subprocess.Popen([sys.executable, '-c', SENDER, remote_url], stdout=subprocess.PIPE, text=True,
+        child = subprocess.Popen([sys.executable, '-c', SENDER, remote_url],
+                                 stdout=subprocess.PIPE, text=True,
                                  env=child_env)
-        assert select.select([child.stdout], [], [], 15)[0] and child.stdout.readline().strip() == 'sending'
+        assert (select.select([child.stdout], [], [], 15)[0]
+                and child.stdout.readline().strip() == 'sending')
         assert len(frames(rx, 0.1)) >= 5
         child.kill()
         killed = time.monotonic()
         after = [t - killed for t, _ in frames(rx, 0.3)]
-        print(f'\n{len(after)} periodic frames after SIGKILL, the last {max(after, default=0) * 1000:.1f} ms after')
+        print(f'\n{len(after)} periodic frames after SIGKILL, the last '
+              f'{max(after, default=0) * 1000:.1f} ms after')
         assert not after or max(after) < 3 * PERIOD
     finally:
         if child is not None:

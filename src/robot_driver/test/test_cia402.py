@@ -5,8 +5,10 @@ from robot_driver.cia402 import Command, State
 
 
 @pytest.mark.parametrize('word, state', [
-    (0x0000, State.NOT_READY), (0x0250, State.SWITCH_ON_DISABLED), (0x0231, State.READY_TO_SWITCH_ON),
-    (0x0233, State.SWITCHED_ON), (0x0637, State.OPERATION_ENABLED), (0x0217, State.QUICK_STOP_ACTIVE),
+    (0x0000, State.NOT_READY), (0x0250, State.SWITCH_ON_DISABLED),
+    (0x0231, State.READY_TO_SWITCH_ON),
+    (0x0233, State.SWITCHED_ON), (0x0637, State.OPERATION_ENABLED),
+    (0x0217, State.QUICK_STOP_ACTIVE),
     (0x021F, State.FAULT_REACTION_ACTIVE), (0x0208, State.FAULT), (0x0228, State.FAULT)])
 def test_statusword_decodes_regardless_of_other_bits(word, state):
     assert cia402.state_of(word) is state
@@ -36,13 +38,16 @@ def walk(state, target, previous=0):
 
 
 def test_enable_from_switch_on_disabled_is_shutdown_switch_on_enable():
-    assert walk(State.SWITCH_ON_DISABLED, State.OPERATION_ENABLED) == (State.OPERATION_ENABLED, [0x06, 0x07, 0x0F])
+    assert walk(State.SWITCH_ON_DISABLED, State.OPERATION_ENABLED) == (State.OPERATION_ENABLED,
+                                                                       [0x06, 0x07, 0x0F])
 
 
 def test_disable_and_quick_stop_and_back():
-    assert walk(State.OPERATION_ENABLED, State.SWITCH_ON_DISABLED) == (State.SWITCH_ON_DISABLED, [0x00])
+    assert walk(State.OPERATION_ENABLED, State.SWITCH_ON_DISABLED) == (State.SWITCH_ON_DISABLED,
+                                                                       [0x00])
     assert cia402.transition(State.OPERATION_ENABLED, 0x02, 0x0F) is State.QUICK_STOP_ACTIVE
-    assert walk(State.QUICK_STOP_ACTIVE, State.OPERATION_ENABLED) == (State.OPERATION_ENABLED, [0x0F])
+    assert walk(State.QUICK_STOP_ACTIVE, State.OPERATION_ENABLED) == (State.OPERATION_ENABLED,
+                                                                      [0x0F])
 
 
 def test_fault_reset_is_a_rising_edge_of_bit_7():

@@ -4,7 +4,8 @@ import math
 import pytest
 from robot_driver.command_shaper import AxisLimits, CommandShaper, stopping_speed
 
-INSERTION = AxisLimits(max_velocity=0.02, max_acceleration=0.5, min_position=0.0, max_position=0.15)
+INSERTION = AxisLimits(max_velocity=0.02, max_acceleration=0.5, min_position=0.0,
+                       max_position=0.15)
 ROTATION = AxisLimits(max_velocity=4 * math.pi, max_acceleration=1000.0)
 T = 0.01
 

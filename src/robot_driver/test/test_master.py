@@ -42,7 +42,8 @@ def timed(rig, trial):
 def received(bus, duration):
     """(COB-ID, data) of the frames queued on ``bus`` and arriving for ``duration`` s."""
     frames, end = [], time.monotonic() + duration
-    while (msg := bus.recv(max(0.0, end - time.monotonic()))) is not None or time.monotonic() < end:
+    while ((msg := bus.recv(max(0.0, end - time.monotonic()))) is not None
+           or time.monotonic() < end):
         if msg is not None:
             frames.append((msg.arbitration_id, bytes(msg.data)))
     return frames
@@ -56,8 +57,10 @@ def test_nmt_sdo_pdo_mapping_sync_and_state_machine_there_and_back(rig_factory):
         ins = rig.master.drives[0]
         js = rig.master.joint_state()
         assert js.enabled and {s.state for s in js.drives.values()} == {'OPERATION_ENABLED'}
-        assert {s.nmt for s in js.drives.values()} == {'OPERATIONAL'}          # from the drives' heartbeats
-        assert all(d.state is State.OPERATION_ENABLED for d in rig.drives)     # the drives' own view
+        # from the drives' heartbeats
+        assert {s.nmt for s in js.drives.values()} == {'OPERATIONAL'}
+        # the drives' own view
+        assert all(d.state is State.OPERATION_ENABLED for d in rig.drives)
         # SDO set-up read back from the drive by SDO
         sdo = ins.node.sdo
         assert sdo[cia402.MODES_OF_OPERATION_DISPLAY].raw == cia402.PROFILE_VELOCITY_MODE
@@ -67,11 +70,13 @@ def test_nmt_sdo_pdo_mapping_sync_and_state_machine_there_and_back(rig_factory):
         assert [sdo[0x1A00][i].raw for i in range(3)] == [2, 0x60410010, 0x60610008]
         assert [sdo[0x1A01][i].raw for i in range(3)] == [2, 0x60640020, 0x606C0020]
         assert (sdo[0x1400][2].raw, sdo[0x1800][2].raw, sdo[0x1801][2].raw) == (255, 255, 1)
-        assert sdo[0x1401][1].raw & 1 << 31 and sdo[0x1802][1].raw & 1 << 31     # unused maps disabled
+        # unused maps disabled
+        assert sdo[0x1401][1].raw & 1 << 31 and sdo[0x1802][1].raw & 1 << 31
         # the set-up on the bus: NMT pre-operational and start, SDO to and from each drive
         setup = received(spy, 0.0)
         for node_id in (2, 3):
-            assert (0x000, bytes([0x80, node_id])) in setup and (0x000, bytes([0x01, node_id])) in setup
+            assert (0x000, bytes([0x80, node_id])) in setup and (0x000,
+                                                                 bytes([0x01, node_id])) in setup
             assert {0x600 + node_id, 0x580 + node_id} <= {cob_id for cob_id, _ in setup}
         # SYNC -> TPDO2 (feedback) of both drives, every cycle; TPDO1 (statusword) only on a change
 
@@ -83,12 +88,15 @@ def test_nmt_sdo_pdo_mapping_sync_and_state_machine_there_and_back(rig_factory):
         assert syncs >= 20
         for cob_id in (0x282, 0x283):
             assert abs(spy_ids.count(cob_id) - syncs) <= 2, hex(cob_id)
-        assert spy_ids.count(0x182) == spy_ids.count(0x183) == 0       # enabled all along: no change
+        # enabled all along: no change
+        assert spy_ids.count(0x182) == spy_ids.count(0x183) == 0
         received(spy, 0.0)                                              # drop what is queued
         rig.master.disable()
         changes = [cob_id for cob_id, _ in received(spy, 0.1)]
-        assert 1 <= changes.count(0x182) <= 3 and 1 <= changes.count(0x183) <= 3   # enabled -> disabled
-        assert {s.state for s in rig.master.joint_state().drives.values()} == {'SWITCH_ON_DISABLED'}
+        # enabled -> disabled
+        assert 1 <= changes.count(0x182) <= 3 and 1 <= changes.count(0x183) <= 3
+        assert {s.state
+                for s in rig.master.joint_state().drives.values()} == {'SWITCH_ON_DISABLED'}
         assert all(d.state is State.SWITCH_ON_DISABLED for d in rig.drives)
     finally:
         spy.shutdown()
@@ -116,8 +124,9 @@ def test_commanded_velocities_are_reached_and_reported_within_the_lag(rig):
         return reached, gap
 
     reached = timed(rig, trial)
-    print(f'\n5 mm/s reached and reported after {reached[0] * 1000:.1f} ms (bound {bounds[0] * 1000:.1f}), '
-          f'2 pi rad/s after {reached[1] * 1000:.1f} ms (bound {bounds[1] * 1000:.1f})')
+    print(f'\n5 mm/s reached and reported after {reached[0] * 1000:.1f} ms (bound '
+          f'{bounds[0] * 1000:.1f}), 2 pi rad/s after {reached[1] * 1000:.1f} ms (bound '
+          f'{bounds[1] * 1000:.1f})')
     assert reached[0] <= bounds[0] and reached[1] <= bounds[1]
     js = rig.master.joint_state()
     assert near(js.velocity, (U1, U2)) and near([d.velocity for d in rig.drives], (U1, U2))
@@ -136,7 +145,8 @@ def test_command_watchdog_stops_both_axes_within_150_ms(rig):
 
     t_stop, t_zero = timed(rig, trial)
     print(f'\nwatchdog: both axes below 1 % {t_stop * 1000:.1f} ms after the last command, '
-          f'reported exactly 0 after {t_zero * 1000:.1f} ms (timeout {rig.cfg.command_timeout * 1000:.0f} ms)')
+          f'reported exactly 0 after {t_zero * 1000:.1f} ms (timeout '
+          f'{rig.cfg.command_timeout * 1000:.0f} ms)')
     assert rig.cfg.command_timeout <= t_stop <= 0.150
     assert t_zero <= 0.150
     assert rig.master.joint_state().enabled        # the watchdog zeroes, it does not disable
@@ -171,7 +181,8 @@ def test_soft_limit_stops_the_carriage_at_the_limit(rig_factory):
     assert 0.003 - 50e-6 <= carriage.position <= 0.003 + 20e-6
     result = rig.master.command(U1, 0.0)
     assert result.soft_limited[0] and result.target[0] == 0.0       # further into the limit: zero
-    rig.command_until(-U1, 0.0, lambda r: r.target[0] == pytest.approx(-U1))   # away from it: moves
+    # away from it: moves
+    rig.command_until(-U1, 0.0, lambda r: r.target[0] == pytest.approx(-U1))
     rig.wait_for(lambda: carriage.velocity < -0.99 * U1, command=(-U1, 0.0), what='moving back')
 
 
@@ -181,12 +192,14 @@ def test_emcy_fault_stops_both_axes_is_reported_and_recovered(rig):
     insertion.inject_fault(0x2310)
     rig.wait_for(lambda: rig.master.joint_state().fault, what='fault report')
     rig.wait_for(lambda: rotation.state is State.QUICK_STOP_ACTIVE, what='rotation halted')
-    rig.wait_for(lambda: stopped([insertion.velocity, rotation.velocity]), what='both axes stopped')
+    rig.wait_for(lambda: stopped([insertion.velocity, rotation.velocity]),
+                 what='both axes stopped')
     result = rig.hold(U1, U2, 0.05)
     assert not result.enabled and result.target == (0.0, 0.0)
     js = rig.master.joint_state()
     assert 'EMCY' in js.drives['insertion'].fault and js.drives['insertion'].emcy == (0x2310,)
-    assert js.drives['insertion'].state == 'FAULT' and js.drives['rotation'].state == 'QUICK_STOP_ACTIVE'
+    assert (js.drives['insertion'].state == 'FAULT'
+            and js.drives['rotation'].state == 'QUICK_STOP_ACTIVE')
     with pytest.raises(DriveError, match='recover'):
         rig.master.enable()
     rig.master.recover()
@@ -216,18 +229,22 @@ def test_silent_drive_is_lost_halts_the_other_axis_and_stops_by_itself(rig):
     insertion, rotation = rig.drives
     silenced = time.monotonic()
     rotation.set_silent(True)
-    rig.wait_for(lambda: 'heartbeat lost' in rig.master.joint_state().drives['rotation'].fault, what='loss')
+    rig.wait_for(lambda: 'heartbeat lost' in rig.master.joint_state().drives['rotation'].fault,
+                 what='loss')
     limit = rig.cfg.bus.heartbeat_multiplier * rig.cfg.rotation.heartbeat_period
-    assert limit - 2 * rig.cfg.rotation.heartbeat_period <= time.monotonic() - silenced <= limit + 0.2
+    assert (limit - 2 * rig.cfg.rotation.heartbeat_period <= time.monotonic() - silenced
+            <= limit + 0.2)
     rig.wait_for(lambda: insertion.state is State.QUICK_STOP_ACTIVE, what='insertion halted')
     # the drives' clock is a thread of this process: a stall of it delays their consumer heartbeat
     rig.wait_for(lambda: rotation.state is State.FAULT, timeout=5.0,
                  what='rotation stopped on the lost master heartbeat')
-    rig.wait_for(lambda: stopped([insertion.velocity, rotation.velocity]), what='both axes stopped')
+    rig.wait_for(lambda: stopped([insertion.velocity, rotation.velocity]),
+                 what='both axes stopped')
     with pytest.raises(DriveError, match='no heartbeat'):
         rig.master.recover()
     rotation.set_silent(False)
-    rig.wait_for(lambda: rig.master.joint_state().drives['rotation'].heartbeat_ok, what='heartbeat back')
+    rig.wait_for(lambda: rig.master.joint_state().drives['rotation'].heartbeat_ok,
+                 what='heartbeat back')
     rig.master.recover()
     rig.reach(U1, U2)
 
@@ -249,7 +266,8 @@ def test_close_stops_then_disables_and_releases_the_drives(rig):
     assert all(d.state is State.SWITCH_ON_DISABLED for d in rig.drives)
     assert stopped([d.velocity for d in rig.drives])
     time.sleep(2 * rig.cfg.insertion.consumer_heartbeat_timeout)
-    assert all(d.state is State.SWITCH_ON_DISABLED for d in rig.drives)   # no fault on the master's absence
+    # no fault on the master's absence
+    assert all(d.state is State.SWITCH_ON_DISABLED for d in rig.drives)
 
 
 def test_soft_limit_overrun_at_the_highest_speed_is_within_50_um(rig_factory):
@@ -259,8 +277,8 @@ def test_soft_limit_overrun_at_the_highest_speed_is_within_50_um(rig_factory):
     top = rig.cfg.insertion.limits.max_velocity
     rig.wait_for(lambda: carriage.position > 0.005 and abs(carriage.velocity) < 1e-7, timeout=5.0,
                  command=(top, 0.0), what='carriage stopped at the limit')
-    print(f'\nat {top * 1000:.0f} mm/s the carriage stopped {(carriage.position - 0.01) * 1e6:+.1f} um '
-          'from the 10 mm limit')
+    print(f'\nat {top * 1000:.0f} mm/s the carriage stopped '
+          f'{(carriage.position - 0.01) * 1e6:+.1f} um from the 10 mm limit')
     assert 0.01 - 100e-6 <= carriage.position <= 0.01 + 50e-6
 
 
@@ -284,8 +302,9 @@ def test_rpdo1_goes_to_each_drive_on_every_cycle_while_the_target_stands(rig):
 def test_mode_of_operation_left_by_the_drive_halts_both_axes(rig):
     rig.reach(U1, U2)
     rig.drives[1].set_mode(1)
-    rig.wait_for(lambda: 'mode of operation 1' in rig.master.joint_state().drives['rotation'].fault,
-                 what='mode fault')
+    rig.wait_for(
+        lambda: 'mode of operation 1' in rig.master.joint_state().drives['rotation'].fault,
+        what='mode fault')
     rig.wait_for(lambda: rig.drives[0].state is State.QUICK_STOP_ACTIVE, what='insertion halted')
     assert not rig.master.joint_state().enabled
     rig.master.recover()                        # the set-up writes profile velocity mode again

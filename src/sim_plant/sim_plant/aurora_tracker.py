@@ -86,5 +86,6 @@ class AuroraTracker:
         visible = t >= self.hidden_until
         if not visible:
             pos, tangent = np.full(3, np.nan), np.full(3, np.nan)
-        return Sample(stamp=t, position=pos, tangent=tangent, visible=visible, frame_number=self.frame,
+        return Sample(stamp=t, position=pos, tangent=tangent, visible=visible,
+                      frame_number=self.frame,
                       rms_error=m.position_noise, release=t + m.latency)

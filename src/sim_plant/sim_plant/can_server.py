@@ -48,8 +48,9 @@ def serve(port: int, channel: str) -> RemoteServer:
 def server_process(channel: str, timeout: float = 10.0):
     """A server process for the virtual ``channel`` on a free port; yields its URL, kills it after."""
     port = free_port()
-    proc = subprocess.Popen([sys.executable, '-m', 'can_remote', '-i', 'virtual', '-c', channel, '-H', HOST,
-                             '-p', str(port)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen([sys.executable, '-m', 'can_remote', '-i', 'virtual', '-c', channel,
+                             '-H', HOST, '-p', str(port)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         end = time.monotonic() + timeout
         while True:

@@ -19,7 +19,8 @@ class DriveRunner:
     same substeps for all drives, so a caller can integrate their motion.
     """
 
-    def __init__(self, drives: Sequence[SimDrive], period: float = MAX_SUBSTEP, max_step: float = 0.005,
+    def __init__(self, drives: Sequence[SimDrive], period: float = MAX_SUBSTEP,
+                 max_step: float = 0.005,
                  on_step: Optional[StepCallback] = None):
         self.drives = tuple(drives)
         self.period = period

@@ -79,7 +79,8 @@ class TrueNeedle:
             self.carriage += dcar
             self.base_angle += v_rot * h
             if self.dist.torsion_tau > 0:
-                dangle = (self.base_angle - self.tip_angle) * (1 - np.exp(-h / self.dist.torsion_tau))
+                dangle = ((self.base_angle - self.tip_angle)
+                          * (1 - np.exp(-h / self.dist.torsion_tau)))
             else:
                 dangle = self.base_angle - self.tip_angle
             self.tip_angle += dangle
@@ -91,5 +92,6 @@ class TrueNeedle:
         starts = []
         for r_star, p_star in zip(*relative_motion(u1, u2, k, h)):     # eq. (7): g <- g g*
             starts.append((self.rotation, self.position))
-            self.rotation, self.position = self.rotation @ r_star, self.rotation @ p_star + self.position
+            self.rotation, self.position = (self.rotation @ r_star,
+                                            self.rotation @ p_star + self.position)
         return starts, carriage

@@ -37,68 +37,93 @@ def _trace_file(value):
         return None
     path = Path(value)
     if path.suffix.lower() not in MESSAGE_WRITERS:
-        return f"needs a python-can log suffix ({', '.join(sorted(MESSAGE_WRITERS))}), not '{path.suffix}'"
+        return (f"needs a python-can log suffix ({', '.join(sorted(MESSAGE_WRITERS))}), "
+                f"not '{path.suffix}'")
     if not path.parent.is_dir():
         return f'folder {path.parent} does not exist'
     return None
 
 
 SPEC = [
-    Param('true_curvature', 1 / 0.128, 'true path curvature k of the simulated needle (unknown to the graph)',
+    Param('true_curvature', 1 / 0.128,
+          'true path curvature k of the simulated needle (unknown to the graph)',
           '1/m', min=0.0),
-    # the CAN bus the driver reaches: a python-can-remote server on loopback serving a virtual channel
-    Param('can.port', 54321, 'TCP port of the CAN server (bound to 127.0.0.1)', min=1024, max=65535),
+    # the CAN bus the driver reaches: a python-can-remote server on loopback serving a virtual
+    # channel
+    Param('can.port', 54321, 'TCP port of the CAN server (bound to 127.0.0.1)', min=1024,
+          max=65535),
     Param('can.channel', 'sim_can', 'virtual channel the simulated drives sit on'),
     Param('can.bitrate', 1000000, 'bit rate', 'bit/s', min=10000, max=1000000),
-    Param('can.trace', '', 'file that receives every frame on the bus with its time (as candump -l on a rig; '
+    Param('can.trace', '',
+          'file that receives every frame on the bus with its time (as candump -l on a rig; '
           'the format by the suffix, .log = candump); empty: no trace', check=_trace_file),
     # true mechanics of the simulated robot
     Param('insertion.node_id', 2, 'node id of the insertion drive', min=1, max=127),
     Param('insertion.pitch', 0.002, 'lead screw pitch', 'm/rev', min=0.0, min_exclusive=True),
     Param('insertion.counts_per_rev', 4096, 'motor encoder counts per revolution', min=1),
-    Param('insertion.gear_ratio', 1.0, 'motor revolutions per screw revolution', min=0.0, min_exclusive=True),
+    Param('insertion.gear_ratio', 1.0, 'motor revolutions per screw revolution', min=0.0,
+          min_exclusive=True),
     Param('insertion.lag', 0.002, 'shaft velocity time constant', 's', min=0.0),
     Param('rotation.node_id', 3, 'node id of the rotation drive', min=1, max=127),
     Param('rotation.counts_per_rev', 4096, 'motor encoder counts per revolution', min=1),
-    Param('rotation.gear_ratio', 1.0, 'motor revolutions per collet revolution', min=0.0, min_exclusive=True),
+    Param('rotation.gear_ratio', 1.0, 'motor revolutions per collet revolution', min=0.0,
+          min_exclusive=True),
     Param('rotation.lag', 0.002, 'shaft velocity time constant', 's', min=0.0),
     Param('step_period', 0.004, 'period of the simulation loop (sub-steps of at most 1 ms)', 's',
           min=0.0005, max=0.005),
     # the Aurora-like tracker
     Param('tracker.rate', 40.0, 'sample rate', 'Hz', min=1.0, max=1000.0),
-    Param('tracker.position_noise', 0.25e-3, 'position noise, standard deviation per axis', 'm', min=0.0),
-    Param('tracker.tangent_noise', math.radians(0.3), 'tangent noise, standard deviation per tilt axis', 'rad',
+    Param('tracker.position_noise', 0.25e-3, 'position noise, standard deviation per axis', 'm',
           min=0.0),
-    Param('tracker.latency', 0.004, 'delay from measurement to publication', 's', min=0.0, max=0.5),
-    Param('tracker.dropout_probability', 0.005, 'chance per sample that the coil drops out', min=0.0, max=1.0),
+    Param('tracker.tangent_noise', math.radians(0.3),
+          'tangent noise, standard deviation per tilt axis', 'rad',
+          min=0.0),
+    Param('tracker.latency', 0.004, 'delay from measurement to publication', 's', min=0.0,
+          max=0.5),
+    Param('tracker.dropout_probability', 0.005, 'chance per sample that the coil drops out',
+          min=0.0, max=1.0),
     Param('tracker.dropout_duration', 0.05, 'length of a dropout', 's', min=0.0),
-    Param('tracker.outlier_probability', 0.002, 'chance per sample of an outlier', min=0.0, max=1.0),
+    Param('tracker.outlier_probability', 0.002, 'chance per sample of an outlier', min=0.0,
+          max=1.0),
     Param('tracker.outlier_magnitude', 0.005, 'offset of an outlier', 'm', min=0.0),
     Param('tracker.seed', 1, 'random seed of the tracker noise', min=0),
-    Param('tracker.silent_from', -1.0, 'tracker silent from this time after the insertion starts (< 0: never)',
+    Param('tracker.silent_from', -1.0,
+          'tracker silent from this time after the insertion starts (< 0: never)',
           's'),
     Param('tracker.silent_for', 0.0, 'length of that silence', 's', min=0.0),
     # disturbances (all off by default)
-    Param('disturbance.torsion_tau', 0.0, 'torsional lag of the tip behind the base rotation', 's', min=0.0),
-    Param('disturbance.curvature_slope', 0.0, 'relative curvature change per metre of depth', '1/m'),
-    Param('disturbance.buckle_start', -1.0, 'carriage travel at which the shaft buckles (< 0: never)', 'm'),
+    Param('disturbance.torsion_tau', 0.0, 'torsional lag of the tip behind the base rotation', 's',
+          min=0.0),
+    Param('disturbance.curvature_slope', 0.0,
+          'relative curvature change per metre of depth', '1/m'),
+    Param('disturbance.buckle_start', -1.0,
+          'carriage travel at which the shaft buckles (< 0: never)', 'm'),
     Param('disturbance.buckle_length', 0.0, 'carriage travel lost to buckling', 'm', min=0.0),
-    Param('target.enabled', False, 'simulate a target coil and publish its samples on /tracker/target'),
-    Param('target.position', [0.0, 0.0, 0.085], 'initial target position in needle_base', 'm', check=_vector3),
+    Param('target.enabled', False,
+          'simulate a target coil and publish its samples on /tracker/target'),
+    Param('target.position', [0.0, 0.0, 0.085], 'initial target position in needle_base', 'm',
+          check=_vector3),
     Param('target.displacement', [0.0, 0.0, 0.0], 'target displacement by tissue deformation', 'm',
           check=_vector3),
-    Param('target.start', 2.0, 'deformation starts this long after the insertion starts', 's', min=0.0),
+    Param('target.start', 2.0, 'deformation starts this long after the insertion starts', 's',
+          min=0.0),
     Param('target.duration', 10.0, 'deformation lasts this long', 's', min=0.0),
     # fault injection (also through the ~/inject_fault service)
     Param('fault.axis', 'insertion', 'drive the fault hits', choices=('insertion', 'rotation')),
-    Param('fault.kind', 'none', 'fault to inject: EMCY, a jammed shaft, a pulled cable, RPDOs ignored for '
-          'fault.duration, SDO answers fault.sdo_delay late, the mode of operation switched to fault.mode',
-          choices=('none', 'emcy', 'following_error', 'silent', 'drop_rpdo', 'slow_sdo', 'mode_change')),
+    Param('fault.kind', 'none',
+          'fault to inject: EMCY, a jammed shaft, a pulled cable, RPDOs ignored for '
+          'fault.duration, SDO answers fault.sdo_delay late, the mode of operation switched to '
+          'fault.mode',
+          choices=('none', 'emcy', 'following_error', 'silent', 'drop_rpdo', 'slow_sdo',
+                   'mode_change')),
     Param('fault.duration', 0.3, 'drop_rpdo: how long the drive ignores RPDOs', 's', min=0.0),
-    Param('fault.sdo_delay', 0.2, 'slow_sdo: how late the drive answers each SDO', 's', min=0.0, max=5.0),
-    Param('fault.mode', 1, 'mode_change: the mode of operation the drive switches to (1: profile position)',
+    Param('fault.sdo_delay', 0.2, 'slow_sdo: how late the drive answers each SDO', 's', min=0.0,
+          max=5.0),
+    Param('fault.mode', 1,
+          'mode_change: the mode of operation the drive switches to (1: profile position)',
           min=-128, max=127),
-    Param('fault.at_time', -1.0, 'inject the fault this long after the insertion starts (< 0: only by service)',
+    Param('fault.at_time', -1.0,
+          'inject the fault this long after the insertion starts (< 0: only by service)',
           's'),
     # the tracker on the wire: an NDI Aurora emulator (combined API) on a pty; SI but on the wire
     Param('aurora.device', '', "symlink kept pointing at the emulator's pty (the tracker node's "
@@ -130,5 +155,6 @@ SPEC = [
     Param('aurora.fault.delay', 0.3, 'slow_replies: how late each reply comes', 's', min=0.0,
           max=10.0),
     Param('aurora.fault.same_data', False, 'repeated_frames: the readings repeat too'),
-    Param('ground_truth_rate', 100.0, 'rate of /sim_plant/ground_truth', 'Hz', min=1.0, max=1000.0),
+    Param('ground_truth_rate', 100.0, 'rate of /sim_plant/ground_truth', 'Hz', min=1.0,
+          max=1000.0),
 ]

@@ -81,7 +81,8 @@ class PdoGlue:
             return
         self._sync_count += 1
         for pdo_map in self.node.tpdo.map.values():
-            if pdo_map.enabled and 1 <= pdo_map.trans_type <= 240 and self._sync_count % pdo_map.trans_type == 0:
+            if (pdo_map.enabled and 1 <= pdo_map.trans_type <= 240
+                    and self._sync_count % pdo_map.trans_type == 0):
                 for var in pdo_map.map:
                     var.set_data(self.node.get_data(var.index, var.subindex))
                 pdo_map.transmit()

@@ -42,9 +42,11 @@ EMCY_HEARTBEAT = 0x8130          # life guard / heartbeat error
 EMCY_FOLLOWING_ERROR = 0x8611
 ERROR_REGISTER = 0x1001
 CONSUMER_HEARTBEAT = (0x1016, 1)
-_PARAMETERS = [(i, 0) for i in (cia402.TARGET_VELOCITY, cia402.MODES_OF_OPERATION, cia402.PROFILE_ACCELERATION,
+_PARAMETERS = [(i, 0) for i in (cia402.TARGET_VELOCITY, cia402.MODES_OF_OPERATION,
+                                cia402.PROFILE_ACCELERATION,
                                 cia402.PROFILE_DECELERATION, cia402.QUICK_STOP_DECELERATION,
-                                cia402.FOLLOWING_ERROR_WINDOW, cia402.FOLLOWING_ERROR_TIMEOUT)] + [CONSUMER_HEARTBEAT]
+                                cia402.FOLLOWING_ERROR_WINDOW,
+                                cia402.FOLLOWING_ERROR_TIMEOUT)] + [CONSUMER_HEARTBEAT]
 
 
 def substeps(dt: float) -> Tuple[int, float]:
@@ -98,7 +100,8 @@ class SimDrive:
         self._controlword = 0
         self._error_code = 0
         self._blocked = False
-        self._master_heartbeat = None     # sim time of the last master heartbeat; None: not watching
+        # sim time of the last master heartbeat; None: not watching
+        self._master_heartbeat = None
         self._heartbeat_cob_id = None
         self._fault_persistent = False
         self.sdo_delay = 0.0              # s an SDO answer comes late (wall clock)
@@ -116,7 +119,8 @@ class SimDrive:
         threading.Thread(target=self._serve_sdo, name=f'sim_drive_{node_id}_sdo',
                          daemon=True).start()
         self._pdo = PdoGlue(self.node)
-        self._od = {(i, s): self._od_object(i, s).default for i, s in _PARAMETERS}   # what the physics reads
+        # what the physics reads
+        self._od = {(i, s): self._od_object(i, s).default for i, s in _PARAMETERS}
         self.node.add_write_callback(self._on_write)
         self.node.add_read_callback(self._on_read)
         self.node.nmt.state = 'INITIALISING'      # boot-up message
@@ -251,7 +255,8 @@ class SimDrive:
             self._following_time = 0.0
             return
         self._position_demand += self._demand * h
-        if abs(self._position_demand - self._position) <= self._od[(cia402.FOLLOWING_ERROR_WINDOW, 0)]:
+        if (abs(self._position_demand - self._position)
+                <= self._od[(cia402.FOLLOWING_ERROR_WINDOW, 0)]):
             self._following_time = 0.0
             return
         self._following_time += h
@@ -260,7 +265,8 @@ class SimDrive:
 
     def _watch_heartbeat(self) -> None:
         timeout = (self._od[CONSUMER_HEARTBEAT] & 0xFFFF) / 1000
-        if timeout and self._master_heartbeat is not None and self.time - self._master_heartbeat > timeout:
+        if (timeout and self._master_heartbeat is not None
+                and self.time - self._master_heartbeat > timeout):
             self._master_heartbeat = None     # watch again from the next heartbeat
             self._fault(EMCY_HEARTBEAT)
 

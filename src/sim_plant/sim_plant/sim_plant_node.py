@@ -82,23 +82,30 @@ class SimPlantNode(Node):
         channel, bitrate = p['can.channel'], p['can.bitrate']
         self.trace = None
         if p['can.trace']:      # before the drives boot: their boot-up frames are traced too
-            self.trace = can.Notifier(open_bus('virtual', channel, bitrate), [can.Logger(p['can.trace'])],
+            self.trace = can.Notifier(open_bus('virtual', channel, bitrate),
+                                      [can.Logger(p['can.trace'])],
                                       timeout=0.1)
         self.drives = {
             'insertion': SimDrive(open_bus('virtual', channel, bitrate), p['insertion.node_id'],
-                                  AxisScaling.lead_screw(p['insertion.pitch'], p['insertion.counts_per_rev'],
-                                                         p['insertion.gear_ratio']), lag=p['insertion.lag']),
+                                  AxisScaling.lead_screw(p['insertion.pitch'],
+                                                         p['insertion.counts_per_rev'],
+                                                         p['insertion.gear_ratio']),
+                                  lag=p['insertion.lag']),
             'rotation': SimDrive(open_bus('virtual', channel, bitrate), p['rotation.node_id'],
-                                 AxisScaling.rotary(p['rotation.counts_per_rev'], p['rotation.gear_ratio']),
+                                 AxisScaling.rotary(p['rotation.counts_per_rev'],
+                                                    p['rotation.gear_ratio']),
                                  lag=p['rotation.lag']),
         }
-        self.runner = DriveRunner(list(self.drives.values()), period=p['step_period'], on_step=self.on_step)
+        self.runner = DriveRunner(list(self.drives.values()), period=p['step_period'],
+                                  on_step=self.on_step)
         self.create_service(Trigger, '~/inject_fault', self.on_inject_fault)
-        self.create_service(InjectAuroraFault, '~/inject_tracker_fault', self.on_inject_tracker_fault)
+        self.create_service(InjectAuroraFault, '~/inject_tracker_fault',
+                            self.on_inject_tracker_fault)
         self.create_timer(1.0 / p['ground_truth_rate'], self.publish_truth)
         self.runner.start()
         self.get_logger().info(f"CAN server on {url(p['can.port'])} (virtual channel {channel}); "
-                               f"true curvature {p['true_curvature']:.4f} 1/m; Aurora on {self.aurora.path}"
+                               f"true curvature {p['true_curvature']:.4f} 1/m; Aurora on "
+                               f'{self.aurora.path}'
                                + (f" (link {p['aurora.device']})" if p['aurora.device'] else ''))
 
     def on_step(self, dt, velocities):
@@ -115,7 +122,8 @@ class SimPlantNode(Node):
         since = None if start is None else now - start
         if since is not None and 0 <= p['fault.at_time'] <= since and not self.fault_done:
             self.inject_fault()
-        if since is not None and 0 <= p['aurora.fault.at_time'] <= since and not self.aurora_fault_done:
+        if (since is not None and 0 <= p['aurora.fault.at_time'] <= since
+                and not self.aurora_fault_done):
             self.inject_tracker_fault()
 
     def to_aurora(self, s):
@@ -131,7 +139,8 @@ class SimPlantNode(Node):
         now = time.time()
         with self.lock:
             n = self.rig.needle
-            msg = TipState(pose=pose(n.rotation, n.position), insertion_depth=n.depth, theta=n.base_angle,
+            msg = TipState(pose=pose(n.rotation, n.position), insertion_depth=n.depth,
+                           theta=n.base_angle,
                            curvature=n.curvature(), valid=True)
             target = self.rig.target_position(now)
         msg.header.stamp = sec_to_stamp(now)

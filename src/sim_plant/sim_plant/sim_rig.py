@@ -30,7 +30,8 @@ class TargetCoil:
 class SimRig:
     """True needle + tracker (+ target coil); time in seconds on the caller's clock."""
 
-    def __init__(self, curvature, tracker: TrackerModel, disturbances=NeedleDisturbances(), target=None,
+    def __init__(self, curvature, tracker: TrackerModel, disturbances=NeedleDisturbances(),
+                 target=None,
                  silence=(-1.0, 0.0)):
         """``silence``: (start, length) s after the insertion starts with no samples at all."""
         self.needle = TrueNeedle(curvature, disturbances)
@@ -44,7 +45,8 @@ class SimRig:
     def step(self, t0, h, insertion_velocities, rotation_velocities):
         """Integrate sub-steps of ``h`` s from time ``t0``; queue the samples measured."""
         t = t0
-        starts, carriage = self.needle.advance_substeps(h, insertion_velocities, rotation_velocities)
+        starts, carriage = self.needle.advance_substeps(h, insertion_velocities,
+                                                        rotation_velocities)
         for (r, p), travel in zip(starts, carriage):
             if self.tracker.due(t):
                 sample = self.tracker.measure(r, p)
@@ -61,7 +63,8 @@ class SimRig:
     def silent(self, t):
         """True inside the configured tracker silence."""
         start, length = self.silence
-        return start >= 0 and self.insertion_start is not None and start <= self.since_start(t) < start + length
+        return (start >= 0 and self.insertion_start is not None
+                and start <= self.since_start(t) < start + length)
 
     def released(self, now):
         """Samples whose release time has come, oldest first."""

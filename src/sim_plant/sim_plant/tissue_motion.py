@@ -20,5 +20,6 @@ class TargetMotion:
 
     def offset(self, t) -> np.ndarray:
         """Target displacement [m] at ``t`` s after the start of the insertion."""
-        s = np.clip((t - self.start) / self.duration, 0.0, 1.0) if self.duration > 0 else float(t >= self.start)
+        s = (np.clip((t - self.start) / self.duration, 0.0, 1.0) if self.duration > 0
+             else float(t >= self.start))
         return np.asarray(self.displacement, dtype=float) * 0.5 * (1.0 - np.cos(np.pi * s))

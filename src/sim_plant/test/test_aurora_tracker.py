@@ -30,7 +30,8 @@ def test_frames_missed_in_a_stall_are_lost_not_measured_late():
     tr = AuroraTracker(TrackerModel(dropout_probability=0.0, outlier_probability=0.0))
     assert tr.due(0.0) and tr.measure(np.eye(3), np.zeros(3)).frame_number == 1
     assert not tr.due(0.02)
-    assert tr.due(0.5)                                   # a 0.5 s stall: 19 frames were due meanwhile
+    # a 0.5 s stall: 19 frames were due meanwhile
+    assert tr.due(0.5)
     s = tr.measure(np.eye(3), np.zeros(3))
     assert s.stamp == 0.5 and s.frame_number == 21       # stamped when measured; frames 2-20 lost
     assert not tr.due(0.52) and tr.due(0.525)            # the 40 Hz schedule goes on from there
@@ -44,7 +45,8 @@ def test_same_seed_same_noise_other_seed_other_noise():
 
 
 def test_latency_dropouts_and_outliers():
-    s = run(TrackerModel(latency=0.008, dropout_probability=0.01, outlier_probability=0.01, seed=3))
+    s = run(TrackerModel(latency=0.008, dropout_probability=0.01, outlier_probability=0.01,
+                         seed=3))
     assert all(np.isclose(x.release - x.stamp, 0.008) for x in s)
     hidden = [x for x in s if not x.visible]
     assert hidden and all(np.isnan(x.position).all() for x in hidden)

@@ -16,10 +16,12 @@ from robot_driver.can_bus import NOTIFIER_CYCLE
 from robot_driver.cia402 import State
 from robot_driver.scaling import AxisScaling
 from sim_plant.drive_runner import DriveRunner
-from sim_plant.sim_drive import EMCY_FOLLOWING_ERROR, EMCY_HEARTBEAT, MAX_SUBSTEP, SimDrive, substeps
+from sim_plant.sim_drive import (
+    EMCY_FOLLOWING_ERROR, EMCY_HEARTBEAT, MAX_SUBSTEP, SimDrive, substeps)
 
 NODE_ID = 2
-SCALING = AxisScaling.lead_screw(pitch=0.002, counts_per_rev=4096, gear_ratio=1.0)   # 2048 counts/mm
+# 2048 counts/mm
+SCALING = AxisScaling.lead_screw(pitch=0.002, counts_per_rev=4096, gear_ratio=1.0)
 V, A, TAU = 0.005, 0.5, 0.002          # 5 mm/s (10240 counts/s), m/s^2, s
 
 
@@ -27,7 +29,8 @@ class Bench:
     def __init__(self):
         channel = 'bench-' + uuid.uuid4().hex
         self.spy = can.Bus(interface='virtual', channel=channel)
-        self.drive = SimDrive(can.Bus(interface='virtual', channel=channel), NODE_ID, SCALING, lag=TAU)
+        self.drive = SimDrive(can.Bus(interface='virtual', channel=channel), NODE_ID, SCALING,
+                              lag=TAU)
         self.network = canopen.Network(can.Bus(interface='virtual', channel=channel))
         self.network.NOTIFIER_CYCLE = NOTIFIER_CYCLE
         self.network.connect()
@@ -40,7 +43,8 @@ class Bench:
 
     def enable(self) -> None:
         self.sdo[cia402.MODES_OF_OPERATION].raw = cia402.PROFILE_VELOCITY_MODE
-        for index in (cia402.PROFILE_ACCELERATION, cia402.PROFILE_DECELERATION, cia402.QUICK_STOP_DECELERATION):
+        for index in (cia402.PROFILE_ACCELERATION, cia402.PROFILE_DECELERATION,
+                      cia402.QUICK_STOP_DECELERATION):
             self.sdo[index].raw = SCALING.to_counts(A)
         for word in (0x06, 0x07, 0x0F):
             self.sdo[cia402.CONTROLWORD].raw = word
@@ -67,7 +71,8 @@ def bench():
 def frames(bus, duration):
     """(COB-ID, data) of the frames queued on ``bus`` and arriving during ``duration``."""
     out, end = [], time.monotonic() + duration
-    while (msg := bus.recv(max(0.0, end - time.monotonic()))) is not None or time.monotonic() < end:
+    while ((msg := bus.recv(max(0.0, end - time.monotonic()))) is not None
+           or time.monotonic() < end):
         if msg is not None:
             out.append((msg.arbitration_id, bytes(msg.data)))
     return out
@@ -92,7 +97,8 @@ def test_boot_up_and_heartbeat_follow_nmt(bench):
     bench.node.nmt.state = 'OPERATIONAL'
     frames(bench.spy, 0.03)
     beats = [d for i, d in frames(bench.spy, 0.2) if i == 0x702]
-    assert set(beats) == {b'\x05'} and 5 <= len(beats) <= 15      # 20 ms period; bursts after host stalls
+    # 20 ms period; bursts after host stalls
+    assert set(beats) == {b'\x05'} and 5 <= len(beats) <= 15
 
 
 def test_profile_velocity_ramp_lag_and_encoder_integration(bench):
@@ -119,7 +125,8 @@ def test_rpdo_applied_and_tpdos_sent_on_sync_only_when_operational(bench):
         pdo_map.clear()
         for index in objects:
             pdo_map.add_variable(index)
-        pdo_map.cob_id, pdo_map.trans_type, pdo_map.enabled = pdo_map.predefined_cob_id, trans_type, True
+        pdo_map.cob_id, pdo_map.trans_type, pdo_map.enabled = \
+            pdo_map.predefined_cob_id, trans_type, True
         pdo_map.save()
 
     def send_rpdo(controlword, counts):
@@ -130,7 +137,8 @@ def test_rpdo_applied_and_tpdos_sent_on_sync_only_when_operational(bench):
     send_rpdo(0x06, 0)
     bench.network.sync.transmit()
     bench.barrier()
-    assert bench.drive.state is State.SWITCH_ON_DISABLED                # pre-operational: RPDO ignored
+    # pre-operational: RPDO ignored
+    assert bench.drive.state is State.SWITCH_ON_DISABLED
     assert not [i for i, _ in frames(bench.spy, 0.05) if i in (0x182, 0x282)]
     bench.node.nmt.state = 'OPERATIONAL'
     bench.enable()
@@ -142,7 +150,8 @@ def test_rpdo_applied_and_tpdos_sent_on_sync_only_when_operational(bench):
         bench.network.sync.transmit()
     bench.barrier()
     sent = [i for i, _ in frames(bench.spy, 0.05)]
-    assert sent.count(0x182) == 4 and sent.count(0x282) == 2           # type 1: every SYNC, type 2: every 2nd
+    # type 1: every SYNC, type 2: every 2nd
+    assert sent.count(0x182) == 4 and sent.count(0x282) == 2
     assert cia402.state_of(tpdo1[cia402.STATUSWORD].raw) is State.OPERATION_ENABLED
     assert tpdo1[cia402.POSITION_ACTUAL].raw == round(SCALING.to_counts(bench.drive.position))
     assert tpdo2[cia402.VELOCITY_ACTUAL].raw == 2048                   # 1 mm/s, from the RPDO
@@ -157,18 +166,21 @@ def test_event_driven_tpdo_sends_the_statusword_on_each_change_only(bench):
     bench.node.nmt.state = 'OPERATIONAL'
     bench.barrier()
     sent = [d for i, d in frames(bench.spy, 0.05) if i == 0x182]
-    assert [cia402.state_of(int.from_bytes(d, 'little')) for d in sent] == [State.SWITCH_ON_DISABLED]  # on start
+    assert ([cia402.state_of(int.from_bytes(d, 'little')) for d in sent]
+            == [State.SWITCH_ON_DISABLED])  # on start
     bench.enable()                                     # three controlwords, three new states
     bench.drive.advance(0.05)
     for _ in range(3):
         bench.network.sync.transmit()
     bench.barrier()
-    sent = [cia402.state_of(int.from_bytes(d, 'little')) for i, d in frames(bench.spy, 0.05) if i == 0x182]
+    sent = [cia402.state_of(int.from_bytes(d, 'little')) for i, d in frames(bench.spy, 0.05)
+            if i == 0x182]
     assert sent == [State.READY_TO_SWITCH_ON, State.SWITCHED_ON, State.OPERATION_ENABLED]
     bench.drive.inject_fault(0x2310)                   # at once, not at the next step
     assert [i for i, _ in frames(bench.spy, 0.05) if i == 0x182] == [0x182]
     bench.drive.advance(0.01)                          # standing: the stop ends in FAULT at once
-    sent = [cia402.state_of(int.from_bytes(d, 'little')) for i, d in frames(bench.spy, 0.05) if i == 0x182]
+    sent = [cia402.state_of(int.from_bytes(d, 'little')) for i, d in frames(bench.spy, 0.05)
+            if i == 0x182]
     assert sent == [State.FAULT]
 
 
