@@ -22,8 +22,8 @@ class Param:
     default: Any
     description: str
     unit: str = ''
-    min: Optional[float] = None
-    max: Optional[float] = None
+    min: Optional[float] = None  # noqa: A003 (the field and keyword every SPEC uses: min=...)
+    max: Optional[float] = None  # noqa: A003 (likewise max=...)
     min_exclusive: bool = False
     choices: Sequence[Any] = field(default_factory=tuple)
     check: Optional[Callable[[Any], Optional[str]]] = None

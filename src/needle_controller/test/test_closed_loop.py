@@ -41,7 +41,10 @@ def test_rotation_limited_law_respects_theta_max_and_reaches_table_i(table_i):
 
 def test_injected_sensing_bias_moves_the_final_tip_by_the_bias(table_i):
     bias = np.array([0.3e-3, -0.2e-3, 0.0])
-    sense = lambda t, r, p: (r, p + bias)
+
+    def sense(t, r, p):
+        return r, p + bias
+
     targets, k = table_i
     target = targets[[0, 4]]
     res = simulate(LAW19, k, *start(2), fixed_target(target), duration=40.0, sense=sense)

@@ -33,7 +33,10 @@ def test_manifold_is_the_minus_y_half_plane_and_insertion_there_turns_towards_th
     assert abs(sigma([0.0, 0.02, 0.08])) == pytest.approx(np.pi)
     # the tip curves towards -y (model 1): the target's angle off the tip axis shrinks
     after = propagate_error(e, 0.005, 0.0, 1 / 0.128, 1.0)
-    angle = lambda v: np.arctan2(np.hypot(v[0], v[1]), v[2])
+
+    def angle(v):
+        return np.arctan2(np.hypot(v[0], v[1]), v[2])
+
     straight = e - [0, 0, 0.005]
     assert angle(after) < angle(straight) - 0.02 and after[0] == pytest.approx(0.0, abs=1e-15)
 

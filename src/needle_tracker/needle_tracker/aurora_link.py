@@ -190,7 +190,7 @@ class AuroraLink:
         """True between a successful :meth:`open` and :meth:`close` or a failure."""
         return self._dev is not None
 
-    def open(self) -> Frame:
+    def open(self) -> Frame:  # noqa: A003 (the link's public open/close pair)
         """Open the device and run the connect sequence; on failure the link is closed.
 
         Returns the frame of the sequence's poll: the one current when tracking

@@ -123,7 +123,7 @@ class DriveMaster:
         self._bus_error = ''
 
     # --- life cycle -------------------------------------------------------
-    def open(self) -> None:
+    def open(self) -> None:  # noqa: A003 (the master's public open/close pair)
         """Connect to the bus and start SYNC, heartbeat and the guard cycle."""
         b = self.cfg.bus
         self.network = _GuardedNetwork(open_bus(b.interface, b.channel, b.bitrate),
