@@ -1,4 +1,8 @@
-"""Fixtures for tests that run ROS nodes: a fresh DDS domain per test, a test node, a trial graph."""
+"""
+Fixtures for tests that run ROS nodes.
+
+A fresh DDS domain per test, a test node, a trial graph.
+"""
 import itertools
 import os
 import threading
@@ -36,8 +40,12 @@ def test_node(domain_id):
 
 
 class Trial:
-    """The graph of one Table I trial (trial 3, seed 11) recording to ``tmp/bag``; its goal runs
-    in a thread from the start. ``overrides``: extra parameters per package (dotted keys)."""
+    """
+    The graph of one Table I trial (trial 3, seed 11) recording to ``tmp/bag``.
+
+    Its goal runs in a thread from the start. ``overrides``: extra parameters per package (dotted
+    keys).
+    """
 
     def __init__(self, tmp, domain_id, overrides, target=(0.02, -0.02, 0.085)):
         exp = load(experiment_path('table1'))
@@ -91,8 +99,11 @@ class Trial:
 
 @pytest.fixture
 def table1_trial(tmp_path, domain_id):
-    """A factory: ``table1_trial(sim_plant={...}, needle_controller={...})`` starts a :class:`Trial`;
-    whatever it started is stopped at teardown."""
+    """
+    A factory: ``table1_trial(sim_plant={...}, needle_controller={...})`` starts a :class:`Trial`.
+
+    Whatever it started is stopped at teardown.
+    """
     made = []
 
     def start(**overrides):
@@ -105,8 +116,11 @@ def table1_trial(tmp_path, domain_id):
 
 @pytest.fixture(scope='module')
 def module_trial():
-    """A factory for a :class:`Trial` that the tests of one module share:
-    ``module_trial(tmp, **overrides)``, on a domain of its own; stopped after the module."""
+    """
+    A factory for a :class:`Trial` that the tests of one module share.
+
+    ``module_trial(tmp, **overrides)``, on a domain of its own; stopped after the module.
+    """
     made = []
 
     def start(tmp, **overrides):

@@ -1,4 +1,5 @@
-"""Installed tools work from any directory: nothing is found through the checkout.
+"""
+Installed tools work from any directory: nothing is found through the checkout.
 
 A node started from a scratch directory reads its installed profile and then
 a user file named relative to that directory; an experiment run from there

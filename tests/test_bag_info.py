@@ -1,4 +1,5 @@
-"""bag_info on bags of known content, and what a killed recorder leaves: scan and recovery.
+"""
+bag_info on bags of known content, and what a killed recorder leaves: scan and recovery.
 
 The bags here are written directly with rosbags' Writer (as the recorder writes them,
 chunks closed and flushed as it does), so every count and time is known exactly. The

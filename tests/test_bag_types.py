@@ -1,4 +1,5 @@
-"""The type definitions the recorder puts in a bag are complete and correct.
+"""
+The type definitions the recorder puts in a bag are complete and correct.
 
 For every project interface (messages and the types rosidl derives from the action)
 and the standard types of the graph: the RIHS01 hash equals the one rosidl installed,
@@ -119,8 +120,12 @@ def test_stored_definition_decodes_rclpy_messages_with_both_readers(msgtype):
 
 
 def _rosbags_decode(store, raw, msgtype):
-    """rosbags insists on the exact CDR size; rclpy.serialize_message may append bytes, so
-    try the lengths down from the full one until rosbags accepts one."""
+    """
+    rosbags insists on the exact CDR size.
+
+    rclpy.serialize_message may append bytes, so try the lengths down from the full one until
+    rosbags accepts one.
+    """
     for end in range(len(raw), 3, -1):
         try:
             return store.deserialize_cdr(raw[:end], msgtype)

@@ -1,4 +1,5 @@
-"""The whole graph against the sim plant, every node its own process (issue 6 acceptance).
+"""
+The whole graph against the sim plant, every node its own process (issue 6 acceptance).
 
 Each test runs experiments of config/experiments/ through the experiment
 runner (the same code as the README's main job), so the figures here are the
@@ -136,7 +137,11 @@ def test_tracker_silence_holds_then_resumes(table1_trial, tmp_path):
 
 
 def test_curvature_calibration_from_a_recorded_straight_insertion(tmp_path, domain_id):
-    """Sec. IX-A through the graph: straight insertion recorded, plane + circle fit, parameter written."""
+    """
+    Sec. IX-A through the graph.
+
+    Straight insertion recorded, plane + circle fit, parameter written.
+    """
     from needle_experiments.calibrate_curvature import main as calibrate
     from needle_tracker.registration import bevel_offset, wrap
     from sim_plant.aurora_frame import FieldGenerator

@@ -1,4 +1,7 @@
-"""The controller node as its own process: steering in closed loop, refusals, stale/NaN states, cancel.
+"""
+The controller node as its own process.
+
+Steering in closed loop, refusals, stale/NaN states, cancel.
 
 The test process plays estimator, driver, tracker and experiment runner: an
 ideal plant (model (1) stepped at 100 Hz with ``needle_model.unicycle.propagate``
@@ -50,7 +53,8 @@ R = Steer.Result
 
 
 class Plant:
-    """Ideal needle at 100 Hz: propagates model (1) with the latest command, publishes TipState.
+    """
+    Ideal needle at 100 Hz: propagates model (1) with the latest command, publishes TipState.
 
     While the needle is commanded to move, each step waits (at most ``REPLY_WAIT``) for the
     controller's reply to the previous state (a command stamped after it), so that the loop is
@@ -123,8 +127,12 @@ class Plant:
 
 
 class FakeDriver:
-    """The driver's side the controller watches: the plant's joints at 100 Hz, DriverStatus at
-    10 Hz; ``enabled`` and ``silent`` change what it says."""
+    """
+    The driver's side the controller watches.
+
+    The plant's joints at 100 Hz, DriverStatus at 10 Hz; ``enabled`` and ``silent`` change what it
+    says.
+    """
 
     def __init__(self, harness):
         self.h = harness
@@ -201,8 +209,11 @@ class Harness:
             raise
 
     def register(self, wait=True):
-        """Publish a Registration taken now at the plant's joints, as the tracker does; with
-        ``wait``, until the controller has it."""
+        """
+        Publish a Registration taken now at the plant's joints, as the tracker does.
+
+        With ``wait``, until the controller has it.
+        """
         received = self.log_text().count('registration of')
         msg = Registration(child_frame_id=topics.BASE_FRAME, samples=20,
                            insertion_joint=self.plant.depth, rotation_joint=self.plant.theta)
@@ -508,8 +519,11 @@ def test_moving_target_and_trajectory(controller):
 
 
 def test_passing_the_target_far_off_ends_missed_not_succeeded(controller):
-    """e_z <= 0 alone is no success: a needle that curves less than the controller expects
-    passes the target millimetres off."""
+    """
+    e_z <= 0 alone is no success.
+
+    A needle that curves less than the controller expects passes the target millimetres off.
+    """
     h = controller(plant_curvature=3.0, **FAST)
     h.plant.start()
     time.sleep(0.2)
@@ -580,9 +594,13 @@ def test_a_goal_is_not_started_while_the_drives_are_disabled(controller):
     'pause, code', [(False, R.REASON_PASSED_TARGET), (True, R.REASON_ESTIMATE_UNRELIABLE)],
     ids=['no hold', 'a hold'])
 def test_a_hold_within_the_settle_time_makes_the_result_unreliable(controller, pause, code):
-    """settle_time 4 s: a goal of 4.6 s or more succeeds; held on invalid states 3 s into it,
-    the 1.6 s (up to about 3 s on a loaded host, where the plant waits for each reply) left do
-    not. (A state that is merely late does not unsettle: see the stale-state test.)"""
+    """
+    settle_time 4 s: a goal of 4.6 s or more succeeds.
+
+    Held on invalid states 3 s into it, the 1.6 s (up to about 3 s on a loaded host, where the
+    plant waits for each reply) left do not. (A state that is merely late does not unsettle: see
+    the stale-state test.)
+    """
     h, handle = steering(controller, 3.0, settle_time=4.0)
     if pause:
         h.plant.corrupt = 'invalid'                        # the estimator says: not valid

@@ -1,4 +1,5 @@
-"""The driver node as its own process, on a real python-can bus, against simulated CiA 402 drives.
+"""
+The driver node as its own process, on a real python-can bus, against simulated CiA 402 drives.
 
 A python-can-remote server (a subprocess, virtual channel, 127.0.0.1, a free
 port) carries the CAN frames; the two simulated drives (SimDrive + DriveRunner)
@@ -213,8 +214,11 @@ class Rig:
         return self.call(Trigger, f'/{DRIVER}/{service}')
 
     def recover(self, attempts=3):
-        """``~/recover`` and its outcome (the service answers at once; the set-up runs beside it):
-        (success, message). Repeated when the SDO set-up timed out (a stall of this host)."""
+        """
+        ``~/recover`` and its outcome (the service answers at once; the set-up runs beside it).
+
+        (success, message). Repeated when the SDO set-up timed out (a stall of this host).
+        """
         for _ in range(attempts):
             since = time.monotonic()
             res = self.trigger('recover')
@@ -227,8 +231,11 @@ class Rig:
         return outcome
 
     def setup_outcome(self, since, timeout=20.0):
-        """The outcome of the set-up started at ``since``, from DriverStatus: motion enabled, or
-        the set-up failed."""
+        """
+        The outcome of the set-up started at ``since``, from DriverStatus.
+
+        Motion enabled, or the set-up failed.
+        """
         def done():
             # the driver publishes 'set-up running' as a set-up starts; anything before it, even
             # received after ``since``, is an older outcome (a status sent just before the call)
@@ -271,7 +278,11 @@ class Rig:
                                                                                    math.nan)
 
     def move(self, u1=U1, u2=U2, timeout=5.0):
-        """Command (u1, u2) until the drives run at it; a fault the host caused on the way is recovered."""
+        """
+        Command (u1, u2) until the drives run at it.
+
+        A fault the host caused on the way is recovered.
+        """
         self.command(u1, u2)
         self.wait_moving(u1, u2, timeout)
 
@@ -339,9 +350,13 @@ def rig(test_node, domain_id, tmp_path, can_url):
 
 
 def timed(rig, trial):
-    """Run ``trial()`` -> (figures, worst gap of its own loop, (t0, t1)) until undisturbed; its figures.
+    """
+    Run ``trial()`` -> (figures, worst gap of its own loop, (t0, t1)) until undisturbed.
 
-    A gap in the joint states received in [t0, t1] (the driver or DDS stalled) also spoils the trial.
+    Its figures.
+
+    A gap in the joint states received in [t0, t1] (the driver or DDS stalled) also spoils the
+    trial.
     """
     for _ in range(ATTEMPTS):
         rig.runner.step_lateness()
@@ -738,9 +753,13 @@ def first_applied(drive, after, predicate=lambda values: True):
 
 
 def test_lost_rpdos_the_drive_follows_the_current_command_within_two_sync_periods(rig):
-    """0.3 s of lost RPDOs while the watchdog zeroes the command: the insertion drive runs on,
-    the following monitor halts both axes, and the first RPDO after the window (the master's
-    current command: quick stop, zero) reaches the drive within 2 SYNC periods of its end."""
+    """
+    0.3 s of lost RPDOs while the watchdog zeroes the command.
+
+    The insertion drive runs on, the following monitor halts both axes, and the first RPDO after
+    the window (the master's current command: quick stop, zero) reaches the drive within 2 SYNC
+    periods of its end.
+    """
     r = rig(bus={'heartbeat_multiplier': 10.0}, insertion={'following_time': 0.1},
             rotation={'following_time': 0.1}).start()        # the rig's monitor timing
     insertion, rotation = r.drives
@@ -921,8 +940,11 @@ def test_a_failed_set_up_leaves_the_drive_stopped_reported_and_released_at_shutd
 
 
 class ThreadServer:
-    """A CAN server in this process on a fixed port, serving the drives' virtual channel;
-    ``kill()`` drops it with every connection, ``start()`` brings it back on the same port."""
+    """
+    A CAN server in this process on a fixed port, serving the drives' virtual channel.
+
+    ``kill()`` drops it with every connection, ``start()`` brings it back on the same port.
+    """
 
     def __init__(self):
         self.channel = 'fail-' + uuid.uuid4().hex

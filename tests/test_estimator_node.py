@@ -1,5 +1,8 @@
-"""The estimator node between processes: samples and joint states in, tip states out;
-target coil samples in, the filtered target out."""
+"""
+The estimator node between processes.
+
+Samples and joint states in, tip states out; target coil samples in, the filtered target out.
+"""
 import threading
 import time
 

@@ -1,4 +1,5 @@
-"""Bad data and lost drives through the whole graph: no motion on them, and no false success.
+"""
+Bad data and lost drives through the whole graph: no motion on them, and no false success.
 
 Each test runs the graph of one Table I trial against the sim plant, injects a
 fault as a careless or unlucky rig would (samples published beside the
@@ -196,8 +197,12 @@ def test_a_killed_sim_plant_ends_the_goal_within_the_hold_timeout(table1_trial, 
 
 def test_drives_faulted_by_a_driver_stall_end_the_goal_and_recover_moves_nothing(
         table1_trial, tmp_path):
-    """The driver stopped 0.8 s: the drives' consumer heartbeat faults them; the goal ends at
-    once on the driver's report, and ~/recover then re-enables drives that stay still."""
+    """
+    The driver stopped 0.8 s.
+
+    The drives' consumer heartbeat faults them; the goal ends at once on the driver's report, and
+    ~/recover then re-enables drives that stay still.
+    """
     trial = table1_trial()
     trial.wait_depth(0.02)
     pid = trial.graph.procs['robot_driver'].proc.pid
@@ -212,10 +217,13 @@ def test_drives_faulted_by_a_driver_stall_end_the_goal_and_recover_moves_nothing
 
 
 def test_an_estimator_restart_mid_goal_keeps_the_depth_measured(table1_trial, tmp_path):
-    """The goal's depth is the drives' joint, so a restarted estimator leaves it right; the
-    goal goes on, or ends ESTIMATE_UNRELIABLE when the new filter's first estimate jumps (it
+    """
+    The goal's depth is the drives' joint, so a restarted estimator leaves it right.
+
+    The goal goes on, or ends ESTIMATE_UNRELIABLE when the new filter's first estimate jumps (it
     starts from one sample), or aborts while the new estimator is not up yet: never a false
-    success."""
+    success.
+    """
     trial = table1_trial()
     trial.wait_depth(0.03)
     est = trial.graph.procs['needle_estimator']
@@ -236,8 +244,11 @@ def test_an_estimator_restart_mid_goal_keeps_the_depth_measured(table1_trial, tm
 
 
 def test_a_stall_of_the_whole_host_makes_no_depth_jump(table1_trial, tmp_path):
-    """Every process of the graph stopped 3 s at once, as a host stall stops them: no tip state
-    may then claim motion the drives did not make."""
+    """
+    Every process of the graph stopped 3 s at once, as a host stall stops them.
+
+    No tip state may then claim motion the drives did not make.
+    """
     trial = table1_trial()
     trial.wait_depth(0.03)
     procs = list(trial.graph.procs.values()) + [trial.graph.recorder]

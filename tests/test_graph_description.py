@@ -1,4 +1,5 @@
-"""Bring-up and the experiment graph start exactly the nodes of the one graph description.
+"""
+Bring-up and the experiment graph start exactly the nodes of the one graph description.
 
 The node processes and the readiness probe are replaced by recorders, so
 these tests start nothing: they show which nodes, in which order, with which

@@ -1,4 +1,8 @@
-"""latency_benchmark's measurement: the probe that takes messages without an executor, the CAN trace reader."""
+"""
+latency_benchmark's measurement.
+
+The probe that takes messages without an executor, the CAN trace reader.
+"""
 import time
 
 import can

@@ -1,4 +1,5 @@
-"""The recorder, run as its colcon-installed executable, against a publisher process.
+"""
+The recorder, run as its colcon-installed executable, against a publisher process.
 
 A bag it records reads back with two independent readers (rosbags' AnyReader and
 mcap-ros2-support) and rclpy's own typesupport, with the right contents and counts;
@@ -323,10 +324,12 @@ def _published_before(tmp, t_kill):
 
 
 def _run_until_killed(domain_id, tmp, sig, rate=200.0, run_for=2.0):
-    """Record while 4 topics flow at RATE Hz, send SIG to the recorder mid-stream.
+    """
+    Record while 4 topics flow at RATE Hz, send SIG to the recorder mid-stream.
 
     Returns (bag, recorder exit code, recorder output, indices published before the kill,
-    total published)."""
+    total published).
+    """
     bag = tmp / 'bag'
     rec = Proc([RECORD, '-o', bag], domain_id, tmp / 'record.log')
     pub = publisher(domain_id, tmp, 0, rate)

@@ -1,4 +1,5 @@
-"""The rig profile's driver notices a lost drive within 200 ms, against the simulated drives.
+"""
+The rig profile's driver notices a lost drive within 200 ms, against the simulated drives.
 
 The driver runs with the installed rig profile's values, only its bus moved to
 the sim plant's CAN server (``bus.interface`` remote, ``bus.channel`` the

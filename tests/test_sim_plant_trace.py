@@ -1,4 +1,8 @@
-"""sim_plant's CAN trace (``can.trace``): every frame on the simulated bus with its time, read back by python-can."""
+"""
+sim_plant's CAN trace (``can.trace``).
+
+Every frame on the simulated bus with its time, read back by python-can.
+"""
 import time
 
 import can

@@ -1,4 +1,5 @@
-"""Every fault of the emulated Aurora through the whole graph, during one Table I goal.
+"""
+Every fault of the emulated Aurora through the whole graph, during one Table I goal.
 
 One graph (Table I trial 3 at half the insertion speed, so that the goal
 outlasts the campaign) steers while each fault is injected in turn on the sim
@@ -129,8 +130,11 @@ def test_the_goal_ends_on_target_and_no_visible_sample_is_far_from_the_truth(cam
 
 @pytest.mark.parametrize('kind', FAULTS)
 def test_fault(campaign, kind):
-    """Diagnosed by its cause; on void data nothing visible, zero commands and no motion;
-    visible samples again within 2 s of its end."""
+    """
+    Diagnosed by its cause; on void data nothing visible, zero commands and no motion.
+
+    Visible samples again within 2 s of its end.
+    """
     _, diagnosed, void = FAULTS[kind]
     sent, acked = campaign.injected[kind]
     end = sent + DURATION

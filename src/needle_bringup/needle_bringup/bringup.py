@@ -1,4 +1,5 @@
-"""bringup: start the whole graph of a profile, node by node, and keep it up.
+"""
+bringup: start the whole graph of a profile, node by node, and keep it up.
 
     bringup sim|rig [OVERRIDES.yaml ...] [--nodes PKG,...] [--domain N] [--ready-timeout S]
 

@@ -1,4 +1,5 @@
-"""The one description of the graph: nodes, executables, start order, readiness, scheduling.
+"""
+The one description of the graph: nodes, executables, start order, readiness, scheduling.
 
 Bring-up (``bringup``), the experiment runner's graph
 (``needle_experiments.graph``) and the tests all read :data:`NODES`. A node

@@ -1,4 +1,5 @@
-"""Start the described graph as separate node processes, wait until it is ready, stop it.
+"""
+Start the described graph as separate node processes, wait until it is ready, stop it.
 
 Bring-up and the experiment runner's graph both use :class:`GraphProcesses`,
 so both start exactly the nodes of ``description.nodes(profile)``, in its
@@ -14,7 +15,8 @@ from .readiness import Readiness
 
 
 class GraphProcesses:
-    """The nodes of ``profile`` (or of ``only``, a subset of its packages) as processes.
+    """
+    The nodes of ``profile`` (or of ``only``, a subset of its packages) as processes.
 
     ``params(spec)`` gives the parameter files of a node in the order it reads
     them; ``log(spec)`` its log file (default INHERIT: this process's output);

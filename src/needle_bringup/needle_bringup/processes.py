@@ -1,4 +1,5 @@
-"""Start graph nodes as separate processes, ros2-run style, and stop them cleanly.
+"""
+Start graph nodes as separate processes, ros2-run style, and stop them cleanly.
 
 Each node runs as ``ros2 run PKG EXE`` where ros2cli exists (a real Jazzy
 install), else as the installed executable ``lib/PKG/EXE`` that the ament

@@ -1,4 +1,5 @@
-"""The sim and rig parameter profiles, found in the installed share/ (never the checkout).
+"""
+The sim and rig parameter profiles, found in the installed share/ (never the checkout).
 
 A node's parameters in profile P are ``config/PKG.yaml`` (values both profiles
 share; absent for a node of one profile only) then ``config/P/PKG.yaml`` (the
@@ -123,7 +124,8 @@ def flatten(params: dict, prefix: str = '') -> dict:
 
 
 def user_config_dir() -> Path:
-    """Return the user's configuration directory.
+    """
+    Return the user's configuration directory.
 
     $NEEDLE_CONFIG_HOME, else $XDG_CONFIG_HOME/needle_steering, else
     ~/.config/needle_steering.

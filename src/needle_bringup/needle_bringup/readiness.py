@@ -1,4 +1,5 @@
-"""The readiness checks of the graph description, observed on the graph itself.
+"""
+The readiness checks of the graph description, observed on the graph itself.
 
 :class:`Readiness` is an rclpy node in its own context, spun by a background
 thread, that keeps the latest DriverStatus and TipState and asks the ROS graph
@@ -107,7 +108,8 @@ class Readiness:
         raise KeyError(f'no readiness check {name!r}')
 
     def wait(self, name: str, params: dict, timeout: float, alive=lambda: True) -> None:
-        """Wait until check ``name`` holds.
+        """
+        Wait until check ``name`` holds.
 
         Raises TimeoutError naming what it waits for, or RuntimeError
         when ``alive()`` turns false (a node died).

@@ -1,4 +1,5 @@
-"""The rig profile's safety bounds (documented in config/rig/robot_driver.yaml).
+"""
+The rig profile's safety bounds (documented in config/rig/robot_driver.yaml).
 
 :func:`violations` lists, for the driver's merged parameters, every value
 outside its bound; bring-up refuses a rig start while the list is not empty,

@@ -1,4 +1,5 @@
-"""CPU scheduling of the graph's processes, as bring-up and the experiment graph apply it.
+"""
+CPU scheduling of the graph's processes, as bring-up and the experiment graph apply it.
 
 The driver gets SCHED_FIFO (a rig PC also runs viewers and recorders, which
 must not delay its heartbeat or a command), the rest of the latency path a
@@ -37,7 +38,8 @@ def renice(pid: int, niceness: int) -> str:
 
 
 def realtime(pid: int, priority: int) -> str:
-    """SCHED_FIFO at ``priority`` for every thread of ``pid``; '' or why not.
+    """
+    SCHED_FIFO at ``priority`` for every thread of ``pid``; '' or why not.
 
     Threads started later inherit the policy of the thread that starts them.
     """
@@ -50,7 +52,8 @@ def realtime(pid: int, priority: int) -> str:
 
 
 def apply(spec, pid: int) -> str:
-    """Schedule the process ``pid`` of node ``spec`` (a description.NodeSpec); a log line.
+    """
+    Schedule the process ``pid`` of node ``spec`` (a description.NodeSpec); a log line.
 
     The rest of the latency path (estimator, controller) gets the raised nice level, not
     SCHED_FIFO: their CPU-bound start-up (imports, about a second) at SCHED_FIFO keeps every
@@ -74,7 +77,8 @@ def apply(spec, pid: int) -> str:
 
 
 def run_when_idle(pid: int):
-    """Put every thread of ``pid`` (and those it starts later) on SCHED_IDLE.
+    """
+    Put every thread of ``pid`` (and those it starts later) on SCHED_IDLE.
 
     It then gets only CPU time nothing else wants.
     """

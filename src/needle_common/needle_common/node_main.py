@@ -1,4 +1,5 @@
-"""Run a node process: clean shutdown on SIGINT and SIGTERM, exit 2 on bad configuration.
+"""
+Run a node process: clean shutdown on SIGINT and SIGTERM, exit 2 on bad configuration.
 
 Before ROS starts, the parameter files and ``-p`` rules of the command line are
 checked whole against the node's name and parameter list
@@ -53,7 +54,8 @@ def _report(name: str, error) -> None:
 
 
 def start_ros(name: str, spec, args=None) -> bool:
-    """Check the node's parameter arguments, then start ROS; False after reporting a problem.
+    """
+    Check the node's parameter arguments, then start ROS; False after reporting a problem.
 
     ``args`` is the whole command line (None: ``sys.argv``). An empty parameter file
     passes only with ``NEEDLE_ALLOW_EMPTY_PARAMS=1``.
@@ -73,7 +75,8 @@ def start_ros(name: str, spec, args=None) -> bool:
 
 
 def run(node_factory, name: str, spec, args=None, executor=MULTI_THREADED) -> int:
-    """Run node ``name`` with parameter list ``spec``; return the exit code.
+    """
+    Run node ``name`` with parameter list ``spec``; return the exit code.
 
     Starts ROS (:func:`start_ros`), creates the node, spins it with ``executor()``
     until SIGINT/SIGTERM, then shuts it down.
@@ -111,7 +114,8 @@ def run(node_factory, name: str, spec, args=None, executor=MULTI_THREADED) -> in
 
 
 def _shut_down(node) -> None:
-    """Run a node's own shutdown while the context is up.
+    """
+    Run a node's own shutdown while the context is up.
 
     That is ``on_shutdown()``, or for a managed node its shutdown transition (from any
     primary state but finalized).
@@ -129,7 +133,8 @@ def _shut_down(node) -> None:
 
 
 def main_for(node_factory, name: str, spec, executor=MULTI_THREADED):
-    """Return a console_scripts entry point running ``node_factory`` (see :func:`run`).
+    """
+    Return a console_scripts entry point running ``node_factory`` (see :func:`run`).
 
     ``name`` is the name the factory gives the node and ``spec`` every
     :class:`Param` it declares, at start-up or later: the parameter files are

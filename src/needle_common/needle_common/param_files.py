@@ -1,4 +1,5 @@
-"""Parameter files and ``-p`` rules checked whole against a node's names, without ROS.
+"""
+Parameter files and ``-p`` rules checked whole against a node's names, without ROS.
 
 ROS hands a node only the parameters it declares and drops the rest without a
 word, so a misspelled key, a wrong node name or an empty file would start the
@@ -251,7 +252,8 @@ def rule_problems(rules: Iterable[str], node_name: str, fqn: str,
 
 def check_arguments(argv: Iterable[str], node_name: str, names: Iterable[str],
                     allow_empty: bool = False) -> None:
-    """Raise :class:`ConfigError` listing, one per line, every problem of the node's parameters.
+    """
+    Raise :class:`ConfigError` listing, one per line, every problem of the node's parameters.
 
     ``argv`` is the whole command line (as ``rclpy.init`` gets it), ``node_name``
     the name the node is created with, ``names`` the parameters it declares.

@@ -1,4 +1,5 @@
-"""Parameter specifications and their validation, without ROS.
+"""
+Parameter specifications and their validation, without ROS.
 
 A node lists its parameters as :class:`Param` entries; :func:`validate` checks
 values against them and raises :class:`ConfigError` naming the parameter and

@@ -3,7 +3,8 @@ import time
 
 
 def poll(condition, start, timeout):
-    """Poll ``condition()`` every ms until true; (monotonic time then, worst gap between polls) [s].
+    """
+    Poll ``condition()`` every ms until true; (monotonic time then, worst gap between polls) [s].
 
     The gap tells a caller whether this process was stalled while it timed
     (a host stall, not the reaction under test). AssertionError after

@@ -1,4 +1,5 @@
-"""QoS profiles of the graph.
+"""
+QoS profiles of the graph.
 
 Streams (samples, states, commands) are reliable, keep-last, volatile: a late
 joiner must not act on old data. Status and diagnostics likewise. A state

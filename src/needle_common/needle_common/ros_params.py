@@ -21,7 +21,8 @@ def _descriptor(p: Param) -> ParameterDescriptor:
 
 
 def declare(node, spec) -> dict:
-    """Declare every parameter of ``spec`` on ``node``; return the validated values.
+    """
+    Declare every parameter of ``spec`` on ``node``; return the validated values.
 
     Raises :class:`ConfigError` naming the parameter for a value of the wrong
     type or out of range, whether ROS or :func:`validate` catches it.

@@ -1,4 +1,5 @@
-"""Sliding-mode steering of bevel-tipped needles (Rucker et al. 2013).
+"""
+Sliding-mode steering of bevel-tipped needles (Rucker et al. 2013).
 
 Pure core (numpy only): ``sliding_surface`` (4), ``laws`` (5), (19)-(22),
 ``reachability`` (6), ``error_bound`` (14), ``termination`` (Sec. V-F),

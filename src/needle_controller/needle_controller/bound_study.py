@@ -1,4 +1,5 @@
-"""The Section VI simulation study of the error bound (14) (Fig. 2).
+"""
+The Section VI simulation study of the error bound (14) (Fig. 2).
 
 Random curvature k ~ U[1, 20] /m, initial errors ``e = [0, e_y, e_z]`` with
 ``e_y ~ U[-2/k, 0]``, ``e_z ~ U[0, 2/k]`` rejection-sampled to satisfy the

@@ -1,4 +1,5 @@
-"""Fixed-rate closed-loop simulation of a law on model (1), batched over runs.
+"""
+Fixed-rate closed-loop simulation of a law on model (1), batched over runs.
 
 At each controller update (every ``1/rate`` s) the tip pose is sensed
 (perfectly, or through an injected ``sense`` function), the error (2) to the
@@ -51,7 +52,8 @@ class Result:
 
 def simulate(law, k, r0, p0, reference, duration, rate=1000.0,
              criteria=StopCriteria(), sense=None, record=False):
-    """Run ``law`` on needles of curvature ``k`` [1/m] from poses ``(r0, p0)``.
+    """
+    Run ``law`` on needles of curvature ``k`` [1/m] from poses ``(r0, p0)``.
 
     ``reference(t) -> (p_d, p_d_dot)`` (see :func:`fixed_target`), broadcast
     against the batch; ``sense(t, r, p) -> (r_sensed, p_sensed)`` injects

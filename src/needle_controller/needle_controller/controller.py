@@ -1,4 +1,5 @@
-"""One controller update: integrate the held inputs, check termination, command.
+"""
+One controller update: integrate the held inputs, check termination, command.
 
 The sequence the controller node runs on every tip-state estimate and
 :func:`closed_loop.simulate` runs at its fixed rate. Batched over leading
@@ -13,7 +14,8 @@ from .termination import Stop, StopCriteria
 
 
 class Controller:
-    """Holds a law's :class:`RotationState`, the inserted depth and the stop reason.
+    """
+    Holds a law's :class:`RotationState`, the inserted depth and the stop reason.
 
     ``reason`` latches at the first non-RUNNING :class:`Stop` code; stopped
     needles get zero inputs. The node may overwrite ``depth`` and the state's
@@ -28,7 +30,8 @@ class Controller:
         self._held = None                   # (t, u1, u2) of the previous update
 
     def set_measured(self, depth, theta):
-        """Replace the integrated depth [m] and rotation theta [rad] by measurements.
+        """
+        Replace the integrated depth [m] and rotation theta [rad] by measurements.
 
         The measurements hold at the time of the next :meth:`update`, which uses
         them as they are: it does not add the held inputs over the interval

@@ -1,4 +1,5 @@
-"""ROS node of the sliding-mode controller: tip state in, needle command out, Steer action.
+"""
+ROS node of the sliding-mode controller: tip state in, needle command out, Steer action.
 
 Data flow (docs/architecture.md):
 
@@ -318,7 +319,8 @@ class ControllerNode(Node):
         return False
 
     def _hold(self, g, now, problem, unsettles=True):
-        """Zero command while the state is unusable; abort after hold_timeout of it.
+        """
+        Zero command while the state is unusable; abort after hold_timeout of it.
 
         ``unsettles``: the problem says the estimate may be wrong (invalid, not finite, the
         driver lost), so success needs settle_time from here; a state merely late does not.
@@ -420,8 +422,11 @@ class ControllerNode(Node):
             g.holding_since, g.hold_reason = None, ''
 
     def _judged(self, g, code, why, now):
-        """(code, reason) of a goal that stopped with ``code``: success needs a settled estimate
-        and, for e_z <= 0, an error within the goal's radius."""
+        """
+        (code, reason) of a goal that stopped with ``code``.
+
+        Success needs a settled estimate and, for e_z <= 0, an error within the goal's radius.
+        """
         settled, settle_time = now - g.settled_since, self.params['settle_time']
         if code not in SUCCEEDED:
             return code, why
@@ -437,8 +442,11 @@ class ControllerNode(Node):
         return code, why
 
     def _on_joints(self, msg):
-        """A joint state counts as of its stamp, but never later than it came: a stamp ahead of
-        this node's clock must not make the joints look fresh after they stop."""
+        """
+        A joint state counts as of its stamp, but never later than it came.
+
+        A stamp ahead of this node's clock must not make the joints look fresh after they stop.
+        """
         self._driver.on_joints(min(stamp_to_sec(msg.header.stamp), self._now()))
 
     def _on_registration(self, msg):
@@ -502,7 +510,8 @@ class ControllerNode(Node):
         return self.count_publishers(topics.NEEDLE_COMMAND) > 1
 
     def _commands_unmatched(self) -> str:
-        """Why a command published now would not reach the driver alone ('' when it would).
+        """
+        Why a command published now would not reach the driver alone ('' when it would).
 
         A subscription appears in the ROS graph before DDS has matched it with
         this publisher; a command sent in between is lost, and a goal's first
@@ -632,7 +641,8 @@ class ControllerNode(Node):
         return CancelResponse.ACCEPT
 
     def on_shutdown(self):
-        """Called by node_main while the context is up: end any goal, command zero.
+        """
+        Called by node_main while the context is up: end any goal, command zero.
 
         Waits a little so that the ended goal's execute callback returns (in the
         action's thread) and its result reaches the client.

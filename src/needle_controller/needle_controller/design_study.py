@@ -1,4 +1,5 @@
-"""Offline design tool: the Section VI bound study (Fig. 2) and the Fig. 3 tracking run.
+"""
+Offline design tool: the Section VI bound study (Fig. 2) and the Fig. 3 tracking run.
 
     design_study --runs 1000 --seed 1 --out DIR [--step 1/16] [--convergence]
     design_study --fig3 --out DIR [--rate 10000]
@@ -109,7 +110,7 @@ def _save(fig, path):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--runs', type=int, default=1000)
     parser.add_argument('--seed', type=int, default=1)
     parser.add_argument('--step', type=_fraction, default=1 / 16,

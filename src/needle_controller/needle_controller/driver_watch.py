@@ -1,4 +1,5 @@
-"""Whether the drives follow the commands: the driver's status and its joint states.
+"""
+Whether the drives follow the commands: the driver's status and its joint states.
 
 A goal must not go on while its commands move nothing, or move the needle
 unsupervised: the controller ends it when the driver reports motion disabled
@@ -30,9 +31,12 @@ class DriverWatch:
         self._joint_stamp = max(self._joint_stamp, stamp)
 
     def problem(self, now) -> Optional[Tuple[bool, str, float]]:
-        """None when the drives follow commands, else (disabled, why, since): ``disabled`` when
-        the driver says motion is off (final for a goal), False when it is only silent or
-        stale; ``since`` [s] when the drives were last known to follow."""
+        """
+        None when the drives follow commands, else (disabled, why, since).
+
+        ``disabled`` when the driver says motion is off (final for a goal), False when it is only
+        silent or stale; ``since`` [s] when the drives were last known to follow.
+        """
         if self._status is None:
             return False, 'no driver status received', now
         received, enabled, reason = self._status
@@ -57,8 +61,12 @@ class LossTimer:
         self._ended = -math.inf      # end of the previous spell
 
     def update(self, now, since=None):
-        """Record the problem at ``now``: ``since`` None when it does not hold, else the time
-        [s] it began (not before the previous spell ended); the time summed so far."""
+        """
+        Record the problem at ``now``.
+
+        ``since`` None when it does not hold, else the time [s] it began (not before the previous
+        spell ended); the time summed so far.
+        """
         if since is None:
             if self._since is not None:
                 self.total += now - self._since

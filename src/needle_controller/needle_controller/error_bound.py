@@ -1,4 +1,5 @@
-"""The error bound beta_1 of eq. (14) and its inverse (Sec. V-F, VII).
+"""
+The error bound beta_1 of eq. (14) and its inverse (Sec. V-F, VII).
 
 With ``lambda_bar = lambda2 / (k lambda1)`` and ``q_bar = sqrt(1 + lambda_bar^2)``,
 law (5) on model (1) ends (at ``e_z = 0``) with ``k ||e|| <= beta_1(lambda_bar)``
@@ -30,7 +31,8 @@ def error_bound(lambda1, lambda2, k):
 
 
 def min_lambda_bar(accuracy):
-    """Smallest ``lambda_bar`` with ``beta_1 <= accuracy`` (dimensionless ``k ||e||``).
+    """
+    Smallest ``lambda_bar`` with ``beta_1 <= accuracy`` (dimensionless ``k ||e||``).
 
     beta_1 falls monotonically from inf at lambda_bar = 1 to 0, roughly as
     ``(1 + 4 pi) / lambda_bar^2``, so the smallest such lambda_bar is where it equals the accuracy.

@@ -1,4 +1,5 @@
-"""Event-exact simulation of the pure sign law (5) on the error dynamics (3), batched.
+"""
+Event-exact simulation of the pure sign law (5) on the error dynamics (3), batched.
 
 Under ``u2 = lambda2 sign(sigma)`` the inputs are constant between events, so
 each phase is solved in closed form (10) (``needle_model.error_coefficients``)
@@ -37,7 +38,8 @@ def _event(e, s):
 
 
 def simulate_sign_law(e0, k, lambda1, lambda2, step=1 / 16, bisections=52, max_windows=100_000):
-    """Run law (5) from errors ``e0`` ``(n, 3)`` [m] until ``e_z = 0``.
+    """
+    Run law (5) from errors ``e0`` ``(n, 3)`` [m] until ``e_z = 0``.
 
     ``k``, ``lambda1``, ``lambda2`` broadcast to ``(n,)``. Returns the errors at
     the ``e_z = 0`` crossing ``(n, 3)``, its times ``(n,)`` [s] and the number of

@@ -1,4 +1,5 @@
-"""Sliding-mode steering laws (5), (19), (21), (22).
+"""
+Sliding-mode steering laws (5), (19), (21), (22).
 
 Every law maps the tip-frame error ``e`` of eq. (2) (``(..., 3)``, metres) and
 a :class:`RotationState` to a :class:`Command` ``(u1, u2, state)``: insertion
@@ -20,7 +21,8 @@ from .sliding_surface import sigma, switching
 
 @dataclass(frozen=True)
 class RotationState:
-    """The state a law carries between updates.
+    """
+    The state a law carries between updates.
 
     ``theta``: total base rotation [rad], eq. (20); ``limiting``: the
     hysteresis switch W of law (21) (True = unwinding). Laws (5), (19), (22)
@@ -57,8 +59,11 @@ def _require(condition, message):
 
 @dataclass(frozen=True)
 class SlidingModeLaw:
-    """``u1 = lambda1``, ``u2 = lambda2 sign(sigma)``: law (5) when ``epsilon == 0``,
-    law (19) (linear ``lambda2 sigma / epsilon`` inside ``|sigma| <= epsilon``) otherwise.
+    """
+    ``u1 = lambda1``, ``u2 = lambda2 sign(sigma)``.
+
+    Law (5) when ``epsilon == 0``, law (19) (linear ``lambda2 sigma / epsilon`` inside ``|sigma| <=
+    epsilon``) otherwise.
     """
 
     lambda1: float          # insertion speed [m/s]
@@ -78,7 +83,8 @@ class SlidingModeLaw:
 
 @dataclass(frozen=True)
 class RotationLimitedLaw:
-    """Law (21): law (19) while W = 0; unwind at ``-lambda2 sign(theta)`` while W = 1.
+    """
+    Law (21): law (19) while W = 0; unwind at ``-lambda2 sign(theta)`` while W = 1.
 
     W is set when ``|theta| > theta_max`` and cleared when ``|theta| < alpha``
     (hysteresis), evaluated on the state's theta at each update. With a hold
@@ -108,7 +114,8 @@ class RotationLimitedLaw:
 
 @dataclass(frozen=True)
 class TrackingLaw:
-    """Law (22) for a moving desired point ``p_d(t)``.
+    """
+    Law (22) for a moving desired point ``p_d(t)``.
 
     ``u1 = ||p_d_dot|| + k_p e_z`` clipped to ``[0, u1_max]`` (the law never
     retracts the needle, so ``|u1| = u1``); ``u2 = (lambda2/lambda1) s(sigma) u1``

@@ -1,4 +1,5 @@
-"""Parameters of the controller node (config/needle_controller.yaml), paper names.
+"""
+Parameters of the controller node (config/needle_controller.yaml), paper names.
 
 :data:`SPEC` lists them with units and ranges; :func:`check_rules` checks the
 rules that tie several of them together (``ConfigError`` naming them);

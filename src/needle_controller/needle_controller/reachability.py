@@ -1,4 +1,5 @@
-"""Can the needle reach a target from its initial pose? Torus condition (6).
+"""
+Can the needle reach a target from its initial pose? Torus condition (6).
 
 A target with initial tip-frame error ``e`` (eq. 2) is refused when it is not
 finite, behind the tip (``e_z <= 0``: the error could only grow), inside the
@@ -42,7 +43,8 @@ def torus_condition(e, k):
 
 
 def ideal_insertion_length(e, k):
-    """Insertion length [m] of the Sec. IV path (lambda2/lambda1 -> infinity).
+    """
+    Insertion length [m] of the Sec. IV path (lambda2/lambda1 -> infinity).
 
     An arc of radius 1/k in the plane of the tip axis and the target until the
     tangent points at the target, then a straight line: the shortest path of

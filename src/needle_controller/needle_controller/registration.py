@@ -1,4 +1,5 @@
-"""Whether a goal may start as far as the tracker's registration goes.
+"""
+Whether a goal may start as far as the tracker's registration goes.
 
 Targets are given in ``needle_base``, the initial tip frame (Rucker et al.
 2013, Sec. IX-B), which the tracker node registers its own frame to from the

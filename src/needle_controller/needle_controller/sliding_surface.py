@@ -1,4 +1,5 @@
-"""The sliding surface sigma of eq. (4) and the switching term of laws (5), (19).
+"""
+The sliding surface sigma of eq. (4) and the switching term of laws (5), (19).
 
 Conventions (Fig. 1): model (1) curves the tip towards its -y axis, so the
 needle heads for the target when the target lies in the tip's -y half of the

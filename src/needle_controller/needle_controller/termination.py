@@ -1,4 +1,5 @@
-"""When to stop inserting (Sec. IV, V-F).
+"""
+When to stop inserting (Sec. IV, V-F).
 
 ``d||e||^2/dt = -2 e_z u1``: the error decreases while the target is in front
 of the tip, so insertion stops once ``e_z <= 0`` (the error stopped

@@ -1,4 +1,5 @@
-"""The Section VIII-C trajectory-tracking simulation (Fig. 3).
+"""
+The Section VIII-C trajectory-tracking simulation (Fig. 3).
 
 Law (22) with the paper's parameters tracks the shrinking spiral (23) from
 ``t = 0`` to 25 s, the tip frame starting aligned with the global axes at
@@ -58,15 +59,19 @@ class TrackingResult:
     u1_peak: float              # [m/s]
 
     def onset(self, threshold):
-        """``(t, kappa/k)`` at the last time ``||e|| <= threshold`` [m]: from then on
-        the error exceeds it for good. With ``threshold = bound`` (the reference
-        line of the paper's error plot) this is where the error starts to grow."""
+        """
+        ``(t, kappa/k)`` at the last time ``||e|| <= threshold`` [m].
+
+        From then on the error exceeds it for good. With ``threshold = bound`` (the reference line
+        of the paper's error plot) this is where the error starts to grow.
+        """
         i = np.flatnonzero(self.error <= threshold)[-1]
         return self.t[i], self.kappa_ratio[i]
 
 
 def run_fig3(rate=10_000.0, k=10.0, spiral=Spiral(), duration=25.0, u1_max=0.5):
-    """Simulate Fig. 3 (lambda1 = 5 mm/s, lambda2 = 2 pi rad/s, k_p = 0.5 /s, epsilon = 1 deg).
+    """
+    Simulate Fig. 3 (lambda1 = 5 mm/s, lambda2 = 2 pi rad/s, k_p = 0.5 /s, epsilon = 1 deg).
 
     ``u1_max`` is above the path's speed (max 150 mm/s), so it never binds.
     The default rate resolves the 1 deg boundary layer: the sampled layer's

@@ -1,4 +1,5 @@
-"""A desired tip trajectory p_d(t) for the tracking law (22), sampled and interpolated.
+"""
+A desired tip trajectory p_d(t) for the tracking law (22), sampled and interpolated.
 
 A Steer goal in trajectory mode carries samples ``(t_i, p_i, v_i)``: time from
 the goal's start [s], desired position [m] and desired velocity dp_d/dt [m/s]

@@ -1,4 +1,8 @@
-"""Controller parameters: the YAML matches SPEC; cross-parameter rules; bound warning; set_measured."""
+"""
+Controller parameters.
+
+The YAML matches SPEC; cross-parameter rules; bound warning; set_measured.
+"""
 import math
 from pathlib import Path
 

@@ -1,4 +1,5 @@
-"""Curvature k from tip positions of an insertion without rotation (Sec. IX-A).
+"""
+Curvature k from tip positions of an insertion without rotation (Sec. IX-A).
 
 Without axial rotation model (1) traces a circle of radius 1/k.  As in the
 paper: a least-squares plane through the points (SVD), then a circle through

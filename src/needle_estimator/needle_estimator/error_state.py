@@ -1,4 +1,5 @@
-"""The filter's error state on SE(3): ordering, injection, linearised motion.
+"""
+The filter's error state on SE(3): ordering, injection, linearised motion.
 
 Ordering of the 6-vector ``x`` (and of every 6x6 covariance here)::
 
@@ -33,7 +34,8 @@ def inject(r, p, dx):
 
 
 def reset_jacobian(dx):
-    """Jacobian of the error after injecting ``dx`` w.r.t. the error before.
+    """
+    Jacobian of the error after injecting ``dx`` w.r.t. the error before.
 
     ``log(exp(-d) exp(d + e)) ~ (I - hat(d)/2) e`` for the rotation block.
     """
@@ -43,7 +45,8 @@ def reset_jacobian(dx):
 
 
 def transition(r, r_new, dp):
-    """Error transition over a step ``(R, p) -> (R_new, p + dp)`` of model (1).
+    """
+    Error transition over a step ``(R, p) -> (R_new, p + dp)`` of model (1).
 
     With ``R_new = R R*`` and ``dp = R p*``: ``dp' = dp - R hat(p*) dphi
     = dp - hat(dp) R dphi`` and ``dphi' = R*^T dphi = R_new^T R dphi``.

@@ -1,4 +1,5 @@
-"""ROS node of the tip state estimator (Sec. IX-A): TipFilter wired to topics.
+"""
+ROS node of the tip state estimator (Sec. IX-A): TipFilter wired to topics.
 
 Subscribes to tracker samples, joint states and commands; publishes the full
 tip state with its covariance at once after each tracker sample (the latency

@@ -1,4 +1,5 @@
-"""Acceptance study of the tip filter on seeded closed-loop simulations.
+"""
+Acceptance study of the tip filter on seeded closed-loop simulations.
 
 Each function returns the figures the tests assert on; ``main()`` prints them
 all (``python -m needle_estimator.estimator_study``).  Tracker noise: per-axis
@@ -62,7 +63,8 @@ class MonteCarlo:
 
 
 def monte_carlo(runs=50, seed=3, depth=0.12):
-    """Average NEES of ``runs`` steered insertions against the two-sided 95 % band.
+    """
+    Average NEES of ``runs`` steered insertions against the two-sided 95 % band.
 
     The filter's initial roll errors are drawn uniformly on the circle: the
     spread its unknown-roll prior assumes.  Targets cycle through Table I.
@@ -100,7 +102,8 @@ def dropout_recovery(seed=5, start=3.0, duration=0.5, settle=0.5, depth=0.03):
 
 
 def calibration_error(seed=6, process_noise=EXACT_MODEL, depth=0.08):
-    """(relative k error, RMS fit residual [m]) from the samples of an insertion without rotation.
+    """
+    (relative k error, RMS fit residual [m]) from the samples of an insertion without rotation.
 
     With the default ``EXACT_MODEL`` the true path is the circle of model (1);
     with process noise it wanders off it, and k is that of the nominal circle.

@@ -1,4 +1,5 @@
-"""The inputs (u1, u2) of model (1) over a filter step, from the drives.
+"""
+The inputs (u1, u2) of model (1) over a filter step, from the drives.
 
 Joints: ``insertion`` [m] (u1 = its rate) and ``rotation`` [rad] (u2 = its
 rate, positive about the tip's +z axis).  With fresh joint feedback the motion
@@ -66,8 +67,11 @@ class JointMotion:
             self._states.popleft()
 
     def set_command(self, u1, u2):
-        """The commanded rates [m/s, rad/s], used while there is no fresh feedback; a non-finite
-        command counts as zero, as the driver refuses it and stops the drives."""
+        """
+        The commanded rates [m/s, rad/s], used while there is no fresh feedback.
+
+        A non-finite command counts as zero, as the driver refuses it and stops the drives.
+        """
         finite = math.isfinite(u1) and math.isfinite(u2)
         self._command = np.array([u1, u2], dtype=float) if finite else np.zeros(2)
 
@@ -101,7 +105,8 @@ class JointMotion:
         return self._joint is not None and not self.fresh(stamp)
 
     def joint_position(self, stamp):
-        """The measured joints (insertion [m], rotation [rad]) at ``stamp``, or None without feedback.
+        """
+        The measured joints (insertion [m], rotation [rad]) at ``stamp``, or None without feedback.
 
         Past the latest joint state it extrapolates with that state's velocity
         for at most ``feedback_timeout``: beyond that the joints are not known.
@@ -119,7 +124,11 @@ class JointMotion:
         return self._handed, self._on_feedback, self.travelled
 
     def restore(self, state):
-        """Hand out again from a ``state`` saved earlier; the joint states received since are kept."""
+        """
+        Hand out again from a ``state`` saved earlier.
+
+        The joint states received since are kept.
+        """
         self._handed, self._on_feedback, self.travelled = state
 
     def advance(self, stamp):

@@ -1,4 +1,5 @@
-"""The 5-DOF tracker sample and its residual against a tip pose.
+"""
+The 5-DOF tracker sample and its residual against a tip pose.
 
 The residual is 5-D: the position difference in needle_base [m], and the tilt
 taking the estimated tangent (tip z axis) onto the measured one, as the x and

@@ -1,4 +1,5 @@
-"""Noise parameters of the tip filter: process (model 1) and tracker.
+"""
+Noise parameters of the tip filter: process (model 1) and tracker.
 
 Process noise is a random walk of the tip pose, in the tip frame, that grows
 with the motion that causes it plus a small floor per second (tissue motion,

@@ -1,4 +1,5 @@
-"""A consistent set of tracker samples to re-initialise the tip filter from.
+"""
+A consistent set of tracker samples to re-initialise the tip filter from.
 
 After too many samples in a row fail the innovation gate, either the state or
 the samples are wrong.  The filter then re-initialises only from a run of
@@ -32,8 +33,11 @@ class Reacquisition:
         self._run = []
 
     def add(self, sample, insertion):
-        """Add a usable ``sample`` with the insertion joint [m] at its stamp; True once the
-        run holds ``count`` agreeing samples spanning at least ``span``."""
+        """
+        Add a usable ``sample`` with the insertion joint [m] at its stamp.
+
+        True once the run holds ``count`` agreeing samples spanning at least ``span``.
+        """
         if self._run and not self.agree(*self._run[-1], sample, insertion):
             self._run = []
             self.restarts += 1

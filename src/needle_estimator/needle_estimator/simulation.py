@@ -1,4 +1,5 @@
-"""Seeded closed-loop simulation of model (1) for the estimator study (no ROS).
+"""
+Seeded closed-loop simulation of model (1) for the estimator study (no ROS).
 
 The truth is model (1) driven by the drives' joint motion plus the filter's
 own process-noise model (noise.py, error_state.py); the tracker adds its

@@ -1,4 +1,5 @@
-"""Kalman filter of the target coil's position (moving target, Sec. IX-D).
+"""
+Kalman filter of the target coil's position (moving target, Sec. IX-D).
 
 The controller steers at the target the coil reports; a raw sample carries the
 tracker's position noise (0.25 mm per axis by default), so aiming at the last
@@ -24,7 +25,8 @@ _H = np.hstack([np.eye(3), np.zeros((3, 3))])
 
 
 class TargetFilter:
-    """Target position [m] from noisy coil samples [s, m].
+    """
+    Target position [m] from noisy coil samples [s, m].
 
     ``position_noise`` [m]: per-axis standard deviation of a sample.
     ``acceleration_noise`` [m/s^1.5]: spectral density (square root) of the

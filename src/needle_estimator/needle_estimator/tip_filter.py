@@ -1,4 +1,5 @@
-"""Error-state Kalman filter of the needle tip pose on SE(3) (Sec. IX-A).
+"""
+Error-state Kalman filter of the needle tip pose on SE(3) (Sec. IX-A).
 
 The nominal pose ``(R, p)`` is a rotation matrix and a position; it moves by
 the exact solution (7)-(9) of model (1) (``needle_model.propagate``) driven by
@@ -101,7 +102,8 @@ def align_tangent(r_guess, tangent):
 
 
 class TipFilter:
-    """Tip pose ``(R, p)`` in needle_base from 5-DOF samples and the joint motion.
+    """
+    Tip pose ``(R, p)`` in needle_base from 5-DOF samples and the joint motion.
 
     ``curvature`` [1/m] is k of model (1).  ``initial_rotation`` is the guess
     the first sample's tangent tilts (its roll about the needle axis is kept,
@@ -198,7 +200,8 @@ class TipFilter:
         return True
 
     def predicted(self, stamp):
-        """A copy of this filter predicted to ``stamp`` by :meth:`predict`; this one is unchanged.
+        """
+        A copy of this filter predicted to ``stamp`` by :meth:`predict`; this one is unchanged.
 
         Shallow: ``predict`` only rebinds attributes (of the filter, its
         KalmanFilter and its JointMotion), so the copy shares nothing it changes.
@@ -209,7 +212,8 @@ class TipFilter:
         return ahead
 
     def update(self, sample, now=None):
-        """Predict to the sample's stamp, gate it, fuse it; returns the outcome.
+        """
+        Predict to the sample's stamp, gate it, fuse it; returns the outcome.
 
         ``now`` [s]: the clock the stamps are judged against (None: not judged).
         """
@@ -245,8 +249,11 @@ class TipFilter:
         return outcome
 
     def _consistent_set_with(self, sample):
-        """Whether ``sample`` completes a consistent set; never without joint feedback, which
-        the agreement with the motion needs."""
+        """
+        Whether ``sample`` completes a consistent set.
+
+        Never without joint feedback, which the agreement with the motion needs.
+        """
         joints = self.motion.joint_position(sample.stamp)
         return joints is not None and self.reacquisition.add(sample, float(joints[0]))
 
@@ -272,7 +279,11 @@ class TipFilter:
         self.motion.restore(saved.motion)
 
     def _fuse_again_with_feedback(self):
-        """Back to the oldest saved state the joint history covers; fuse the samples since again."""
+        """
+        Back to the oldest saved state the joint history covers.
+
+        Fuse the samples since again.
+        """
         entries, self._replay = self._replay, collections.deque()
         while entries and not self.motion.covers(entries[0][0].time):
             entries.popleft()

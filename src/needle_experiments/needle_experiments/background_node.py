@@ -1,4 +1,5 @@
-"""An rclpy node in its own context and DDS domain, spun by a background thread.
+"""
+An rclpy node in its own context and DDS domain, spun by a background thread.
 
 For programs that are not nodes of the graph but talk to it: the experiment
 runner and the tests.

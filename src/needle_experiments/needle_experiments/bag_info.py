@@ -1,4 +1,5 @@
-"""bag_info: a person-readable summary of a rosbag2 bag, like ``ros2 bag info``.
+"""
+bag_info: a person-readable summary of a rosbag2 bag, like ``ros2 bag info``.
 
     bag_info BAG                  summary (BAG: the bag directory, or its .mcap / .db3 file)
     bag_info BAG --json           the same as JSON

@@ -1,4 +1,5 @@
-"""Unfinished bags: what a recorder killed with SIGKILL (or a power cut) leaves, and its recovery.
+"""
+Unfinished bags: what a recorder killed with SIGKILL (or a power cut) leaves, and its recovery.
 
 A rosbag2 bag is finished when its writer closes it: the MCAP file then ends
 with its summary section and footer, and ``metadata.yaml`` is written. A
@@ -111,7 +112,8 @@ def _type_hash(msgtype: str, text: str, encoding: str) -> str:
 
 
 def iter_mcap(path: Path, scan: ScanResult):
-    """Yield ('channel', id) when a channel is first defined and ('message', id, log_time, data).
+    """
+    Yield ('channel', id) when a channel is first defined and ('message', id, log_time, data).
 
     Fills SCAN's topics as channels appear; sets scan.finished and scan.readable_bytes.
     """

@@ -1,4 +1,5 @@
-"""calibrate_curvature: the needle's path curvature from an insertion without rotation (Sec. IX-A).
+"""
+calibrate_curvature: the needle's path curvature from an insertion without rotation (Sec. IX-A).
 
     calibrate_curvature BAG [--write FILE]          # fit the tracker samples of a recorded bag
     calibrate_curvature --run [--depth 0.08] [--plant table1] [--write FILE]
@@ -62,7 +63,8 @@ def circle_distances(fit, points):
 
 
 def fit_samples(samples, what):
-    """(CurvatureFit, inliers, positions at rest, tangents at rest) of tracker samples.
+    """
+    (CurvatureFit, inliers, positions at rest, tangents at rest) of tracker samples.
 
     Fits the visible samples once the tip moved, drops those farther than OUTLIER
     times the RMS residual from the circle (the tracker's occasional outliers),

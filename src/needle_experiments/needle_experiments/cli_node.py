@@ -1,4 +1,5 @@
-"""ROS glue shared by the command-line tools (record, echo).
+"""
+ROS glue shared by the command-line tools (record, echo).
 
 - ``run_tool``: rclpy up with the tool's own SIGINT/SIGTERM handling (as
   ``needle_common.node_main`` does for the graph nodes), one single-threaded
@@ -55,7 +56,8 @@ def is_hidden(topic: str) -> bool:
 
 
 def run_tool(make_node, argv) -> int:
-    """Run the node MAKE_NODE() builds until SIGINT/SIGTERM or ``node.done``; return the exit code.
+    """
+    Run the node MAKE_NODE() builds until SIGINT/SIGTERM or ``node.done``; return the exit code.
 
     The node may define ``finish(executor)`` (runs after the loop, context still up) and
     ``exit_code`` (default 0).

@@ -1,4 +1,5 @@
-"""echo: print a topic's messages as YAML text, like ``ros2 topic echo``.
+"""
+echo: print a topic's messages as YAML text, like ``ros2 topic echo``.
 
     echo TOPIC [TYPE] [--once] [--field a.b] [--rate HZ] [--qos-reliability reliable|best_effort]
 

@@ -1,4 +1,5 @@
-"""Experiment definitions (config/experiments/*.yaml), loaded and checked.
+"""
+Experiment definitions (config/experiments/*.yaml), loaded and checked.
 
 An experiment names the plant, the gains and the goals: fixed targets
 (Tables I, II), moving targets (Table III), or a trajectory (eq. 24), with

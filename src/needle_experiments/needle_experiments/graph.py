@@ -1,4 +1,5 @@
-"""The graph of one trial: parameter files, the node processes, the recorder.
+"""
+The graph of one trial: parameter files, the node processes, the recorder.
 
 Which nodes, in which order, how each is known to be ready and how it is
 scheduled come from the graph description (``needle_bringup.description``),
@@ -21,14 +22,20 @@ RECORDER = ('needle_experiments', 'record')
 
 
 def aurora_link(folder: Path) -> dict:
-    """The sim plant's Aurora link in ``folder``, for the plant and the tracker node: each graph
-    has its own, so that graphs side by side do not share one device."""
+    """
+    The sim plant's Aurora link in ``folder``, for the plant and the tracker node.
+
+    Each graph has its own, so that graphs side by side do not share one device.
+    """
     link = str(folder.resolve() / 'aurora')
     return {'sim_plant': {'aurora.device': link}, 'needle_tracker': {'device': link}}
 
 
 def write_params(folder: Path, overrides: dict, profile: str = 'sim') -> Path:
-    """Write the installed ``profile`` + ``overrides[PKG]`` to folder/PKG.yaml per node; return folder.
+    """
+    Write the installed ``profile`` + ``overrides[PKG]`` to folder/PKG.yaml per node.
+
+    Return folder.
 
     In the sim profile the Aurora link is ``folder/aurora`` (:func:`aurora_link`) unless
     ``overrides`` name one.
@@ -45,7 +52,8 @@ def write_params(folder: Path, overrides: dict, profile: str = 'sim') -> Path:
 
 
 class Graph(GraphProcesses):
-    """The description's nodes of ``profile`` as separate processes, plus an optional recorder.
+    """
+    The description's nodes of ``profile`` as separate processes, plus an optional recorder.
 
     Node PKG reads ``params/PKG.yaml`` (written by :func:`write_params`); see
     :class:`needle_bringup.launch.GraphProcesses` for the start order and the

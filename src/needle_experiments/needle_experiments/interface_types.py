@@ -1,4 +1,5 @@
-"""Message types by name: installed interface definitions -> a rosbags typestore, and message classes.
+"""
+Message types by name: installed interface definitions -> a rosbags typestore, and message classes.
 
 A bag is only self-describing when it carries the complete definition of every
 type it holds (the message and everything nested in it). ``TypeRegistry``
@@ -92,7 +93,8 @@ def _event_fields(prefix):
 
 
 def installed_definitions(msgtype: str):
-    """{type: (consts, fields)} for MSGTYPE from the installed interface files, or None.
+    """
+    {type: (consts, fields)} for MSGTYPE from the installed interface files, or None.
 
     Handles pkg/msg/Name (.msg), pkg/action/Name_{Goal,Result,Feedback,FeedbackMessage,
     SendGoal_Request,SendGoal_Response,GetResult_Request,GetResult_Response,
@@ -156,7 +158,8 @@ def _referenced_types(fields):
 
 
 def _short(msgtype: str) -> str:
-    """'pkg/msg/Name' -> 'pkg/Name', as nested types are named in a ros2msg definition.
+    """
+    'pkg/msg/Name' -> 'pkg/Name', as nested types are named in a ros2msg definition.
 
     Types rosidl derives from an action or service keep their full name
     ('pkg/action/Steer_Feedback'): rosbags then resolves them to the same types (and
@@ -198,7 +201,8 @@ class TypeRegistry:
         return self._builtin
 
     def ensure(self, msgtype: str) -> str:
-        """Register MSGTYPE and every type it nests; return its normalised name.
+        """
+        Register MSGTYPE and every type it nests; return its normalised name.
 
         Raises UnknownType (and registers nothing) when a definition is missing.
         """
@@ -228,7 +232,8 @@ class TypeRegistry:
         return msgtype
 
     def message_definition(self, msgtype: str):
-        """(ros2msg text with all nested definitions, RIHS01 type hash).
+        """
+        (ros2msg text with all nested definitions, RIHS01 type hash).
 
         The text is the concatenated form rosbag2 stores (the type, then each nested
         type after a '=' * 80 line and 'MSG: pkg/Name'; see _short for the nested types

@@ -1,4 +1,5 @@
-"""latency_benchmark: tracker sample -> velocity frame on the CAN bus, and the graph's CPU.
+"""
+latency_benchmark: tracker sample -> velocity frame on the CAN bus, and the graph's CPU.
 
     latency_benchmark [--trials 1 2 ... 9] [--settle 2.0] [--load N] [--domain N]
 
@@ -66,7 +67,8 @@ TARGET_P99_MS, TARGET_CPU, TARGET_FIRST_MS, TARGET_TRACKER_MS = 5.0, 0.5, 20.0, 
 
 
 class Probe:
-    """Takes every sample, state and command with its DDS source timestamp, without an executor.
+    """
+    Takes every sample, state and command with its DDS source timestamp, without an executor.
 
     The messages wait, serialized, in the subscriptions' queues (depth 1000) and a thread takes
     them all every ``TAKE_PERIOD``: the probe wakes ten times a second, not once per message (a
@@ -211,8 +213,12 @@ def cpu_seconds(pid):
 
 
 def host_speed_ms() -> float:
-    """Time of a fixed pure-Python loop [ms]: this shared host's speed varies (about 80 ms on a
-    quiet one, twice that when it is busy), and every figure here scales with it."""
+    """
+    Time of a fixed pure-Python loop [ms].
+
+    This shared host's speed varies (about 80 ms on a quiet one, twice that when it is busy), and
+    every figure here scales with it.
+    """
     start = time.perf_counter()
     total = 0
     for i in range(3_000_000):

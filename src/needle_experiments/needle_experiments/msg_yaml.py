@@ -1,4 +1,5 @@
-"""Messages as readable YAML text, the way ``ros2 topic echo`` prints them.
+"""
+Messages as readable YAML text, the way ``ros2 topic echo`` prints them.
 
 A pure walk over ``get_fields_and_field_types()`` of rosidl Python messages
 (no rclpy, no rosidl_runtime_py): nested messages become mappings, arrays and
@@ -87,7 +88,8 @@ def message_to_yaml(msg, truncate_length=DEFAULT_TRUNCATE_LENGTH, no_arr=False, 
 
 
 def get_field(msg, path: str):
-    """The value at 'a.b.c' (like ``ros2 topic echo --field``); an integer part indexes a list.
+    """
+    The value at 'a.b.c' (like ``ros2 topic echo --field``); an integer part indexes a list.
 
     Raises ValueError naming the first part that does not exist.
     """

@@ -1,4 +1,5 @@
-"""Desired tip trajectories p_d(t) for the tracking law (22).
+"""
+Desired tip trajectories p_d(t) for the tracking law (22).
 
 eq24: the paper's experimental trajectory (Sec. IX-C),
 p_d = [A t sin(w t), A t (cos(w t) - 1), B t] in the initial tip frame.
@@ -64,7 +65,8 @@ CSV_COLUMNS = ('t', 'x', 'y', 'z', 'vx', 'vy', 'vz')
 
 @dataclass(frozen=True, eq=False)
 class SampledTrajectory:
-    """p_d(t) by samples: times ``t`` [s] from 0, positions ``p`` [m], velocities ``v`` [m/s].
+    """
+    p_d(t) by samples: times ``t`` [s] from 0, positions ``p`` [m], velocities ``v`` [m/s].
 
     Offers what a Steer goal is built from (``times``, ``position``, ``velocity``,
     ``duration``), as :class:`Trajectory` does; between samples linear in time.
@@ -89,7 +91,8 @@ class SampledTrajectory:
 
 
 def trajectory_from_csv(path) -> SampledTrajectory:
-    """Read a CSV trajectory: a header naming the columns t,x,y,z and optionally vx,vy,vz.
+    """
+    Read a CSV trajectory: a header naming the columns t,x,y,z and optionally vx,vy,vz.
 
     Times must start at 0 and increase strictly; without velocity columns v_d is
     the finite-difference derivative of p_d. Raises ValueError naming the problem.

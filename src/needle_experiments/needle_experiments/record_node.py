@@ -1,4 +1,5 @@
-"""record: record topics into a rosbag2 bag (MCAP by default), like ``ros2 bag record``.
+"""
+record: record topics into a rosbag2 bag (MCAP by default), like ``ros2 bag record``.
 
     record [-o OUT] [-s mcap|sqlite3] [-a] [-e REGEX] [-x|--exclude REGEX] [TOPIC ...]
 

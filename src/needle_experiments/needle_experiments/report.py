@@ -1,4 +1,5 @@
-"""Results of an experiment: per-trial CSV, Markdown report beside the paper, plots.
+"""
+Results of an experiment: per-trial CSV, Markdown report beside the paper, plots.
 
 Millimetres here only (human-facing); the CSV keeps SI units with the unit
 in each column name. Plots follow the paper's figures: 3-D tip paths with

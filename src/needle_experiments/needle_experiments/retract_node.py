@@ -1,4 +1,5 @@
-"""retract: back the needle out along its path, no rotation, to an insertion depth.
+"""
+retract: back the needle out along its path, no rotation, to an insertion depth.
 
     retract [DEPTH] [--speed M/S] [--wait S]
 
@@ -180,7 +181,8 @@ class Retract(Node):
             self._next(self._wait_quiet, now)
 
     def _hears_every_commander(self):
-        """Tell whether the command subscription hears every publisher, the controller's too.
+        """
+        Tell whether the command subscription hears every publisher, the controller's too.
 
         Before that, silence on the topic says nothing.
         """

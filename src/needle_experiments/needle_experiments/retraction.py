@@ -1,4 +1,5 @@
-"""Backing the needle out along its path: insertion only, no rotation, to a depth.
+"""
+Backing the needle out along its path: insertion only, no rotation, to a depth.
 
 With u2 = 0 the base does not turn, so the shaft slides back along the path
 it cut (model (1) run with u1 < 0 retraces the arc; Rucker et al. 2013,

@@ -1,4 +1,5 @@
-"""run_experiment: run an experiment of config/experiments/ against the sim plant, or on a rig.
+"""
+run_experiment: run an experiment of config/experiments/ against the sim plant, or on a rig.
 
     run_experiment NAME|FILE [--out DIR] [--trials 1,3-5] [--domain N] [--running-graph]
 

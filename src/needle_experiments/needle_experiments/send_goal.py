@@ -1,4 +1,5 @@
-"""send_goal: send one Steer goal to a running graph and follow it to its end.
+"""
+send_goal: send one Steer goal to a running graph and follow it to its end.
 
     send_goal X Y Z [--moving] [--tolerance M] [--max-depth M] [--register]   # a target [m]
     send_goal --file FILE [--goal N] [--tolerance M] [--max-depth M] [--register]

@@ -1,4 +1,5 @@
-"""What a trial achieved, computed from its bag alone (so any bag gives the same report).
+"""
+What a trial achieved, computed from its bag alone (so any bag gives the same report).
 
 Point goals (Tables I-III): the true final error is the distance from the
 true tip (/sim_plant/ground_truth) to the true target (/sim_plant/target_truth

@@ -71,7 +71,8 @@ class TrialClient(BackgroundNode):
                                             ControllerStatus.STATE_HOLDING)
 
     def wait_ready(self, timeout=60.0, alive=lambda: True, recorded=(), after=-math.inf):
-        """Wait until the graph can take a goal; raise TimeoutError after ``timeout`` s.
+        """
+        Wait until the graph can take a goal; raise TimeoutError after ``timeout`` s.
 
         That is: the estimator publishes valid states (stamped after ``after`` [s]), the
         controller subscribes, its action server is up, and the recorder subscribes to every
@@ -98,7 +99,8 @@ class TrialClient(BackgroundNode):
                    for i in self.node.get_subscriptions_info_by_topic(topic))
 
     def run(self, goal, on_feedback=None, timeout=300.0, attempts=20):
-        """Send ``goal`` (Steer.Goal); return its result, or raise TimeoutError.
+        """
+        Send ``goal`` (Steer.Goal); return its result, or raise TimeoutError.
 
         A goal refused as NOT_READY (the controller has no fresh tip state yet, or
         the drives are not enabled: the graph is still coming up), or whose acceptance
@@ -135,7 +137,8 @@ class TrialClient(BackgroundNode):
         return result
 
     def cancel(self, timeout=5.0):
-        """Cancel the goal :meth:`run` sent last; return its result once the controller confirmed.
+        """
+        Cancel the goal :meth:`run` sent last; return its result once the controller confirmed.
 
         Waits for the goal's acceptance if it is still on its way. Returns None when no goal
         was accepted; raises TimeoutError when the acceptance, the cancel's answer or the
@@ -151,7 +154,8 @@ class TrialClient(BackgroundNode):
         return self._result(handle, timeout, 'result of the canceled goal')
 
     def trigger(self, name, wait=5.0, timeout=30.0):
-        """Call the std_srvs/Trigger service ``name``; its response, None if it does not exist.
+        """
+        Call the std_srvs/Trigger service ``name``; its response, None if it does not exist.
 
         The service counts as absent when it is not found within ``wait`` s; raises
         TimeoutError when its answer does not come within ``timeout`` s.
@@ -165,7 +169,8 @@ class TrialClient(BackgroundNode):
             self.node.destroy_client(client)
 
     def register(self, say=print) -> bool:
-        """Have the tracker take a registration, reset the estimator, wait for its first state.
+        """
+        Have the tracker take a registration, reset the estimator, wait for its first state.
 
         Calls ``/needle_tracker/register`` (without that service no registration is taken; said),
         then the estimator's ``~/reset`` (its filter starts again from the needle at rest),
@@ -190,7 +195,8 @@ class TrialClient(BackgroundNode):
         return True
 
     def _result(self, handle, timeout, what):
-        """The goal's result; asked again while the server answers STATUS_UNKNOWN.
+        """
+        The goal's result; asked again while the server answers STATUS_UNKNOWN.
 
         The server answers so for a goal it does not know (yet): a result request that
         overtook the goal's acceptance. That answer carries a default result, never an

@@ -1,4 +1,5 @@
-"""Rotation helpers on SO(3): hat/vee, exponential, logarithm, quaternions.
+"""
+Rotation helpers on SO(3): hat/vee, exponential, logarithm, quaternions.
 
 All functions broadcast over leading dimensions: vectors are ``(..., 3)``,
 matrices ``(..., 3, 3)``. Quaternions are ``(x, y, z, w)``, the order of
@@ -43,7 +44,8 @@ def vee(m):
 
 
 def exp_coefficients(theta):
-    """Coefficients a = sin(t)/t, b = (1-cos t)/t^2, c = (t-sin t)/t^3.
+    """
+    Coefficients a = sin(t)/t, b = (1-cos t)/t^2, c = (t-sin t)/t^3.
 
     Taylor series below a small angle, so that the Rodrigues and SE(3)
     formulas stay exact to double precision at every angle.
@@ -71,8 +73,12 @@ def exp_coefficients_of(theta: float):
 
 
 def components(v, depth: int):
-    """The entries of ``v`` over its last ``depth`` axes as nested lists: floats for one vector
-    (``depth`` 1) or matrix (2), arrays over the batch when ``v`` has more dimensions."""
+    """
+    The entries of ``v`` over its last ``depth`` axes as nested lists.
+
+    Floats for one vector (``depth`` 1) or matrix (2), arrays over the batch when ``v`` has more
+    dimensions.
+    """
     if v.ndim == depth:
         return v.tolist()
     moved = np.moveaxis(v, tuple(range(-depth, 0)), tuple(range(depth)))
@@ -80,8 +86,11 @@ def components(v, depth: int):
 
 
 def stacked(nested, depth: int):
-    """Nested lists (``depth`` levels) of floats or of arrays as one array, the lists' axes last:
-    the inverse of :func:`components`."""
+    """
+    Nested lists (``depth`` levels) of floats or of arrays as one array, the lists' axes last.
+
+    The inverse of :func:`components`.
+    """
     m = np.array(nested)
     return m if m.ndim == depth else np.moveaxis(m, tuple(range(depth)), tuple(range(-depth, 0)))
 

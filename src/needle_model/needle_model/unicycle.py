@@ -1,4 +1,5 @@
-"""The nonholonomic unicycle model of a bevel-tipped needle, eq. (1)-(3), (7)-(9).
+"""
+The nonholonomic unicycle model of a bevel-tipped needle, eq. (1)-(3), (7)-(9).
 
 The tip frame g = (R, p) moves with body twist ``v = [0, 0, u1]`` and
 ``w = [k u1, 0, u2]`` (eq. 1): insertion velocity u1 [m/s] along the tip z
@@ -28,7 +29,8 @@ def body_twist(u1, u2, k):
 
 
 def relative_motion(u1, u2, k, t):
-    """``(R*, p*)`` of eq. (8): the motion from g = I over ``t`` seconds.
+    """
+    ``(R*, p*)`` of eq. (8): the motion from g = I over ``t`` seconds.
 
     With ``phi = (k u1 t, 0, u2 t)`` and ``rho = (0, 0, u1 t)``: ``R* = exp(hat(phi))`` and
     ``p* = rho + b hat(phi) rho + c hat(phi)^2 rho``; on floats for one needle (scalar inputs).
@@ -46,7 +48,8 @@ def relative_motion(u1, u2, k, t):
 
 
 def propagate(r, p, u1, u2, k, t):
-    """Tip frame after ``t`` seconds of constant inputs, eq. (7).
+    """
+    Tip frame after ``t`` seconds of constant inputs, eq. (7).
 
     ``R(t) = R(0) R*``, ``p(t) = R(0) p* + p(0)``.
     """
@@ -76,7 +79,8 @@ def propagate_error(e, u1, u2, k, t):
 
 
 def error_coefficients(e, u1, u2, k):
-    """``(q, a, b, c, d)`` of eq. (10): ``e(t) = a sin(qt) + b cos(qt) + c t + d``.
+    """
+    ``(q, a, b, c, d)`` of eq. (10): ``e(t) = a sin(qt) + b cos(qt) + c t + d``.
 
     The Appendix's coefficients for constant inputs from error ``e`` at t = 0,
     with q of eq. (9). Cheap to evaluate at many times (event location in the

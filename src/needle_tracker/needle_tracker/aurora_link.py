@@ -1,4 +1,5 @@
-"""An NDI Aurora over ndicapy (NDI's combined-API client): connect, poll, decode 5-DOF coils.
+"""
+An NDI Aurora over ndicapy (NDI's combined-API client): connect, poll, decode 5-DOF coils.
 
 Connect (:meth:`AuroraLink.open`): ``INIT:`` (when the unit does not answer,
 a serial break and ``INIT:`` again: it may still run at the baud of an earlier
@@ -123,7 +124,8 @@ class Frame:
 
 
 def unextend(raw: int, nbytes: int) -> int:
-    """Undo ndicapi's sign extension of a BX status field of ``nbytes`` bytes.
+    """
+    Undo ndicapi's sign extension of a BX status field of ``nbytes`` bytes.
 
     ndicapi widens each byte as a signed char: a byte with bit 7 set fills
     every byte above it with ones, so those are lost and read as zero here.
@@ -147,7 +149,8 @@ def _void_reason(port_status: int, system_status: int) -> Optional[str]:
 
 def decode_coil(handle: int, transform, port_status: int, frame_number: Optional[int],
                 system_status: int, coil_axis) -> Coil:
-    """Decode one coil into a :class:`Coil`.
+    """
+    Decode one coil into a :class:`Coil`.
 
     ``transform`` is ndicapy's (q0 qx qy qz, x y z [mm], error [mm]) or its
     string ``MISSING``/``DISABLED``; the port and system status void it.
@@ -191,7 +194,8 @@ class AuroraLink:
         return self._dev is not None
 
     def open(self) -> Frame:  # noqa: A003 (the link's public open/close pair)
-        """Open the device and run the connect sequence; on failure the link is closed.
+        """
+        Open the device and run the connect sequence; on failure the link is closed.
 
         Returns the frame of the sequence's poll: the one current when tracking
         started, measured before the link could see it, so its receive time

@@ -1,4 +1,5 @@
-"""The Aurora link in a process of its own: polling, reopening, new frames only.
+"""
+The Aurora link in a process of its own: polling, reopening, new frames only.
 
 ndicapy 3.7.6 crashes its process (it releases a NULL reply) when a reply
 fails its CRC and is not valid UTF-8 up to its first NUL byte, as line noise

@@ -1,4 +1,5 @@
-"""When each tracker frame was measured, from the times its replies arrived.
+"""
+When each tracker frame was measured, from the times its replies arrived.
 
 The Aurora measures frames periodically (about 40 Hz) and numbers them; the
 number need not step by one per frame. A frame's reply arrives after its
@@ -28,7 +29,8 @@ from typing import Optional, Tuple
 
 
 def poll_wait(period: float, rng: random.Random) -> float:
-    """Return the time from one poll to the next: uniform in [period / 2, 3 period / 2].
+    """
+    Return the time from one poll to the next: uniform in [period / 2, 3 period / 2].
 
     Polls at a fixed period commensurate with the frame period (2 ms and 25 ms)
     see every frame at the same few phases: the least delay, and with it the
@@ -62,7 +64,8 @@ class FrameClock:
         self._line = None
 
     def stamp(self, frame_number: int, receive_time: float) -> float:
-        """Estimate when frame ``frame_number``, its reply in at ``receive_time``, was measured.
+        """
+        Estimate when frame ``frame_number``, its reply in at ``receive_time``, was measured.
 
         Feed each frame once, at its first reply; the estimate is never later than
         ``receive_time``.

@@ -1,4 +1,5 @@
-"""Registration of the tracker frame (aurora) to needle_base, the initial tip frame (Sec. IX-B).
+"""
+Registration of the tracker frame (aurora) to needle_base, the initial tip frame (Sec. IX-B).
 
 Targets are given in the initial tip frame (Sec. IX-B); the tracker measures
 in its own frame. needle_base is taken from tip coil samples at rest: its
@@ -61,7 +62,8 @@ def wrap(angle: float) -> float:
 
 
 def reference(t) -> np.ndarray:
-    """Return the roll reference about unit vector ``t``.
+    """
+    Return the roll reference about unit vector ``t``.
 
     That is aurora x made normal to ``t``, or aurora y when |x . t| > 0.9.
     """
@@ -80,7 +82,8 @@ def _unit(v, what: str) -> np.ndarray:
 
 
 def bevel_offset(tangent, bend, theta: float) -> float:
-    """Return the bevel offset phi0 [rad] from a calibration insertion without rotation.
+    """
+    Return the bevel offset phi0 [rad] from a calibration insertion without rotation.
 
     ``tangent``: the tip tangent in aurora; ``bend``: the unit direction in
     aurora toward which the needle curves (normal to the tangent); ``theta``:
@@ -96,7 +99,8 @@ def bevel_offset(tangent, bend, theta: float) -> float:
 
 def register(positions, tangents, rotation_joint: float, insertion_joint: float,
              bevel_offset: float, limits: RestLimits = RestLimits()) -> Registration:
-    """Register needle_base from N tip samples at rest (Sec. IX-B).
+    """
+    Register needle_base from N tip samples at rest (Sec. IX-B).
 
     ``positions`` [m] and unit ``tangents`` (N x 3 each) are in aurora; the
     rotation [rad] and insertion [m] joints are those while the samples were

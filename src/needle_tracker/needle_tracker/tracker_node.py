@@ -1,4 +1,5 @@
-"""ROS node of the NDI Aurora: the link, FrameClock and the registration wired to topics.
+"""
+ROS node of the NDI Aurora: the link, FrameClock and the registration wired to topics.
 
 The link runs in a child process (``aurora_worker``: ndicapy can crash on a
 corrupted reply), which polls every ``poll_period`` on average and, on a

@@ -16,7 +16,8 @@ PERIOD = 0.025                              # s, the emulated frame period
 
 
 class FedAurora:
-    """An AuroraEmulator on a pty at ``path`` (a symlink), fed 40 Hz frames of still coils.
+    """
+    An AuroraEmulator on a pty at ``path`` (a symlink), fed 40 Hz frames of still coils.
 
     Frame n is measured at ``t0 + PERIOD n`` (wall clock, the pty's clock); the
     counter skips a number now and then (a frame not fed). ``coils``: handle ->
@@ -51,7 +52,8 @@ class FedAurora:
             self.stopping.wait(0.2)
 
     def errors(self, numbers, stamps):
-        """Return the stamp errors [s] of frames (reported numbers, stamps [s, wall clock]).
+        """
+        Return the stamp errors [s] of frames (reported numbers, stamps [s, wall clock]).
 
         The numbers restart with each connection; each run of increasing numbers
         gets the base that puts most of its stamps nearest their frame's time.

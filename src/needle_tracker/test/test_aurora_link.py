@@ -1,4 +1,5 @@
-"""The link's decoding, connect sequence and error types, on a stand-in for ndicapy.
+"""
+The link's decoding, connect sequence and error types, on a stand-in for ndicapy.
 
 The same link against ndicapy and the wire-level emulator is in test_link_emulator.py.
 """

@@ -1,4 +1,5 @@
-"""The frame clock against simulated frames.
+"""
+The frame clock against simulated frames.
 
 Frames are periodic, numbered with gaps and received late by a jittery delay
 when polled; the counter restarts, the link is reopened, the counter jumps.
@@ -13,7 +14,8 @@ PERIOD = 0.025 * (1 + 80e-6)      # the Aurora's 40 Hz seen through a host clock
 
 
 def received(rng, n_frames, poll=0.002, t0=1000.0, number0=0, stall_probability=0.01):
-    """Return (frame numbers, measurement times, receive times) of frames polled every ``poll`` s.
+    """
+    Return (frame numbers, measurement times, receive times) of frames polled every ``poll`` s.
 
     Each frame is first read at the next poll after it was measured, plus a
     scheduling delay (exponential, 0.2 ms mean), now and then a stall of 5-30 ms.

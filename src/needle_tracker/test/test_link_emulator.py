@@ -1,4 +1,5 @@
-"""The link over ndicapy and a real pty, against the wire-level Aurora emulator.
+"""
+The link over ndicapy and a real pty, against the wire-level Aurora emulator.
 
 Frames decoded (positions and axes against the field generator's truth), stamps
 against the emulator's true measurement times, TX-only and BX-only units, the
@@ -28,7 +29,8 @@ def open_link(aurora, reply_format):
 
 
 class Polled(list):
-    """New frames as [(frame, stamp [s, wall clock])].
+    """
+    New frames as [(frame, stamp [s, wall clock])].
 
     ``stalled``: the fraction of polls that came over 10 ms late (the host,
     busy, did not run the poller).
@@ -38,7 +40,8 @@ class Polled(list):
 
 
 def new_frames(link, seconds, clock=None, last=None) -> Polled:
-    """Poll every POLL s on average for ``seconds``; return the new frames.
+    """
+    Poll every POLL s on average for ``seconds``; return the new frames.
 
     ``last``: the frame number seen last (a repeat of it is no new frame).
     """
@@ -59,7 +62,8 @@ def new_frames(link, seconds, clock=None, last=None) -> Polled:
 
 
 def judge(err, stalled, what):
-    """Assert the p99 of stamp errors ``err`` [s] is at most 1 ms.
+    """
+    Assert the p99 of stamp errors ``err`` [s] is at most 1 ms.
 
     Unless the host stalled the poller: then skip, naming the figures (the
     clock cannot see past a starved poller).

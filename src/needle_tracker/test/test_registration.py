@@ -65,7 +65,8 @@ def test_roll_convention_gives_back_a_pose_built_with_a_known_phi():
 
 
 def test_bevel_offset_from_a_model_1_insertion_registers_its_curving_plane():
-    """Insert along model (1) without rotation from a pose of known roll.
+    """
+    Insert along model (1) without rotation from a pose of known roll.
 
     The bend measured from the path gives the bevel offset, and a registration
     with it has the path's initial frame.

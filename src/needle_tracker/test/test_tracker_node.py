@@ -1,4 +1,5 @@
-"""The tracker node in its own process on an emulated Aurora, through DDS.
+"""
+The tracker node in its own process on an emulated Aurora, through DDS.
 
 Raw samples in aurora with the frame clock's stamps, ~/register refused without
 joint states and then taken, the Registration (transient local) against the

@@ -1,4 +1,5 @@
-"""Bus and drive description of the driver (``config/robot_driver.yaml``), validated.
+"""
+Bus and drive description of the driver (``config/robot_driver.yaml``), validated.
 
 Parameter names nest with dots as ROS flattens the YAML under
 ``ros__parameters`` (``bus.interface``, ``insertion.node_id``, ...), in the

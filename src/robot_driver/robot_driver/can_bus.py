@@ -1,4 +1,5 @@
-"""The one place a python-can bus is opened: socketcan on a rig, remote or virtual in simulation.
+"""
+The one place a python-can bus is opened: socketcan on a rig, remote or virtual in simulation.
 
 python-can-remote's ``RemoteBus`` hands periodic messages to the server
 (``CyclicSendTask``), which has two faults for CANopen: its ``modify_data``

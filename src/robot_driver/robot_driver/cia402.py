@@ -1,4 +1,5 @@
-"""CiA 402 drive state machine as pure logic, shared by the master and the simulated drive.
+"""
+CiA 402 drive state machine as pure logic, shared by the master and the simulated drive.
 
 The drive side applies :func:`transition` to each received controlword
 (0x6040) and reports :func:`statusword` (0x6041); the master decodes the
@@ -123,7 +124,8 @@ def transition(state: State, controlword: int, previous: int) -> State:
 
 
 def next_controlword(state: State, target: State, previous: int) -> Optional[int]:
-    """Master side: the controlword for the next step from ``state`` towards ``target``.
+    """
+    Master side: the controlword for the next step from ``state`` towards ``target``.
 
     In FAULT the step is the fault reset edge: bit 7 cleared first if
     ``previous`` had it set. None when already there, when the drive must get

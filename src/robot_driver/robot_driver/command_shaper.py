@@ -1,4 +1,5 @@
-"""Commands (u1 m/s, u2 rad/s) -> drive target velocities: limits, soft travel limits, watchdog.
+"""
+Commands (u1 m/s, u2 rad/s) -> drive target velocities: limits, soft travel limits, watchdog.
 
 Pure and clock-free: every call takes ``now`` (s, monotonic), so the master
 calls it from its SYNC cycle and tests call it with chosen times.
@@ -31,7 +32,11 @@ class CommandResult:
 
 
 def stopping_speed(distance: float, deceleration: float, reaction_time: float) -> float:
-    """Highest speed that can still stop within ``distance``: ``reaction_time`` at speed, then braking."""
+    """
+    Highest speed that can still stop within ``distance``.
+
+    ``reaction_time`` at speed, then braking.
+    """
     if distance <= 0.0:
         return 0.0
     ar = deceleration * reaction_time

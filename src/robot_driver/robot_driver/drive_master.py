@@ -1,4 +1,5 @@
-"""CANopen master of the insertion and rotation drives (CiA 402, profile velocity mode).
+"""
+CANopen master of the insertion and rotation drives (CiA 402, profile velocity mode).
 
 One cycle thread produces SYNC (the drives answer with their feedback
 TPDOs) and the master heartbeat, and on every cycle checks the drives'
@@ -87,7 +88,8 @@ class _GuardedNetwork(canopen.Network):
 
 
 class DriveMaster:
-    """open() -> enable() -> command()... -> halt() / recover() / disable() -> close().
+    """
+    open() -> enable() -> command()... -> halt() / recover() / disable() -> close().
 
     Thread-safe: command() and joint_state() may come from any thread.
     start_setup() returns at once; enable(), disable() and recover() start it
@@ -171,7 +173,8 @@ class DriveMaster:
     # --- set-up -----------------------------------------------------------
     def start_setup(self, fault_reset: bool = False, target: State = State.OPERATION_ENABLED
                     ) -> Optional[str]:
-        """Start the set-up on the worker thread; None, or why it was refused (at once).
+        """
+        Start the set-up on the worker thread; None, or why it was refused (at once).
 
         The set-up: both drives in parallel NMT pre-operational, SDO set-up and
         PDO mapping, NMT operational; with ``fault_reset`` latched faults cleared
@@ -312,8 +315,12 @@ class DriveMaster:
             self.listener()
 
     def _await_heartbeat(self, deadline: float) -> None:
-        """Wait for a master heartbeat sent from now on: once on the bus after the consumer
-        heartbeat writes, every drive watches the master before it is enabled."""
+        """
+        Wait for a master heartbeat sent from now on.
+
+        Once on the bus after the consumer heartbeat writes, every drive watches the master before
+        it is enabled.
+        """
         self._heartbeat_sent.clear()
         if not self._heartbeat_sent.wait(max(0.0, deadline - time.monotonic())):
             raise DriveError("set-up timed out: no master heartbeat went out to arm the drives' "
@@ -349,8 +356,11 @@ class DriveMaster:
         return result
 
     def update(self, now: float) -> None:
-        """The guard step of every cycle: heartbeats, states and modes, :meth:`check_watchdog`
-        (shaping, RPDO1 to every set-up drive), then the following monitors.
+        """
+        The guard step of every cycle.
+
+        Heartbeats, states and modes, :meth:`check_watchdog` (shaping, RPDO1 to every set-up
+        drive), then the following monitors.
 
         Heartbeats are not judged in the first cycle after this process stalled
         (a late cycle): the drives' heartbeats may still wait in the receive queue.
@@ -367,7 +377,8 @@ class DriveMaster:
             self._follow(now)
 
     def check_watchdog(self, now: float) -> bool:
-        """Zero both axes if no command came for command_timeout (True when it did so now).
+        """
+        Zero both axes if no command came for command_timeout (True when it did so now).
 
         Then re-shape the targets (soft limits, ramps) and send them to every set-up drive.
         """
@@ -483,7 +494,8 @@ class DriveMaster:
         return True
 
     def _run(self) -> None:
-        """Cycle: heartbeat and SYNC when due, the guard step; the bus opened again while lost.
+        """
+        Cycle: heartbeat and SYNC when due, the guard step; the bus opened again while lost.
 
         An unexpected exception ends it, and with it the heartbeat, so the drives stop.
         """

@@ -1,4 +1,7 @@
-"""ROS node of the CAN drive master: a managed (lifecycle) node, after ros2_canopen and ros2/demos lifecycle_py.
+"""
+ROS node of the CAN drive master.
+
+A managed (lifecycle) node, after ros2_canopen and ros2/demos lifecycle_py.
 
 Lifecycle (``~/change_state``, ``~/get_state``, ...):
 
@@ -123,7 +126,11 @@ class _RosLogHandler(logging.Handler):
 
 
 class _CommandStats:
-    """Counters of the command path; the totals go to diagnostics, the per-report ones set its level."""
+    """
+    Counters of the command path.
+
+    The totals go to diagnostics, the per-report ones set its level.
+    """
 
     FIELDS = ('received', 'clamped', 'soft_limited', 'refused_non_finite', 'refused_stale',
               'ignored_inactive', 'watchdog_stops')
@@ -142,7 +149,11 @@ class _CommandStats:
             self.total[field] += 1
 
     def zeroed(self) -> None:
-        """The master's request was zeroed (halt, deactivate, enable, recover): no watchdog stop follows."""
+        """
+        The master's request was zeroed (halt, deactivate, enable, recover).
+
+        No watchdog stop follows.
+        """
         with self._lock:
             self._moving = False
 
@@ -153,7 +164,11 @@ class _CommandStats:
             self._watchdog_counted = not moving
 
     def check_watchdog(self, now: float, timeout: float) -> bool:
-        """True once per watchdog stop: the last command asked for motion and is ``timeout`` old."""
+        """
+        True once per watchdog stop.
+
+        The last command asked for motion and is ``timeout`` old.
+        """
         with self._lock:
             if self._moving and not self._watchdog_counted and now - self.last_command >= timeout:
                 self._watchdog_counted = True

@@ -1,4 +1,5 @@
-"""Following monitor of one axis: whether the actual velocity follows the target sent.
+"""
+Following monitor of one axis: whether the actual velocity follows the target sent.
 
 Pure and clock-free, like the command shaper. The drive's profile generator
 ramps to each target at the profile acceleration the master wrote, and its
@@ -40,7 +41,8 @@ class FollowingMonitor:
         return min(values) - self.tolerance, max(values) + self.tolerance
 
     def update(self, now: float, target: float, actual: Optional[float]) -> Optional[str]:
-        """Advance to ``now`` with the ``target`` sent; judge ``actual`` (None: no fresh feedback).
+        """
+        Advance to ``now`` with the ``target`` sent; judge ``actual`` (None: no fresh feedback).
 
         Returns the reason once the error has lasted ``time_limit``, else None.
         """

@@ -1,4 +1,5 @@
-"""Joint states out of the drives' feedback TPDOs: one snapshot per SYNC, from a thread of its own.
+"""
+Joint states out of the drives' feedback TPDOs: one snapshot per SYNC, from a thread of its own.
 
 canopen's receive thread counts each drive's synchronous TPDOs; when every
 set-up drive's have come once more (the drives' answers to one SYNC, even when

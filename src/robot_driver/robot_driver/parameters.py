@@ -1,4 +1,8 @@
-"""Parameters of the driver node (config/robot_driver.yaml): the bus and drive description, and the node's own."""
+"""
+Parameters of the driver node (config/robot_driver.yaml).
+
+The bus and drive description, and the node's own.
+"""
 from needle_common.param_spec import Param
 
 from .bus_config import SPEC

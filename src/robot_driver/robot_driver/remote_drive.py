@@ -1,4 +1,5 @@
-"""One CiA 402 drive as the master sees it, through a canopen RemoteNode.
+"""
+One CiA 402 drive as the master sees it, through a canopen RemoteNode.
 
 SDO set-up (identity, profile velocity mode, ramps, heartbeats, PDO mapping)
 as a list of steps run with retries and a deadline, the command RPDO, the
@@ -226,8 +227,12 @@ class RemoteDrive:
 
     @staticmethod
     def _map_steps(name: str, pdo_map, trans_type: Optional[int], objects) -> List[SdoStep]:
-        """Set up ``pdo_map`` locally; the SDOs that write it to the drive (CiA 301 order:
-        disable, parameters, mapping, enable). An unused map is only disabled."""
+        """
+        Set up ``pdo_map`` locally.
+
+        The SDOs that write it to the drive (CiA 301 order: disable, parameters, mapping, enable).
+        An unused map is only disabled.
+        """
         pdo_map.clear()
         for index in objects:
             pdo_map.add_variable(index)
@@ -248,7 +253,8 @@ class RemoteDrive:
 
     def setup(self, timeout: float, attempts: int, deadline: float,
               cancelled: Callable[[], bool], progress: Callable[[], None]) -> None:
-        """NMT pre-operational, the SDO set-up, then NMT operational.
+        """
+        NMT pre-operational, the SDO set-up, then NMT operational.
 
         Each SDO waits ``timeout`` s for its answer; one that got none is tried
         again, up to ``attempts`` times, until ``deadline`` (monotonic). An abort
@@ -322,8 +328,11 @@ class RemoteDrive:
         self.node.nmt.state = 'STOPPED'
 
     def release(self, timeout: float) -> None:
-        """At close: the drive forgets the master's heartbeat (so it does not fault on its
-        absence). A drive the set-up left stopped is taken to pre-operational for that."""
+        """
+        At close: the drive forgets the master's heartbeat (so it does not fault on its absence).
+
+        A drive the set-up left stopped is taken to pre-operational for that.
+        """
         self.node.sdo.RESPONSE_TIMEOUT = timeout
         stopped = not self.configured
         if stopped:
@@ -349,7 +358,8 @@ class RemoteDrive:
 
     def walk_to(self, target: State, timeout: float, lock: threading.Lock,
                 fault_reset: bool = False, cancelled: Callable[[], bool] = lambda: False) -> None:
-        """Step the state machine to ``target`` (zero velocity), one statusword per step.
+        """
+        Step the state machine to ``target`` (zero velocity), one statusword per step.
 
         A drive in FAULT is reset on the way only if ``fault_reset``. A step is
         commanded once, again after STEP_RETRY s without a change of state.

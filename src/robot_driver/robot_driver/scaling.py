@@ -11,7 +11,11 @@ class AxisScaling:
 
     @classmethod
     def lead_screw(cls, pitch: float, counts_per_rev: int, gear_ratio: float) -> 'AxisScaling':
-        """Carriage on a lead screw: ``pitch`` m per screw rev, ``gear_ratio`` motor revs per screw rev."""
+        """
+        Carriage on a lead screw.
+
+        ``pitch`` m per screw rev, ``gear_ratio`` motor revs per screw rev.
+        """
         return cls(counts_per_rev * gear_ratio / pitch)
 
     @classmethod

@@ -47,7 +47,11 @@ class SimDrives:
 
 @pytest.fixture
 def make_config():
-    """``make_config(interface, channel, **nested_overrides)``: the default parameters on that bus."""
+    """
+    ``make_config(interface, channel, **nested_overrides)``.
+
+    The default parameters on that bus.
+    """
     return _make_config
 
 
@@ -101,7 +105,11 @@ class Rig:
             time.sleep(period)
 
     def command_until(self, u1: float, u2: float, accept, timeout: float = 2.0):
-        """Command (u1, u2) until ``accept(result)``; that result (a host stall may trip the watchdog)."""
+        """
+        Command (u1, u2) until ``accept(result)``.
+
+        That result (a host stall may trip the watchdog).
+        """
         end = time.monotonic() + timeout
         while not accept(result := self.master.command(u1, u2)):
             assert time.monotonic() < end, f'timed out commanding ({u1}, {u2}): {result}'

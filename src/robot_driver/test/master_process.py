@@ -1,4 +1,7 @@
-"""Child process of test_master_process: a DriveMaster over python-can-remote, commanding until killed.
+"""
+Child process of test_master_process.
+
+A DriveMaster over python-can-remote, commanding until killed.
 
 Usage: master_process.py WS_URL U1 U2. Prints 'moving' once both axes report
 the commanded speed. A fault before that (a loaded host can starve a heartbeat)

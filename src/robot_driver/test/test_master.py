@@ -1,4 +1,5 @@
-"""Master and simulated drives in one process, on a virtual bus: only CAN frames between them.
+"""
+Master and simulated drives in one process, on a virtual bus: only CAN frames between them.
 
 Timing figures are measured on the real-time bus; a trial the host disturbed
 (the test loop, the master's cycle or the drives' runner more than STALL s
@@ -134,7 +135,11 @@ def test_commanded_velocities_are_reached_and_reported_within_the_lag(rig):
 
 
 def test_command_watchdog_stops_both_axes_within_150_ms(rig):
-    """The commanding process dies: no more commands. Time from the last command to zero reported."""
+    """
+    The commanding process dies.
+
+    No more commands. Time from the last command to zero reported.
+    """
     def trial():
         rig.reach(U1, U2)
         last = time.monotonic()
@@ -224,7 +229,11 @@ def test_blocked_shaft_halts_both_axes_on_the_masters_following_monitor(rig):
 
 
 def test_silent_drive_is_lost_halts_the_other_axis_and_stops_by_itself(rig):
-    """Lost after heartbeat_multiplier drive heartbeat periods; the drive stops on the master's loss."""
+    """
+    Lost after heartbeat_multiplier drive heartbeat periods.
+
+    The drive stops on the master's loss.
+    """
     rig.reach(U1, U2)
     insertion, rotation = rig.drives
     silenced = time.monotonic()
@@ -250,7 +259,11 @@ def test_silent_drive_is_lost_halts_the_other_axis_and_stops_by_itself(rig):
 
 
 def test_no_drive_is_enabled_before_it_watches_the_masters_heartbeat(rig_factory):
-    """A drive watches from the first master heartbeat after 0x1016 is written; the set-up waits for it."""
+    """
+    A drive watches from the first master heartbeat after 0x1016 is written.
+
+    The set-up waits for it.
+    """
     rig = rig_factory()
     for _ in range(3):
         rig.master.enable()

@@ -1,4 +1,7 @@
-"""Kill the driver process (SIGKILL) mid-motion: the simulated drives stop on the lost master heartbeat.
+"""
+Kill the driver process (SIGKILL) mid-motion.
+
+The simulated drives stop on the lost master heartbeat.
 
 The master runs in a child process over a python-can-remote server on
 127.0.0.1; the drives run here on their own remote connections. The stop time

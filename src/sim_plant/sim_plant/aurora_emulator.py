@@ -1,4 +1,5 @@
-r"""An NDI Aurora on the wire, as a state machine: one command in, its reply bytes out.
+r"""
+An NDI Aurora on the wire, as a state machine: one command in, its reply bytes out.
 
 Use::
 
@@ -59,7 +60,8 @@ class CoilReading:
 
 @dataclass(frozen=True)
 class AuroraFault:
-    """A fault of the unit for ``duration`` s from its injection.
+    """
+    A fault of the unit for ``duration`` s from its injection.
 
     The coil faults hit the coils of ``handles`` (empty: all). coil_missing:
     MISSING. out_of_volume: port status 0x40, the transform only with reply

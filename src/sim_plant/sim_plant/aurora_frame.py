@@ -1,4 +1,5 @@
-"""What the Aurora reports of a coil: its pose in the field generator's frame ``aurora``.
+"""
+What the Aurora reports of a coil: its pose in the field generator's frame ``aurora``.
 
 :class:`FieldGenerator` puts the frame ``aurora`` at ``position`` [m] in
 needle_base, turned by roll-pitch-yaw ``rpy`` [rad]: R = Rz(yaw) Ry(pitch)

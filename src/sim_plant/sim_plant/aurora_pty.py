@@ -1,4 +1,5 @@
-"""An :class:`~aurora_emulator.AuroraEmulator` served as a serial device on a pty.
+"""
+An :class:`~aurora_emulator.AuroraEmulator` served as a serial device on a pty.
 
 Use::
 

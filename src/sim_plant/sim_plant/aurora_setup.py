@@ -1,4 +1,5 @@
-"""The Aurora emulator's parts from the node's ``aurora.*`` parameters (parameters.py).
+"""
+The Aurora emulator's parts from the node's ``aurora.*`` parameters (parameters.py).
 
 Use, with ``p`` the validated parameters::
 
@@ -43,8 +44,11 @@ def fault(p) -> Optional[AuroraFault]:
 
 def make_fault(p, kind: str, duration: float, coil: str, crc_fraction: float, delay: float,
                same_data: bool) -> AuroraFault:
-    """Build a fault on the coil(s) ``coil`` (tip, target, both) of ``p``; ValueError naming a
-    bad value."""
+    """
+    Build a fault on the coil(s) ``coil`` (tip, target, both) of ``p``.
+
+    ValueError naming a bad value.
+    """
     if coil not in ('tip', 'target', 'both'):
         raise ValueError(f"coil {coil!r}: not 'tip', 'target' or 'both'")
     handles = () if coil == 'both' else (p[f'aurora.{coil}_handle'],)

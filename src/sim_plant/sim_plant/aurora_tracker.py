@@ -1,4 +1,5 @@
-"""A simulated 5-DOF electromagnetic tracker (NDI Aurora-like) on the needle tip.
+"""
+A simulated 5-DOF electromagnetic tracker (NDI Aurora-like) on the needle tip.
 
 Samples at ``rate`` Hz: position with isotropic Gaussian noise of standard
 deviation ``position_noise`` per axis, tangent (tip z axis) tilted about the
@@ -56,7 +57,8 @@ class AuroraTracker:
         self.hidden_until = -np.inf
 
     def due(self, t) -> bool:
-        """True when a tracker frame falls at or before time ``t``.
+        """
+        True when a tracker frame falls at or before time ``t``.
 
         Frames that a stall of the simulation let pass unmeasured are lost (the
         frame number skips them) and the schedule restarts at ``t``: a frame is

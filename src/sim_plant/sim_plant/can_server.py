@@ -1,4 +1,5 @@
-"""The simulated CAN bus between processes: a python-can-remote server on loopback.
+"""
+The simulated CAN bus between processes: a python-can-remote server on loopback.
 
 The server serves a python-can ``virtual`` channel over a websocket bound to
 127.0.0.1 only (loopback, no other interface): drives on that channel in the server's process and
@@ -46,7 +47,11 @@ def serve(port: int, channel: str) -> RemoteServer:
 
 @contextlib.contextmanager
 def server_process(channel: str, timeout: float = 10.0):
-    """A server process for the virtual ``channel`` on a free port; yields its URL, kills it after."""
+    """
+    A server process for the virtual ``channel`` on a free port.
+
+    Yields its URL, kills it after.
+    """
     port = free_port()
     proc = subprocess.Popen([sys.executable, '-m', 'can_remote', '-i', 'virtual', '-c', channel,
                              '-H', HOST, '-p', str(port)],

@@ -11,7 +11,8 @@ StepCallback = Callable[[float, Sequence[np.ndarray]], None]
 
 
 class DriveRunner:
-    """Calls ``advance(dt)`` of every drive about every ``period`` s with the elapsed time.
+    """
+    Calls ``advance(dt)`` of every drive about every ``period`` s with the elapsed time.
 
     ``dt`` is at most ``max_step``: when the host stalls the process, simulated
     time slows down instead of leaping past heartbeats still queued on the bus.

@@ -1,4 +1,5 @@
-"""NDI combined-API framing: CRC-16/ARC, error codes, status bits, TX and BX records.
+"""
+NDI combined-API framing: CRC-16/ARC, error codes, status bits, TX and BX records.
 
 Facts from ../shared/ndi-aurora.md (checked against ndicapi 3.7.6): a reply
 is its body, 4 upper-case hex CRC digits and CR; the CRC is CRC-16/ARC

@@ -1,4 +1,5 @@
-"""The true needle of the simulated rig: model (1) driven by the drives' shaft motion.
+"""
+The true needle of the simulated rig: model (1) driven by the drives' shaft motion.
 
 The tip frame integrates exactly (eq. (7)-(8), needle_model.relative_motion,
 one vectorised call per batch) over sub-steps of constant shaft velocity, at
@@ -67,7 +68,8 @@ class TrueNeedle:
         self.advance_substeps(dt / n, [insertion_velocity] * n, [rotation_velocity] * n)
 
     def advance_substeps(self, h, insertion_velocities, rotation_velocities):
-        """Sub-steps of ``h`` s (at most MAX_STEP), each with its constant shaft velocities.
+        """
+        Sub-steps of ``h`` s (at most MAX_STEP), each with its constant shaft velocities.
 
         Returns the tip frames ``(R, p)`` at the start of each sub-step and the
         carriage travel [m] at the end of each.

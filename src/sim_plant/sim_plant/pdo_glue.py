@@ -1,4 +1,5 @@
-"""What a canopen (2.4) LocalNode lacks to act as a PDO device.
+"""
+What a canopen (2.4) LocalNode lacks to act as a PDO device.
 
 LocalNode keeps PDO maps but neither applies a received RPDO to its object
 dictionary nor sends its TPDOs on SYNC. This glue does both, only in NMT

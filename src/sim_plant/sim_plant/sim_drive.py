@@ -1,4 +1,5 @@
-"""A simulated CiA 402 servo drive (profile velocity mode) on a python-can bus.
+"""
+A simulated CiA 402 servo drive (profile velocity mode) on a python-can bus.
 
 The drive is a canopen LocalNode on the generic CiA 402 object dictionary
 (robot_driver's EDS): SDO server, NMT, heartbeat producer, EMCY, and through
@@ -56,7 +57,8 @@ def substeps(dt: float) -> Tuple[int, float]:
 
 
 def _lag(v: float, d0: float, d1: float, h: float, tau: float) -> Tuple[float, float]:
-    """First-order lag ``tau v' = d - v`` over ``h`` with the demand ``d`` linear from d0 to d1.
+    """
+    First-order lag ``tau v' = d - v`` over ``h`` with the demand ``d`` linear from d0 to d1.
 
     Exact: the end velocity and the mean velocity (distance / h).
     """
@@ -87,7 +89,11 @@ class SimDrive:
 
     def __init__(self, bus: can.BusABC, node_id: int, scaling: AxisScaling, lag: float = 0.002,
                  position: float = 0.0):
-        """``lag``: time constant of the shaft velocity (s); ``position``: initial shaft position (m or rad)."""
+        """
+        ``lag``: time constant of the shaft velocity (s); ``position``.
+
+        Initial shaft position (m or rad).
+        """
         self.scaling = scaling
         self.lag = lag
         self.time = 0.0
@@ -140,7 +146,11 @@ class SimDrive:
 
     @property
     def watching_master(self) -> bool:
-        """Whether the consumer heartbeat (0x1016) watches the master: it had one since it was set."""
+        """
+        Whether the consumer heartbeat (0x1016) watches the master.
+
+        It had one since it was set.
+        """
         return self._master_heartbeat is not None
 
     def advance(self, dt: float) -> np.ndarray:
@@ -307,7 +317,11 @@ class SimDrive:
             self.node.emcy.reset()
 
     def _watch_master(self, master_id: int) -> None:
-        """Listen to the heartbeat of ``master_id`` (0: to none); watching starts at its first heartbeat."""
+        """
+        Listen to the heartbeat of ``master_id`` (0: to none).
+
+        Watching starts at its first heartbeat.
+        """
         if self._heartbeat_cob_id is not None:
             self.network.unsubscribe(self._heartbeat_cob_id, self._on_master_heartbeat)
         self._heartbeat_cob_id = 0x700 + master_id if master_id else None

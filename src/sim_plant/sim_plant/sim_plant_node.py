@@ -1,4 +1,5 @@
-"""ROS node of the simulated rig: CAN drives, true needle, an NDI Aurora on a pty, target coil.
+"""
+ROS node of the simulated rig: CAN drives, true needle, an NDI Aurora on a pty, target coil.
 
 Hosts a python-can-remote server on 127.0.0.1 serving a virtual CAN channel
 on which two simulated CiA 402 drives sit; the driver process connects to it

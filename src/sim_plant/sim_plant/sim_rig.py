@@ -1,4 +1,5 @@
-"""The simulated rig without ROS: the true needle, the tracker and the target coil.
+"""
+The simulated rig without ROS: the true needle, the tracker and the target coil.
 
 :meth:`SimRig.step` takes the drives' shaft velocities over one runner step
 (the same sub-steps of at most 1 ms for both drives), integrates the true tip

@@ -1,4 +1,5 @@
-"""Target motion from tissue deformation (Section IX-D, Table III).
+"""
+Target motion from tissue deformation (Section IX-D, Table III).
 
 The target point moves by ``displacement`` [m] (a vector in needle_base)
 along a smooth half-cosine ramp between ``start`` and ``start + duration``

@@ -1,4 +1,7 @@
-"""The simulated CiA 402 drive against a bare canopen master (RemoteNode): NMT, SDO, PDOs, physics, faults.
+"""
+The simulated CiA 402 drive against a bare canopen master (RemoteNode).
+
+NMT, SDO, PDOs, physics, faults.
 
 The drive is advanced only by the test (deterministic time); frames flow on
 a virtual bus of its own in real time.
