@@ -26,7 +26,11 @@ def _domain_id():
 
 @pytest.fixture
 def domain_id():
-    """A ROS_DOMAIN_ID for this test alone (1..200; spread by PID across concurrent runs)."""
+    """
+    Return a ROS_DOMAIN_ID for this test alone.
+
+    1..200; spread by PID across concurrent runs.
+    """
     return _domain_id()
 
 
@@ -82,7 +86,7 @@ class Trial:
                  what=f'{depth * 1e3:.0f} mm of insertion')
 
     def result(self, timeout=130.0):
-        """The goal's result (raises what the goal raised)."""
+        """Return the goal's result; raise what the goal raised."""
         self.thread.join(timeout)
         assert self.results, f'no result within {timeout} s'
         if isinstance(self.results[0], Exception):
@@ -100,9 +104,10 @@ class Trial:
 @pytest.fixture
 def table1_trial(tmp_path, domain_id):
     """
-    A factory: ``table1_trial(sim_plant={...}, needle_controller={...})`` starts a :class:`Trial`.
+    Provide a factory that starts a :class:`Trial`.
 
-    Whatever it started is stopped at teardown.
+    ``table1_trial(sim_plant={...}, needle_controller={...})``. Whatever it started is stopped
+    at teardown.
     """
     made = []
 
@@ -117,7 +122,7 @@ def table1_trial(tmp_path, domain_id):
 @pytest.fixture(scope='module')
 def module_trial():
     """
-    A factory for a :class:`Trial` that the tests of one module share.
+    Provide a factory for a :class:`Trial` that the tests of one module share.
 
     ``module_trial(tmp, **overrides)``, on a domain of its own; stopped after the module.
     """

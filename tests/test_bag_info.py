@@ -106,7 +106,11 @@ def test_installed_executable_text_and_json(tmp_path):
 
 
 def killed_copy(tmp_path, storage, cut=None):
-    """The bag directory as a SIGKILL would leave it: storage file only, maybe cut at byte CUT."""
+    """
+    Copy the bag directory as a SIGKILL would leave it.
+
+    Storage file only, maybe cut at byte CUT.
+    """
     live = tmp_path / 'live'
     live.parent.mkdir(parents=True, exist_ok=True)
     writer, plan = write_bag(live, storage, close=False)

@@ -89,7 +89,11 @@ def fill(msg, rng):
 
 
 def plain(template, value):
-    """VALUE (a reader's object) as plain data, walking the fields of TEMPLATE (an rclpy message)."""
+    """
+    Return VALUE (a reader's object) as plain data.
+
+    Walking the fields of TEMPLATE (an rclpy message).
+    """
     if hasattr(type(template), 'get_fields_and_field_types'):
         return {k: plain(getattr(template, k), getattr(value, k))
                 for k in type(template).get_fields_and_field_types()}
@@ -121,7 +125,7 @@ def test_stored_definition_decodes_rclpy_messages_with_both_readers(msgtype):
 
 def _rosbags_decode(store, raw, msgtype):
     """
-    rosbags insists on the exact CDR size.
+    Decode with rosbags, which insists on the exact CDR size.
 
     rclpy.serialize_message may append bytes, so try the lengths down from the full one until
     rosbags accepts one.

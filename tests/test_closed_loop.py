@@ -41,8 +41,11 @@ def summary(records, key='true_error'):
 
 
 def registration_errors(bag_path):
-    """(position [m], tangent [rad], roll [rad]) of the trial's registration against the sim's
-    field generator: the emulator's needle_base in aurora."""
+    """
+    Return (position [m], tangent [rad], roll [rad]) errors of the trial's registration.
+
+    Against the sim's field generator: the emulator's needle_base in aurora.
+    """
     from needle_model.so3 import matrix_from_quat
     from sim_plant.aurora_frame import FieldGenerator
     reg = read_bag(bag_path, (topics.TRACKER_REGISTRATION,))[topics.TRACKER_REGISTRATION][-1]

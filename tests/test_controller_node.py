@@ -267,7 +267,11 @@ class Harness:
 
 @pytest.fixture
 def controller(test_node, domain_id, tmp_path):
-    """A factory: ``controller(**params)`` starts the node with the config file's values overridden."""
+    """
+    Return a factory that starts the node.
+
+    ``controller(**params)``: the node has the config file's values, overridden by ``params``.
+    """
     made = []
 
     def make(**params):
@@ -373,8 +377,11 @@ def test_unreachable_goals_are_refused_and_nothing_moves(controller):
 
 
 def steering(controller, steer_for, **params):
-    """A controller (FAST gains, ``params``) steering its running plant to TABLE_I_TARGET for
-    ``steer_for`` s: (harness, goal handle)."""
+    """
+    Steer a controller's running plant to TABLE_I_TARGET for ``steer_for`` s.
+
+    The controller has FAST gains and ``params``; returns (harness, goal handle).
+    """
     h = controller(**dict(FAST, **params))
     h.plant.start()
     time.sleep(0.2)
@@ -690,15 +697,19 @@ def test_while_another_node_publishes_commands_the_idle_controller_stands_aside(
 # --- the rig tools as processes against it -------------------------------------------------------
 
 def tool(name, domain_id, *args):
-    """The installed needle_experiments tool ``name`` with ``args``, its output captured."""
+    """Run the installed needle_experiments tool ``name`` with ``args``, its output captured."""
     return subprocess.Popen(command('needle_experiments', name, args=[str(a) for a in args]),
                             env=ros_env(domain_id), stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
 
 
 def tracker_services(h):
-    """The tracker's ~/register (the tip frame becomes needle_base; a Registration published) and
-    the estimator's ~/reset, as services of the test node; the list of their calls."""
+    """
+    Serve the tracker's ~/register and the estimator's ~/reset from the test node.
+
+    ~/register: the tip frame becomes needle_base; a Registration is published. Returns the
+    list of their calls.
+    """
     calls = []
 
     def register(_request, response):
@@ -767,8 +778,11 @@ def test_send_goal_exits_2_on_bad_arguments_and_3_without_an_action_server(domai
 
 
 def retracting(controller, depth, registered_at=None):
-    """A controller beside a plant whose needle is ``depth`` [m] in (straight), and registered at
-    ``registered_at`` [m] if given."""
+    """
+    Return a controller beside a plant whose needle is ``depth`` [m] in (straight).
+
+    Registered at ``registered_at`` [m] if given.
+    """
     h = controller()
     if registered_at is not None:
         h.plant.depth = registered_at

@@ -109,7 +109,11 @@ def stopped(values, scale=(U1, U2), rel=0.01):
 
 @pytest.fixture
 def can_url():
-    """ws:// URL of a python-can-remote server (virtual channel, 127.0.0.1, free port), killed afterwards."""
+    """
+    Yield the ws:// URL of a python-can-remote server, killed afterwards.
+
+    The server: virtual channel, 127.0.0.1, free port.
+    """
     with server_process('driver-node-' + uuid.uuid4().hex) as url:
         yield url
 
@@ -232,7 +236,7 @@ class Rig:
 
     def setup_outcome(self, since, timeout=20.0):
         """
-        The outcome of the set-up started at ``since``, from DriverStatus.
+        Return the outcome of the set-up started at ``since``, from DriverStatus.
 
         Motion enabled, or the set-up failed.
         """
@@ -287,7 +291,11 @@ class Rig:
         self.wait_moving(u1, u2, timeout)
 
     def wait_moving(self, u1=U1, u2=U2, timeout=5.0):
-        """Wait until the drives run at (u1, u2), recovering a fault a host stall caused (lost heartbeat)."""
+        """
+        Wait until the drives run at (u1, u2).
+
+        A fault a host stall caused (lost heartbeat) is recovered on the way.
+        """
         end = time.monotonic() + timeout
         while not near(self.velocities(), (u1, u2)):
             if any(d.state in (State.FAULT, State.QUICK_STOP_ACTIVE) for d in self.drives):
@@ -304,7 +312,7 @@ class Rig:
         self.wait(lambda: stopped(self.velocities()), 2.0, 'standstill')
 
     def status(self, name, since=-math.inf):
-        """The newest diagnostics status called ``robot_driver: name`` received after ``since``."""
+        """Return the newest diagnostics status ``robot_driver: name`` received after ``since``."""
         for t, arr in reversed(list(self.diagnostics)):
             if t < since:
                 break
@@ -336,7 +344,11 @@ def values(status):
 
 @pytest.fixture
 def rig(test_node, domain_id, tmp_path, can_url):
-    """``rig(**param_overrides)``: drives on the bus and the driver node, not started yet."""
+    """
+    Provide a factory of rigs: drives on the bus and the driver node, not started yet.
+
+    ``rig(**param_overrides)``.
+    """
     made = []
 
     def make(url=None, **overrides):
@@ -474,9 +486,13 @@ def test_starts_active_publishes_joint_states_and_reaches_the_commanded_speed(ri
 
 
 def test_killed_commander_both_axes_stop_within_150_ms_of_its_last_command(rig):
-    """Measured per drive as (bus time of the zero-target RPDO - wall time of the last command) + drive time
-    from that RPDO to below 1 % of speed: neither part is shifted by a stall of this process. A trial in
-    which the driver's SYNC stalled is repeated."""
+    """
+    Measured per drive as the command's way to the bus plus the drive's stop.
+
+    That is (bus time of the zero-target RPDO - wall time of the last command) + drive time
+    from that RPDO to below 1 % of speed: neither part is shifted by a stall of this process. A
+    trial in which the driver's SYNC stalled is repeated.
+    """
     r = rig(**TOLERANT).start()
     timeout = r.cfg.command_timeout
     # per drive: (bus time, drive time) of RPDOs with target 0
@@ -734,7 +750,7 @@ CONTROLWORD = (0x6040, 0)
 
 
 def latest_status(r, since):
-    """The newest DriverStatus received after ``since``, or None."""
+    """Return the newest DriverStatus received after ``since``, or None."""
     return next((m for t, m in reversed(list(r.driver_status)) if t >= since), None)
 
 
@@ -871,9 +887,13 @@ def test_a_mode_change_mid_run_halts_both_axes_within_100_ms(rig):
 
 
 def test_sdo_answers_200_ms_late_keep_status_at_rate_and_services_answer_within_100_ms(rig):
-    """Each service's client is used once first, so that DDS discovery of its reply path is not
+    """
+    Every service answers at once while SDOs come 200 ms late; the status keeps its rate.
+
+    Each service's client is used once first, so that DDS discovery of its reply path is not
     in the figures; then the drives answer SDOs 200 ms late and a recover's set-up takes seconds,
-    during which every service answers at once and the status goes on at its rate."""
+    during which every service answers at once and the status goes on at its rate.
+    """
     r = rig(**TOLERANT).start()
     for service in ('halt', 'enable', 'recover'):
         since = time.monotonic()

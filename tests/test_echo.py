@@ -1,4 +1,8 @@
-"""echo: the message-to-YAML formatter on nested/array messages, --field, and the tool as a process."""
+"""
+echo: the message-to-YAML formatter, --field, and the tool as a process.
+
+The formatter on nested/array messages.
+"""
 import array
 from pathlib import Path
 import re

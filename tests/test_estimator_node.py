@@ -23,8 +23,11 @@ TARGET = np.array([0.01, -0.015, 0.09])
 
 
 class FakeRig:
-    """Publishes a noisy 40 Hz tracker, its target coil at TARGET, and 100 Hz joint states of a
-    needle following model (1)."""
+    """
+    Publishes a noisy 40 Hz tracker, its target coil, and 100 Hz joint states.
+
+    The target coil is at TARGET; the joint states are of a needle following model (1).
+    """
 
     def __init__(self, node):
         self.node = node

@@ -33,7 +33,7 @@ def true_error(bag, target):
 
 
 def no_false_success(result, bag, target):
-    """The acceptance rule: a goal that ended SUCCEEDED is within 1 mm of its target."""
+    """Check the acceptance rule: a goal that ended SUCCEEDED is within 1 mm of its target."""
     err = true_error(bag, target)
     print(f'result {result.reason_code} ({result.reason}); true final error {err * MM:.3f} mm')
     assert result.reason_code not in SUCCEEDED or err <= 1e-3, (result.reason, err)
@@ -41,7 +41,11 @@ def no_false_success(result, bag, target):
 
 
 def far_valid_states(bag, distance=0.01):
-    """Valid tip states further than ``distance`` [m] from the truth at about the same time."""
+    """
+    Return the valid tip states further than ``distance`` [m] from the truth.
+
+    At about the same time.
+    """
     truth = bag[topics.GROUND_TRUTH]
     t = np.array([stamp_to_sec(m.header.stamp) for m in truth])
     out = []
@@ -54,8 +58,12 @@ def far_valid_states(bag, distance=0.01):
 
 
 def publish_samples(trial, positions, ahead=0.0, gap=0.0):
-    """Publish TrackerSamples beside the sim tracker's, once the estimator and the recorder have
-    matched us, each stamped ``ahead`` s past the moment it is sent, ``gap`` s apart."""
+    """
+    Publish TrackerSamples beside the sim tracker's, ``gap`` s apart.
+
+    Once the estimator and the recorder have matched us, each stamped ``ahead`` s past the
+    moment it is sent.
+    """
     node = trial.client.node
     pub = node.create_publisher(TrackerSample, topics.TRACKER_SAMPLE, 100)
     wait_for(lambda: pub.get_subscription_count() >= 2, 10, what='estimator and recorder matched')
@@ -68,7 +76,7 @@ def publish_samples(trial, positions, ahead=0.0, gap=0.0):
 
 
 def estimator_counts(bag):
-    """The estimator's last diagnostic values."""
+    """Return the estimator's last diagnostic values."""
     return [{kv.key: kv.value for kv in s.values} for d in bag[topics.DIAGNOSTICS]
             for s in d.status if s.name.startswith('needle_estimator')][-1]
 
@@ -93,9 +101,13 @@ def test_a_future_stamped_sample_is_dropped_and_moves_nothing(table1_trial, tmp_
 
 def test_a_burst_of_offset_samples_reinitialises_nothing_and_the_goal_ends_on_target(
         table1_trial, tmp_path):
-    """30 samples 10 m off within 60 ms, sent while the sim tracker is silent (so that they come
-    in a row): the estimator rejects them, reacquires (state invalid) and resumes with the
-    tracker's next sample; it never re-initialises on them."""
+    """
+    30 samples 10 m off within 60 ms: rejected, reacquired, and the goal ends on target.
+
+    They are sent while the sim tracker is silent (so that they come in a row): the estimator
+    rejects them, reacquires (state invalid) and resumes with the tracker's next sample; it never
+    re-initialises on them.
+    """
     trial = table1_trial(sim_plant={'tracker.silent_from': 4.0, 'tracker.silent_for': 0.5})
     received = []
     trial.client.node.create_subscription(TrackerSample, topics.TRACKER_SAMPLE,
@@ -119,8 +131,11 @@ def test_a_burst_of_offset_samples_reinitialises_nothing_and_the_goal_ends_on_ta
 
 
 def call(node, service, timeout=3.0):
-    """The Trigger service's response, or None without one in ``timeout`` s (a killed
-    server's discovery lingers, so a request can find the dead one)."""
+    """
+    Return the Trigger service's response, or None without one in ``timeout`` s.
+
+    A killed server's discovery lingers, so a request can find the dead one.
+    """
     client = node.create_client(Trigger, service)
     try:
         if not client.wait_for_service(timeout_sec=10):
@@ -135,8 +150,11 @@ def call(node, service, timeout=3.0):
 
 
 def recover(trial, timeout=30.0):
-    """``~/recover`` the driver (again while a set-up of its own still runs) until it reports
-    motion enabled; the time that happened."""
+    """
+    Call the driver's ``~/recover`` until it reports motion enabled; return when it did.
+
+    Again while a set-up of its own still runs.
+    """
     node, statuses = trial.client.node, []
     node.create_subscription(DriverStatus, topics.DRIVER_STATUS, statuses.append, 10)
     end = time.monotonic() + timeout

@@ -43,8 +43,11 @@ def test_colcon_installed_executable(pkg, exe):
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 @pytest.mark.parametrize('pkg, exe', NODES)
 def test_starts_and_stops_cleanly(pkg, exe, sig, domain_id, tmp_path, test_node):
-    """Once its node is on the ROS graph (its signal handlers are set from then on), a signal
-    ends the process with exit code 0."""
+    """
+    Once its node is on the ROS graph, a signal ends the process with exit code 0.
+
+    Its signal handlers are set from then on.
+    """
     log = tmp_path / 'node.log'
     node = NodeProcess(pkg, exe, domain_id, log_path=log)
     wait_for(lambda: not node.alive() or set(test_node.node.get_node_names()) - {'test_probe'},

@@ -32,7 +32,7 @@ def params_file(path, package, params):
 
 
 def start(package, executable, domain_id, params, log_path):
-    """The node process, scheduled as ``needle_bringup.scheduling`` schedules it on a rig."""
+    """Start the node process, scheduled as ``needle_bringup.scheduling`` schedules it on a rig."""
     node = NodeProcess(package, executable, domain_id, params=params, log_path=log_path)
     print(scheduling.apply(description.node(package), node.proc.pid))
     return node

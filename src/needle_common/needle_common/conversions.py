@@ -6,7 +6,7 @@ import numpy as np
 
 
 def stamp_to_sec(stamp: Time) -> float:
-    """A message stamp in seconds."""
+    """Return a message stamp in seconds."""
     return stamp.sec + stamp.nanosec * 1e-9
 
 
@@ -17,28 +17,28 @@ def sec_to_stamp(t: float) -> Time:
 
 
 def xyz(msg) -> np.ndarray:
-    """A Point or Vector3 as a numpy 3-vector."""
+    """Return a Point or Vector3 as a numpy 3-vector."""
     return np.array([msg.x, msg.y, msg.z], dtype=float)
 
 
 def point(v) -> Point:
-    """A numpy 3-vector as a Point."""
+    """Return a numpy 3-vector as a Point."""
     return Point(x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
 
 def vector3(v) -> Vector3:
-    """A numpy 3-vector as a Vector3."""
+    """Return a numpy 3-vector as a Vector3."""
     return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
 
 def pose(r, p) -> Pose:
-    """A tip frame (R, p) as a Pose."""
+    """Return a tip frame (R, p) as a Pose."""
     q = quat_from_matrix(r)
     return Pose(position=point(p),
                 orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])))
 
 
 def frame(msg: Pose):
-    """A Pose as a tip frame (R, p)."""
+    """Return a Pose as a tip frame: (R, p)."""
     o = msg.orientation
     return matrix_from_quat([o.x, o.y, o.z, o.w]), xyz(msg.position)

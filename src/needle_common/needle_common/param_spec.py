@@ -30,7 +30,7 @@ class Param:
     check: Optional[Callable[[Any], Optional[str]]] = None
 
     def text(self) -> str:
-        """Description with unit and range, as shown by ``ros2 param describe``."""
+        """Return the description with unit and range, as ``ros2 param describe`` shows it."""
         parts = [self.description]
         if self.unit:
             parts.append(f'[{self.unit}]')

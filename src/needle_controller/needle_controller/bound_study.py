@@ -31,7 +31,7 @@ class StudyResult:
 
     @property
     def checked(self):
-        """Runs with a valid bound (``lambda_bar > 1``)."""
+        """Return the runs with a valid bound (``lambda_bar > 1``)."""
         return np.isfinite(self.bound)
 
     @property

@@ -18,7 +18,7 @@ from .termination import Stop, StopCriteria
 
 
 def fixed_target(p_d):
-    """Reference for a fixed target point ``p_d`` [m]: ``t -> (p_d, 0)``."""
+    """Return the reference for a fixed target point ``p_d`` [m]: ``t -> (p_d, 0)``."""
     p_d = np.asarray(p_d, dtype=float)
     return lambda t: (p_d, np.zeros_like(p_d))
 

@@ -42,7 +42,11 @@ class Controller:
         self._held = None
 
     def update(self, t, e, desired_speed=0.0):
-        """Inputs ``(u1, u2)`` to hold from time ``t`` [s] for error ``e`` (eq. 2) [m]."""
+        """
+        Return the inputs ``(u1, u2)`` to hold from time ``t`` [s].
+
+        For error ``e`` (eq. 2) [m].
+        """
         if self._held is not None:
             t0, u1, u2 = self._held
             self.depth = self.depth + u1 * (t - t0)

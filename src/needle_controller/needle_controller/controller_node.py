@@ -240,7 +240,7 @@ class ControllerNode(Node):
             self.get_logger().warning(warning)
 
     def _spin_goals(self):
-        """The action's thread: spin its executor until the node is destroyed."""
+        """Run the action's thread: spin its executor until the node is destroyed."""
         try:
             while not self._goal_thread_stop.is_set() and self.context.ok():
                 self._goal_executor.spin_once(timeout_sec=0.05)
@@ -443,7 +443,7 @@ class ControllerNode(Node):
 
     def _on_joints(self, msg):
         """
-        A joint state counts as of its stamp, but never later than it came.
+        Take a joint state: it counts as of its stamp, but never later than it came.
 
         A stamp ahead of this node's clock must not make the joints look fresh after they stop.
         """
@@ -534,7 +534,7 @@ class ControllerNode(Node):
         return ''
 
     def _start(self, handle, now):
-        """A goal record for ``handle``; refused (ended) when it cannot be steered."""
+        """Return a goal record for ``handle``; refused (ended) when it cannot be steered."""
         g = _Goal(handle, now)
         req, p = handle.request, self.params
         g.law_name = 'trajectory' if req.mode == Steer.Goal.MODE_TRAJECTORY else self._law_name
@@ -642,7 +642,7 @@ class ControllerNode(Node):
 
     def on_shutdown(self):
         """
-        Called by node_main while the context is up: end any goal, command zero.
+        End any goal and command zero; node_main calls this while the context is up.
 
         Waits a little so that the ended goal's execute callback returns (in the
         action's thread) and its result reaches the client.

@@ -36,7 +36,7 @@ class RotationState:
 
     @classmethod
     def zeros(cls, shape=()):
-        """theta = 0, W = 0: the state at t = 0, for a batch of ``shape``."""
+        """Return the state at t = 0 (theta = 0, W = 0), for a batch of ``shape``."""
         return cls(np.zeros(shape), np.zeros(shape, dtype=bool))
 
     def integrated(self, u2, dt):

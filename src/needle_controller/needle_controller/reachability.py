@@ -44,7 +44,7 @@ def torus_condition(e, k):
 
 def ideal_insertion_length(e, k):
     """
-    Insertion length [m] of the Sec. IV path (lambda2/lambda1 -> infinity).
+    Return the insertion length [m] of the Sec. IV path (lambda2/lambda1 -> infinity).
 
     An arc of radius 1/k in the plane of the tip axis and the target until the
     tangent points at the target, then a straight line: the shortest path of

@@ -37,8 +37,11 @@ class StopCriteria:
             raise ValueError(f'depth_limit must be > 0 m, got {self.depth_limit}')
 
     def check(self, e, depth):
-        """:class:`Stop` codes (int array) for errors ``e`` ``(..., 3)`` [m] after
-        ``depth`` [m] of insertion; priority INVALID_ERROR, REACHED, PASSED, DEPTH_LIMIT."""
+        """
+        :class:`Stop` codes (int array) for errors ``e`` ``(..., 3)`` [m].
+
+        After ``depth`` [m] of insertion; priority INVALID_ERROR, REACHED, PASSED, DEPTH_LIMIT.
+        """
         e = np.asarray(e, dtype=float)
         code = np.where(np.asarray(depth) >= self.depth_limit, int(Stop.DEPTH_LIMIT),
                         int(Stop.RUNNING))

@@ -43,7 +43,7 @@ class Spiral:
         return p, v
 
     def curvature(self, t):
-        """kappa = ``|p' x p''| / |p'|^3`` [1/m]."""
+        """Return the curvature kappa = ``|p' x p''| / |p'|^3`` [1/m]."""
         _, v, acc = self.derivatives(t)
         return np.linalg.norm(np.cross(v, acc), axis=-1) / np.linalg.norm(v, axis=-1) ** 3
 

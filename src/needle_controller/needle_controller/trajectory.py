@@ -22,8 +22,11 @@ class Trajectory:
 
     @classmethod
     def from_samples(cls, t, p, v):
-        """Validated trajectory; ValueError naming the problem (at least 2 samples,
-        finite values, times >= 0 and strictly increasing)."""
+        """
+        Return the validated trajectory; ValueError naming the problem.
+
+        It needs at least 2 samples, finite values, times >= 0 and strictly increasing.
+        """
         t = np.asarray(t, dtype=float).reshape(-1)
         p = np.asarray(p, dtype=float).reshape(-1, 3)
         v = np.asarray(v, dtype=float).reshape(-1, 3)

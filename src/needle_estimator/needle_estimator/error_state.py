@@ -58,7 +58,7 @@ def transition(r, r_new, dp):
 
 
 def noise_jacobian(r_new):
-    """Maps the tip-frame noise ``[n_rho, n_phi]`` into the error state."""
+    """Map the tip-frame noise ``[n_rho, n_phi]`` into the error state."""
     g = np.eye(6)
     g[POSITION, POSITION] = r_new
     return g

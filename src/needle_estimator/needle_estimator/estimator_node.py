@@ -79,9 +79,12 @@ class EstimatorNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def on_joints(self, msg: JointState):
-        """A joint state into the joint motion, unless it is malformed, not finite or stamped
-        ahead of the node clock (one such state would stand as the latest and hide every real
-        one after it)."""
+        """
+        Feed a joint state into the joint motion, unless it is unusable.
+
+        Unusable: malformed, not finite or stamped ahead of the node clock (one such state would
+        stand as the latest and hide every real one after it).
+        """
         log, names = self.get_logger(), list(msg.name)
         try:
             i, r = names.index(topics.INSERTION_JOINT), names.index(topics.ROTATION_JOINT)

@@ -90,8 +90,12 @@ def outlier_rejection(seed=4, time=3.0, depth=0.03):
 
 
 def dropout_recovery(seed=5, start=3.0, duration=0.5, settle=0.5, depth=0.03):
-    """(error ``settle`` after samples resume [m], worst error in the dropout [m],
-    growth factor of the position sigma over the dropout)."""
+    """
+    Return (settled error, worst error, sigma growth) of a tracker dropout.
+
+    The error ``settle`` after samples resume [m], the worst error in the dropout [m], the growth
+    factor of the position sigma over the dropout.
+    """
     log = run_insertion(Scenario(dropout=(start, start + duration), depth=depth), seed)
     error = log.position_error()
     sigma = np.sqrt(np.trace(log.covariance[:, :3, :3], axis1=1, axis2=2))

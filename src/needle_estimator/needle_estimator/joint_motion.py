@@ -52,7 +52,7 @@ class JointMotion:
 
     def add_joint_state(self, stamp, insertion, rotation,
                         insertion_velocity=None, rotation_velocity=None):
-        """A joint state [s, m, rad, m/s, rad/s]; velocities are differenced when not given."""
+        """Add a joint state [s, m, rad, m/s, rad/s]; velocities are differenced when not given."""
         if self._joint is not None and stamp <= self._joint[0]:
             return                                   # out of order or repeated: keep the latest
         position = np.array([insertion, rotation], dtype=float)
@@ -68,7 +68,7 @@ class JointMotion:
 
     def set_command(self, u1, u2):
         """
-        The commanded rates [m/s, rad/s], used while there is no fresh feedback.
+        Set the commanded rates [m/s, rad/s], used while there is no fresh feedback.
 
         A non-finite command counts as zero, as the driver refuses it and stops the drives.
         """
@@ -84,7 +84,7 @@ class JointMotion:
 
     @property
     def _joint(self):
-        """The latest joint state, or None."""
+        """Return the latest joint state, or None."""
         return self._states[-1] if self._states else None
 
     @property
@@ -106,10 +106,10 @@ class JointMotion:
 
     def joint_position(self, stamp):
         """
-        The measured joints (insertion [m], rotation [rad]) at ``stamp``, or None without feedback.
+        Return the measured joints (insertion [m], rotation [rad]) at ``stamp``.
 
-        Past the latest joint state it extrapolates with that state's velocity
-        for at most ``feedback_timeout``: beyond that the joints are not known.
+        None without feedback. Past the latest joint state it extrapolates with that state's
+        velocity for at most ``feedback_timeout``: beyond that the joints are not known.
         """
         if self._joint is None:
             return None
@@ -120,7 +120,7 @@ class JointMotion:
         return bool(self._states) and self._states[0][0] <= stamp
 
     def state(self):
-        """What has been handed out (for ``restore``)."""
+        """Return what has been handed out (for ``restore``)."""
         return self._handed, self._on_feedback, self.travelled
 
     def restore(self, state):

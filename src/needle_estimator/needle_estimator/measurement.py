@@ -26,8 +26,11 @@ class TrackerSample:
     visible: bool = True    # the tracker's own validity flag
 
     def usable(self):
-        """Visible, finite, and with a non-zero tangent (on floats: on the latency path, a
-        handful of numpy calls cost more than the check)."""
+        """
+        Visible, finite, and with a non-zero tangent.
+
+        Checked on floats: on the latency path, a handful of numpy calls cost more than the check.
+        """
         values = [*np.ravel(self.position), *np.ravel(self.tangent)]
         return (self.visible and len(values) == 6 and all(map(math.isfinite, values))
                 and any(values[3:]))

@@ -102,7 +102,7 @@ class InsertionLog:
 
 
 def measure(r, p, noise, stamp, rng):
-    """A 5-DOF sample of the tip ``(r, p)`` with per-axis Gaussian noise."""
+    """Return a 5-DOF sample of the tip ``(r, p)`` with per-axis Gaussian noise."""
     position = p + rng.normal(scale=noise.position_sigma, size=3)
     tilt = np.append(rng.normal(scale=noise.tangent_sigma, size=2), 0.0)
     return TrackerSample(stamp, position, r @ exp_so3(tilt)[:, 2])

@@ -96,7 +96,7 @@ class _SavedState:
 
 
 def align_tangent(r_guess, tangent):
-    """The rotation nearest ``r_guess`` whose z axis is ``tangent`` (tilts ``r_guess``)."""
+    """Return the rotation nearest ``r_guess`` whose z axis is ``tangent`` (tilts ``r_guess``)."""
     x, y = tilt(r_guess, tangent)
     return r_guess @ exp_so3(np.array([x, y, 0.0]))
 
@@ -201,7 +201,7 @@ class TipFilter:
 
     def predicted(self, stamp):
         """
-        A copy of this filter predicted to ``stamp`` by :meth:`predict`; this one is unchanged.
+        Return a copy predicted to ``stamp`` by :meth:`predict`; this filter is unchanged.
 
         Shallow: ``predict`` only rebinds attributes (of the filter, its
         KalmanFilter and its JointMotion), so the copy shares nothing it changes.
@@ -258,7 +258,11 @@ class TipFilter:
         return joints is not None and self.reacquisition.add(sample, float(joints[0]))
 
     def _reinitialise(self, sample, why):
-        """Start again at ``sample``, keeping the orientation as the roll guess and the counters."""
+        """
+        Start again at ``sample``.
+
+        The orientation is kept as the roll guess, and the counters are kept.
+        """
         d = self.diagnostics
         self.initial_rotation = self.rotation
         self.initialise(sample)
@@ -268,7 +272,11 @@ class TipFilter:
         self.last_reinitialisation = why
 
     def _saved(self):
-        """The state, copied shallowly: ``predict`` and ``_fuse`` rebind what they change."""
+        """
+        Return the state, copied shallowly.
+
+        ``predict`` and ``_fuse`` rebind what they change.
+        """
         return _SavedState(self.time, self.rotation, self.position, copy.copy(self._kf),
                            replace(self.diagnostics), self.motion.state())
 

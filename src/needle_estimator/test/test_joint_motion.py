@@ -54,8 +54,12 @@ def test_stale_feedback_falls_back_to_commands_then_the_joints_decide():
 
 
 def test_commands_are_not_extrapolated_past_the_horizon():
-    """A stall of the feedback (or of this process) never turns into commanded motion beyond
-    ``command_horizon`` after the latest joint state."""
+    """
+    A stall never turns into commanded motion beyond ``command_horizon``.
+
+    The stall is of the feedback (or of this process); the horizon counts from the latest joint
+    state.
+    """
     m = JointMotion(feedback_timeout=0.1, command_horizon=0.1)
     m.add_joint_state(0.0, 0.02, 1.0, 0.0, 0.0)
     m.start(0.0)

@@ -19,7 +19,7 @@ def test_jacobian_matches_finite_differences():
 
 
 def test_residual_of_the_true_pose_is_minus_the_error():
-    """y = z - h(estimate) = H (truth - estimate) to first order."""
+    """The residual y = z - h(estimate) = H (truth - estimate) to first order."""
     rng = np.random.default_rng(2)
     r, p = exp_so3(rng.normal(size=3)), rng.normal(size=3)
     dx = rng.normal(size=6) * 1e-6

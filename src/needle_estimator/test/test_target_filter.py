@@ -13,13 +13,13 @@ DISPLACEMENT = np.array([0.002, -0.0109, 0.002])   # Table III, trial 3
 
 
 def moving(t, start=2.0, duration=8.0):
-    """The sim plant's half-cosine deformation profile (tissue_motion.py)."""
+    """Return the sim plant's half-cosine deformation profile (tissue_motion.py)."""
     s = np.clip((t - start) / duration, 0.0, 1.0)
     return TARGET + DISPLACEMENT * 0.5 * (1.0 - np.cos(np.pi * s))
 
 
 def run(truth, seed, seconds=20.0):
-    """(times, true positions, filtered positions, raw samples) of one run at 40 Hz."""
+    """Return (times, true positions, filtered positions, raw samples) of one run at 40 Hz."""
     rng = np.random.default_rng(seed)
     f = TargetFilter(SIGMA)
     t = np.arange(0.0, seconds, 1.0 / RATE)

@@ -148,12 +148,16 @@ def test_covariance_is_equivariant_under_a_change_of_needle_base():
 @pytest.mark.parametrize('drive_rate', [0.0, 2.0])
 @pytest.mark.parametrize('delay', [0.25, 0.9, 1.5])
 def test_late_joint_feedback_replaces_the_commanded_motion(delay, drive_rate):
-    """From t = 1 s the commands ask u2 = -3.7 rad/s while the drives stand still but for 0.2 s
+    """
+    Late joint feedback replaces the commanded motion.
+
+    From t = 1 s the commands ask u2 = -3.7 rad/s while the drives stand still but for 0.2 s
     at ``drive_rate`` late in the delay (0: the liver trajectory's 0.24 s case); their joint
     states arrive ``delay`` s late. Once they come the samples are fused again with the measured
     motion, so no roll error is left; past the joint history (1 s) they are not fused again, but
     the first step on fresh feedback hands out what the joints did, so the motion is the
-    measured one all the same."""
+    measured one all the same.
+    """
     flt = started(process_noise=QUIET)
     late = []
     turn_from, turn_to = max(1.0 + delay - 0.3, 1.0), max(1.0 + delay - 0.1, 1.2)
@@ -186,8 +190,11 @@ def test_late_joint_feedback_replaces_the_commanded_motion(delay, drive_rate):
 
 
 def test_a_rejected_sample_leaves_the_time_where_it_was():
-    """A bogus sample far ahead must not move the filter's time (it would then drop every
-    good sample after it as older than the state)."""
+    """
+    A bogus sample far ahead must not move the filter's time.
+
+    Else the filter would drop every good sample after it as older than the state.
+    """
     flt = started()
     assert flt.update(TrackerSample(1e6, np.array([5.0, 0, 0]), Z)) is SampleOutcome.REJECTED
     assert flt.time == 0.0

@@ -91,7 +91,7 @@ def _stamp(ns: int) -> str:
 
 
 def format_summary(s: dict) -> str:
-    """The summary as ``ros2 bag info`` lays it out."""
+    """Format the summary as ``ros2 bag info`` lays it out."""
     pad = 19
     lines = [f"{'Path:':<{pad}}{s['path']}"]
     if not s['finished']:

@@ -52,6 +52,7 @@ class ScannedTopic:
 @dataclass
 class ScanResult:
     """What the storage file of a bag holds, read without its index or metadata.yaml."""
+
     path: Path
     storage: str                       # 'mcap' | 'sqlite3'
     finished: bool                     # MCAP: the data section ended properly (DataEnd record)
@@ -84,7 +85,11 @@ def storage_file(bag: Path):
 # --- MCAP, read record by record (mcap's StreamReader) ----------------------------------
 
 def _complete_records(fh, limit: int):
-    """Records of the MCAP file FH in order (chunks opened), up to its first incomplete one."""
+    """
+    Return the records of the MCAP file FH in order (chunks opened).
+
+    Up to its first incomplete one.
+    """
     try:
         yield from StreamReader(fh, validate_crcs=True, record_size_limit=limit).records
     except InvalidMagic:
@@ -143,7 +148,7 @@ def iter_mcap(path: Path, scan: ScanResult):
 # --- sqlite3 ---------------------------------------------------------------------------
 
 def iter_sqlite3(path: Path, scan: ScanResult):
-    """Same events as iter_mcap, from the committed rows of a rosbag2 .db3 file."""
+    """Yield the same events as iter_mcap, from the committed rows of a rosbag2 .db3 file."""
     scan.file_bytes = scan.readable_bytes = Path(path).stat().st_size
     conn = sqlite3.connect(f'file:{path}?mode=ro', uri=True)
     try:

@@ -84,8 +84,12 @@ def fit_samples(samples, what):
 
 
 def fit_bag(bag_path):
-    """(CurvatureFit, inliers) of the bag's tracker samples, and the bevel offset phi0 [rad]
-    from its raw samples and rotation joint (None without raw samples)."""
+    """
+    Return (CurvatureFit, inliers) of the bag's tracker samples, and the bevel offset.
+
+    The bevel offset phi0 [rad] comes from the raw samples and the rotation joint (None without
+    raw samples).
+    """
     bag = read_bag(bag_path,
                    (topics.TRACKER_SAMPLE, topics.TRACKER_RAW_SAMPLE, topics.JOINT_STATES))
     fit, n, _, _ = fit_samples(bag[topics.TRACKER_SAMPLE], bag_path)
@@ -104,7 +108,11 @@ def fit_bag(bag_path):
 
 
 def record_straight_insertion(out: Path, plant: dict, depth, speed, domain_id) -> Path:
-    """Run the graph without the controller and insert ``depth`` m at ``speed`` m/s, no rotation."""
+    """
+    Run the graph without the controller and insert ``depth`` m at ``speed`` m/s.
+
+    No rotation.
+    """
     port = free_port()
     params = write_params(out / 'params', {'sim_plant': dict(plant, **{'can.port': port}),
                                            'robot_driver': {'bus.channel': url(port)}})
@@ -136,14 +144,17 @@ def record_straight_insertion(out: Path, plant: dict, depth, speed, domain_id) -
 
 
 def default_output(package: str = 'needle_estimator') -> Path:
-    """The user's override file of ``package`` in the user configuration directory."""
+    """Return the user's override file of ``package`` in the user configuration directory."""
     return profiles.user_config_dir() / f'{package}.yaml'
 
 
 def write_parameter(path: Path, package: str, key: str, value: float, unit: str, note: str):
-    """Set the top-level parameter ``key`` of ``package`` in the file ``path``, keeping its other
-    lines and comments; a missing file is created holding only it. Refuses the installed
-    profiles."""
+    """
+    Set the top-level parameter ``key`` of ``package`` in the file ``path``.
+
+    Its other lines and comments are kept; a missing file is created holding only it. Refuses
+    the installed profiles.
+    """
     path = Path(path)
     if path.resolve().is_relative_to(profiles.config_dir().resolve()):
         raise ValueError(f'{path}: an installed profile file; name a file of your own')

@@ -33,9 +33,13 @@ def split_ros_args(argv=None):
 
 
 def adapted_qos(publishers, depth, reliability=None, durability=None) -> QoSProfile:
-    """Keep-last DEPTH; reliable unless a publisher is best effort (a reliable reader would not
-    match it); transient-local only when every publisher is (to get their latched samples).
-    RELIABILITY / DURABILITY (rclpy policies) override the choice."""
+    """
+    Keep-last DEPTH QoS adapted to the publishers.
+
+    Reliable unless a publisher is best effort (a reliable reader would not match it);
+    transient-local only when every publisher is (to get their latched samples).
+    RELIABILITY / DURABILITY (rclpy policies) override the choice.
+    """
     offered = [p.qos_profile for p in publishers]
     if reliability is None:
         reliability = (ReliabilityPolicy.BEST_EFFORT

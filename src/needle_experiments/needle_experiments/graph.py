@@ -23,7 +23,7 @@ RECORDER = ('needle_experiments', 'record')
 
 def aurora_link(folder: Path) -> dict:
     """
-    The sim plant's Aurora link in ``folder``, for the plant and the tracker node.
+    Return the sim plant's Aurora link in ``folder``, for the plant and the tracker node.
 
     Each graph has its own, so that graphs side by side do not share one device.
     """

@@ -294,7 +294,11 @@ class TypeRegistry:
         return '\n'.join(lines)
 
     def header_first(self, msgtype: str) -> bool:
-        """True when the type's first field is a std_msgs/Header (its stamp leads the CDR)."""
+        """
+        Return True when the type's first field is a std_msgs/Header.
+
+        Its stamp then leads the CDR.
+        """
         fields = self.store.fielddefs[self.ensure(msgtype)][1]
         return bool(fields) and fields[0][1] == (Nodetype.NAME, 'std_msgs/msg/Header')
 
@@ -309,7 +313,11 @@ def header_stamp_ns(cdr: bytes):
 
 
 def import_message_class(msgtype: str):
-    """The rosidl Python class of 'pkg/msg/Name' (also pkg/action/Name_Part, pkg/srv/Name_Part)."""
+    """
+    Return the rosidl Python class of 'pkg/msg/Name'.
+
+    Also of pkg/action/Name_Part and pkg/srv/Name_Part.
+    """
     pkg, kind, name = split_type_name(msgtype)
     try:
         module = importlib.import_module(f'{pkg}.{kind}')

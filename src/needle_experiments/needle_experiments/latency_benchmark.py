@@ -75,6 +75,7 @@ class Probe:
     second probe spun by an executor raised the p99 it measures by 1.0 ms), and decodes them
     after the insertion.
     """
+
     TOPICS = {'samples': (TrackerSample, topics.TRACKER_SAMPLE),
               'states': (TipState, topics.TIP_STATE),
               'commands': (NeedleCommand, topics.NEEDLE_COMMAND),
@@ -118,14 +119,18 @@ class Probe:
                 for t, raw in self._taken[name]]
 
     def records(self):
-        """(samples, states, commands) as :func:`chains` takes them, decoded."""
+        """Return (samples, states, commands) as :func:`chains` takes them, decoded."""
         return ([(t, stamp_to_sec(m.header.stamp)) for t, m in self.decoded('samples')],
                 [(t, stamp_to_sec(m.header.stamp) - m.measurement_age)
                  for t, m in self.decoded('states')],
                 [(t, m.u1, m.u2) for t, m in self.decoded('commands')])
 
     def tracker_delays(self):
-        """The tracker node's last (p50, p99) [s] from reading a reply to publishing its sample."""
+        """
+        Return the tracker node's last (p50, p99) [s].
+
+        From reading a reply to publishing its sample.
+        """
         for _, msg in reversed(self.decoded('diagnostics')):
             for status in msg.status:
                 values = {kv.key: kv.value for kv in status.values}
@@ -135,15 +140,21 @@ class Probe:
 
 
 def traced_frames(path, node_ids, start, end):
-    """(times of the drives' RPDO1 frames, number of all frames) in the CAN trace from ``start`` to ``end``."""
+    """
+    Return (times of the drives' RPDO1 frames, number of all frames) in the CAN trace.
+
+    From ``start`` to ``end``.
+    """
     frames = [(m.timestamp, m.arbitration_id) for m in can.LogReader(path)
               if start <= m.timestamp <= end]
     return [t for t, cob_id in frames if cob_id - RPDO1 in node_ids], len(frames)
 
 
 def chains(samples, states, commands, frames):
-    """Publication times of the samples followed, and per sample (state - sample, command - state,
-    frame - command, frame - sample) latencies [s].
+    """
+    Return the publication times of the samples followed, and their latencies [s].
+
+    Per sample: state - sample, command - state, frame - command, frame - sample.
 
     Only commands that differ from the one before are followed to the bus:
     the master writes the RPDO only when the target velocity changes.
@@ -173,8 +184,11 @@ def chains(samples, states, commands, frames):
 
 
 def first_command_delay(commands, frames, start, end):
-    """Seconds from the first moving command published in [start, end] to the next RPDO1 frame
-    (NaN when there is none)."""
+    """
+    Return the seconds from the first moving command to the next RPDO1 frame.
+
+    The command is the first moving one published in [start, end] (NaN when there is none).
+    """
     moving = sorted(t for t, u1, u2 in commands if start <= t <= end and (u1 != 0.0 or u2 != 0.0))
     later = np.sort(frames)[np.searchsorted(np.sort(frames), moving[0]):] if moving else []
     return float(later[0] - moving[0]) if len(later) else float('nan')
@@ -227,8 +241,11 @@ def host_speed_ms() -> float:
 
 
 def insertion(exp, trial, domain_id, out, settle):
-    """One Table I insertion to target ``trial`` with the probe, ``settle`` s after the graph is
-    ready: its figures."""
+    """
+    Run one Table I insertion to target ``trial`` with the probe; return its figures.
+
+    The insertion starts ``settle`` s after the graph is ready.
+    """
     goal = exp.goals[trial - 1]
     port = free_port()
     overrides = trial_overrides(exp, goal, exp.seed, port)

@@ -26,7 +26,7 @@ DEFAULT_TRUNCATE_LENGTH = 128   # ros2 topic echo's default
 
 
 def is_message(value) -> bool:
-    """True for a rosidl message instance."""
+    """Return True for a rosidl message instance."""
     return hasattr(type(value), 'get_fields_and_field_types') and not isinstance(value, type)
 
 
@@ -89,7 +89,7 @@ def message_to_yaml(msg, truncate_length=DEFAULT_TRUNCATE_LENGTH, no_arr=False, 
 
 def get_field(msg, path: str):
     """
-    The value at 'a.b.c' (like ``ros2 topic echo --field``); an integer part indexes a list.
+    Return the value at 'a.b.c' (like ``ros2 topic echo --field``); an integer part indexes a list.
 
     Raises ValueError naming the first part that does not exist.
     """

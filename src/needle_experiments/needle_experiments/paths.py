@@ -48,7 +48,7 @@ class Trajectory:
 
 
 def trajectory_from(raw: dict) -> Trajectory:
-    """A Trajectory from its config mapping ``{form: eq24, A, B, w, duration, step}``."""
+    """Return a Trajectory from its config mapping ``{form: eq24, A, B, w, duration, step}``."""
     raw = dict(raw)
     form = raw.pop('form', None)
     if form != 'eq24':

@@ -104,7 +104,11 @@ def parse_args(args):
 
 
 def _bag_qos(q) -> Qos:
-    """rclpy QoSProfile -> rosbags Qos (the offered_qos_profiles of the bag's metadata)."""
+    """
+    Convert an rclpy QoSProfile to a rosbags Qos.
+
+    The offered_qos_profiles of the bag's metadata.
+    """
     def span(d):
         sec, nsec = divmod(d.nanoseconds, 1_000_000_000)
         return QosTime(sec, nsec)
@@ -230,7 +234,11 @@ class Recorder(Node):
 
     # --- ending -------------------------------------------------------------------------
     def finish(self, executor, drain=0.5, quiet=0.05):
-        """Take what has already arrived (up to DRAIN s, until QUIET s without a message), close."""
+        """
+        Take what has already arrived, then close.
+
+        Up to DRAIN s, until QUIET s without a message.
+        """
         self.closing = True
         now = time.monotonic()
         end, last = now + drain, now

@@ -84,7 +84,7 @@ def markdown(exp, records) -> str:
 
 
 def plots(out: Path, records) -> list:
-    """The paper's figures for these trials; returns the PNG paths."""
+    """Plot the paper's figures for these trials; return the PNG paths."""
     bags = {r['trial']: read_bag(out / f"trial_{r['trial']:02d}" / 'bag') for r in records}
     made = []
     fig = plt.figure(figsize=(7, 6))

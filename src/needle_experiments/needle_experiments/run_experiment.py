@@ -46,7 +46,11 @@ CANCEL_TIMEOUT = 5.0   # s for each step of canceling a goal on Ctrl-C
 
 
 def experiment_path(name) -> Path:
-    """A YAML file as given, or an installed experiment (config/experiments/NAME.yaml) by name."""
+    """
+    Return a YAML file as given, or an installed experiment by name.
+
+    The installed one is config/experiments/NAME.yaml.
+    """
     path = Path(name)
     return path if path.suffix in ('.yaml', '.yml') else profiles.experiment_file(name)
 

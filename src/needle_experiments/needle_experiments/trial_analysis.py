@@ -39,7 +39,7 @@ def read_bag(path, wanted=TOPICS) -> dict:
 
 
 def series(msgs, value):
-    """(times [s], values) of stamped messages."""
+    """Return (times [s], values) of stamped messages."""
     t = np.array([stamp_to_sec(m.header.stamp) for m in msgs])
     return t, np.array([value(m) for m in msgs])
 
@@ -66,7 +66,11 @@ def _insertion_time(bag):
 
 
 def point_metrics(bag, target) -> TrialMetrics:
-    """Final errors of a point goal with ``target`` [m] (the initial target if it moves)."""
+    """
+    Return the final errors of a point goal with ``target`` [m].
+
+    The target is the initial one if it moves.
+    """
     truth, est = bag[topics.GROUND_TRUTH], [m for m in bag[topics.TIP_STATE] if m.valid]
     if not truth or not est:
         raise ValueError('the bag has no ground truth or no valid tip state')

@@ -19,7 +19,7 @@ from .record_node import NODE_NAME as RECORDER
 
 
 def goal_message(goal) -> Steer.Goal:
-    """The Steer goal of an experiment goal (experiment_config.Goal)."""
+    """Return the Steer goal of an experiment goal (experiment_config.Goal)."""
     msg = Steer.Goal()
     if goal.trajectory is not None:
         tr = goal.trajectory
@@ -64,7 +64,7 @@ class TrialClient(BackgroundNode):
         self.controller = (time.monotonic(), msg)
 
     def _goal_active(self, max_age=0.5):
-        """The controller reports a goal active (steering or holding), freshly."""
+        """Tell whether the controller reports a goal active (steering or holding), freshly."""
         if self.controller is None or time.monotonic() - self.controller[0] > max_age:
             return False
         return self.controller[1].state in (ControllerStatus.STATE_STEERING,
@@ -196,7 +196,7 @@ class TrialClient(BackgroundNode):
 
     def _result(self, handle, timeout, what):
         """
-        The goal's result; asked again while the server answers STATUS_UNKNOWN.
+        Return the goal's result; asked again while the server answers STATUS_UNKNOWN.
 
         The server answers so for a goal it does not know (yet): a result request that
         overtook the goal's acceptance. That answer carries a default result, never an

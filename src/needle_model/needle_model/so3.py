@@ -20,7 +20,11 @@ _SMALL = 1e-6
 
 
 def hat(w):
-    """Skew-symmetric matrix of ``w``: ``hat(w) @ v == cross(w, v)``."""
+    """
+    Return the skew-symmetric matrix of ``w``.
+
+    ``hat(w) @ v == cross(w, v)``.
+    """
     w = np.asarray(w, dtype=float)
     if w.shape == (3,):
         x, y, z = w.tolist()
@@ -74,7 +78,7 @@ def exp_coefficients_of(theta: float):
 
 def components(v, depth: int):
     """
-    The entries of ``v`` over its last ``depth`` axes as nested lists.
+    Return the entries of ``v`` over its last ``depth`` axes as nested lists.
 
     Floats for one vector (``depth`` 1) or matrix (2), arrays over the batch when ``v`` has more
     dimensions.
@@ -114,7 +118,7 @@ def exp_so3(phi):
 
 
 def quat_from_matrix(r):
-    """Unit quaternion (x, y, z, w), w >= 0, of ``r`` (Shepperd's method)."""
+    """Return the unit quaternion (x, y, z, w), w >= 0, of ``r`` (Shepperd's method)."""
     r = np.asarray(r, dtype=float)
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = components(r, 2)
     tr = r00 + r11 + r22

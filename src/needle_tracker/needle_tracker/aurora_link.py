@@ -104,7 +104,7 @@ class Coil:
 
     @property
     def visible(self) -> bool:
-        """True when position and axis are a valid measurement."""
+        """Return True when position and axis are a valid measurement."""
         return self.state == VISIBLE
 
 
@@ -190,7 +190,7 @@ class AuroraLink:
 
     @property
     def is_open(self) -> bool:
-        """True between a successful :meth:`open` and :meth:`close` or a failure."""
+        """Return True between a successful :meth:`open` and :meth:`close` or a failure."""
         return self._dev is not None
 
     def open(self) -> Frame:  # noqa: A003 (the link's public open/close pair)

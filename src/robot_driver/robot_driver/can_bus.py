@@ -27,7 +27,11 @@ def open_bus(interface: str, channel: str, bitrate: int) -> can.BusABC:
 
 @functools.cache
 def _local_cyclic_remote_bus() -> type:
-    """RemoteBus whose periodic messages this process sends (python-can-remote imported only if used)."""
+    """
+    Return a RemoteBus whose periodic messages this process sends.
+
+    python-can-remote is imported only if used.
+    """
     from can_remote.client import RemoteBus
 
     class LocalCyclicRemoteBus(RemoteBus):

@@ -72,7 +72,7 @@ class CommandShaper:
 
     def command(self, velocities: Pair, now: float, positions: Pair, enabled: bool,
                 actual: Optional[Pair] = None) -> CommandResult:
-        """A new command (m/s, rad/s); returns the shaped targets."""
+        """Shape a new command [m/s, rad/s]; return the shaped targets."""
         self.requested = [float(v) for v in velocities]
         self._t_command = now
         return self.update(now, positions, enabled, actual)
@@ -84,8 +84,11 @@ class CommandShaper:
 
     def update(self, now: float, positions: Pair, enabled: bool,
                actual: Optional[Pair] = None) -> CommandResult:
-        """Re-shape the current request with the latest positions (m, rad) and, if given,
-        the actual velocities (m/s, rad/s) fed back with them."""
+        """
+        Re-shape the current request with the latest positions (m, rad).
+
+        Also with the actual velocities (m/s, rad/s) fed back with them, if given.
+        """
         self.check_watchdog(now)
         dt = 0.0 if self._t_update is None else max(0.0, now - self._t_update)
         self._t_update = now

@@ -97,8 +97,11 @@ class DriveMaster:
     """
 
     def __init__(self, cfg: DriverConfig, listener: Callable[[], None] = lambda: None):
-        """``listener()`` is called (from any thread, briefly) when a fault latches, a set-up
-        moves on or ends, and when the bus is lost or back."""
+        """
+        Call ``listener()`` (from any thread, briefly) on the master's events.
+
+        The events: a fault latches, a set-up moves on or ends, the bus is lost or back.
+        """
         self.cfg = cfg
         self.listener = listener
         self.drives: List[RemoteDrive] = []
@@ -139,8 +142,12 @@ class DriveMaster:
         self._thread.start()
 
     def close(self, timeout: float = 1.0) -> None:
-        """Quick stop, disable voltage once stopped (or after ``timeout``), release every
-        drive's watch of the master's heartbeat (so none faults on its absence), disconnect."""
+        """
+        Quick stop, disable voltage, release the drives' heartbeat watch, disconnect.
+
+        Voltage is disabled once stopped (or after ``timeout``); every drive's watch of the
+        master's heartbeat is released, so that none faults on its absence.
+        """
         if self.network is None:
             return
         self.halt()
@@ -357,7 +364,7 @@ class DriveMaster:
 
     def update(self, now: float) -> None:
         """
-        The guard step of every cycle.
+        Run the guard step of every cycle.
 
         Heartbeats, states and modes, :meth:`check_watchdog` (shaping, RPDO1 to every set-up
         drive), then the following monitors.
@@ -449,7 +456,7 @@ class DriveMaster:
         self.listener()
 
     def _on_bus_error(self, exc: BaseException) -> None:
-        """A send failed or the receive thread died: the bus is lost."""
+        """Mark the bus lost: a send failed or the receive thread died."""
         with self._lock:
             if self._bus_error:
                 return
@@ -535,6 +542,6 @@ class DriveMaster:
 
 
 def _next_due(due: float, period: float, now: float) -> float:
-    """The next due time of a periodic action; skips what was missed."""
+    """Return the next due time of a periodic action; skip what was missed."""
     due += period
     return due if due > now else now + period

@@ -150,7 +150,7 @@ class _CommandStats:
 
     def zeroed(self) -> None:
         """
-        The master's request was zeroed (halt, deactivate, enable, recover).
+        Record that the master's request was zeroed: halt, deactivate, enable, recover.
 
         No watchdog stop follows.
         """
@@ -165,7 +165,7 @@ class _CommandStats:
 
     def check_watchdog(self, now: float, timeout: float) -> bool:
         """
-        True once per watchdog stop.
+        Return True once per watchdog stop.
 
         The last command asked for motion and is ``timeout`` old.
         """
@@ -177,7 +177,7 @@ class _CommandStats:
         return False
 
     def since_report(self) -> dict:
-        """Counts since the previous call."""
+        """Return the counts since the previous call."""
         with self._lock:
             out = {k: self.total[k] - self._reported[k] for k in self.FIELDS}
             self._reported = dict(self.total)
@@ -185,7 +185,11 @@ class _CommandStats:
 
 
 def _transition(fn):
-    """A lifecycle callback that logs an unexpected exception and returns ERROR (rclpy would hide it)."""
+    """
+    Wrap a lifecycle callback: log an unexpected exception and return ERROR.
+
+    rclpy would hide the exception.
+    """
     @functools.wraps(fn)
     def wrapper(self, state):
         try:
@@ -198,7 +202,7 @@ def _transition(fn):
 
 
 def _service(fn):
-    """A service callback that answers (refused) instead of raising."""
+    """Wrap a service callback so that it answers (refused) instead of raising."""
     @functools.wraps(fn)
     def wrapper(self, request, response):
         try:
@@ -211,7 +215,7 @@ def _service(fn):
 
 
 def _guarded(fn):
-    """A timer or subscription callback that logs instead of raising."""
+    """Wrap a timer or subscription callback so that it logs instead of raising."""
     @functools.wraps(fn)
     def wrapper(self, *args, **kwargs):
         try:
@@ -282,7 +286,7 @@ class DriverNode(LifecycleNode):
 
     @_lifecycle.setter
     def _lifecycle(self, label: str) -> None:
-        """The lifecycle state; each change is published at once on DriverStatus."""
+        """Set the lifecycle state; each change is published at once on DriverStatus."""
         self._lifecycle_label = label
         if self._status_pub is not None:
             self._publish_status()
@@ -650,7 +654,11 @@ class DriverNode(LifecycleNode):
         return status
 
     def _command_status(self, master, js, count: bool = True) -> DiagnosticStatus:
-        """The command path; ``count``: a periodic report (it takes the counts since the last)."""
+        """
+        Report the command path; ``count``: a periodic report.
+
+        A periodic report takes the counts since the last.
+        """
         status = DiagnosticStatus(name='robot_driver: command path', hardware_id='robot_driver')
         recent = self._stats.since_report() if count else dict.fromkeys(self._stats.FIELDS, 0)
         total = self._stats.total

@@ -110,7 +110,7 @@ class RemoteDrive:
     # --- feedback ---------------------------------------------------------
     @property
     def state(self) -> Optional[State]:
-        """CiA 402 state of the latest statusword (None before the first)."""
+        """Return the CiA 402 state of the latest statusword (None before the first)."""
         return None if self.statusword is None else cia402.state_of(self.statusword)
 
     @property
@@ -145,9 +145,13 @@ class RemoteDrive:
             self.check_state()
 
     def check_state(self) -> None:
-        """Latch a fault on a set-up drive out of profile velocity mode, or out of
-        OPERATION_ENABLED (but not in FAULT: latched on the way there) while the master
-        expects it there. Called on each statusword TPDO and on every cycle."""
+        """
+        Latch a fault on a set-up drive out of the mode or state the master expects.
+
+        Out of profile velocity mode, or out of OPERATION_ENABLED (but not in FAULT: latched on the
+        way there) while the master expects it there. Called on each statusword TPDO and on every
+        cycle.
+        """
         state = self.state
         if self.configured and self.mode is not None and \
                 self.mode != cia402.PROFILE_VELOCITY_MODE:
@@ -178,7 +182,7 @@ class RemoteDrive:
             self._on_fault(self, reason)
 
     def heartbeat_ok(self, now: float, multiplier: float) -> bool:
-        """A heartbeat came within the last ``multiplier`` heartbeat periods."""
+        """Tell whether a heartbeat came within the last ``multiplier`` heartbeat periods."""
         return now - self._last_heartbeat <= multiplier * self.cfg.heartbeat_period
 
     def check_heartbeat(self, now: float, multiplier: float) -> None:
@@ -188,7 +192,7 @@ class RemoteDrive:
             self._latch(f'heartbeat lost (none for {silence:.3f} s)')
 
     def status(self, now: float, multiplier: float) -> DriveStatus:
-        """The drive as the master sees it now."""
+        """Return the drive as the master sees it now."""
         state = self.state
         return DriveStatus(state.name if state else 'UNKNOWN', self.node.nmt.state,
                            self.heartbeat_ok(now, multiplier), self.fault,
@@ -197,7 +201,7 @@ class RemoteDrive:
 
     # --- set-up -----------------------------------------------------------
     def setup_steps(self) -> List[SdoStep]:
-        """The SDOs of the set-up, in order; each may be repeated without harm."""
+        """Return the SDOs of the set-up, in order; each may be repeated without harm."""
         cfg = self.cfg
         steps = []
         for (index, sub), expected, what in ((DEVICE_TYPE, cfg.device_type, 'device type'),

@@ -28,5 +28,5 @@ class AxisScaling:
         return round(value * self.counts_per_unit)
 
     def to_si(self, counts: float) -> float:
-        """Counts (, /s, /s^2) -> SI."""
+        """Convert counts (, /s, /s^2) to SI."""
         return counts / self.counts_per_unit

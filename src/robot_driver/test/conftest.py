@@ -1,4 +1,7 @@
-"""Fixtures: configurations on private buses, a python-can-remote server, a master with simulated drives.
+"""
+Fixtures of the robot_driver tests.
+
+Configurations on private buses, a python-can-remote server, a master with simulated drives.
 
 Every bus is real python-can: ``virtual`` with a channel of its own per test
 in-process, a python-can-remote server bound to 127.0.0.1 on a free port
@@ -48,9 +51,9 @@ class SimDrives:
 @pytest.fixture
 def make_config():
     """
-    ``make_config(interface, channel, **nested_overrides)``.
+    Provide a factory of the default parameters on a bus.
 
-    The default parameters on that bus.
+    ``make_config(interface, channel, **nested_overrides)``.
     """
     return _make_config
 
@@ -63,7 +66,11 @@ def child_env() -> dict:
 
 @pytest.fixture
 def sim_drives():
-    """``sim_drives(cfg)``: started SimDrives, stopped afterwards."""
+    """
+    Provide a factory of started SimDrives, stopped afterwards.
+
+    ``sim_drives(cfg)``.
+    """
     started = []
 
     def start(cfg: bus_config.DriverConfig) -> SimDrives:
@@ -148,7 +155,7 @@ def rig_factory():
 
 @pytest.fixture
 def rig(rig_factory) -> Rig:
-    """An enabled rig with the default configuration."""
+    """Provide an enabled rig with the default configuration."""
     r = rig_factory()
     r.master.enable()
     return r

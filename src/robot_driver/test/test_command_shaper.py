@@ -70,7 +70,11 @@ def test_carriage_stops_at_the_travel_limit_and_only_moves_away_from_it(speed):
 
 
 def test_a_drive_faster_than_its_target_is_braked_from_its_actual_speed():
-    """Soft limit: the braking distance counts from the fed-back speed when it exceeds the target."""
+    """
+    Soft limit: the braking distance counts from the fed-back speed.
+
+    That is when the fed-back speed exceeds the target.
+    """
     s = CommandShaper([INSERTION], 10.0, feedback_age=2 * T, period=T)
     s.update(0.0, (0.0,), True)
     room = 0.02 * 2 * T + 50e-6       # 20 mm/s for the feedback's age leaves 50 um to brake in

@@ -104,7 +104,11 @@ def test_nmt_sdo_pdo_mapping_sync_and_state_machine_there_and_back(rig_factory):
 
 
 def test_commanded_velocities_are_reached_and_reported_within_the_lag(rig):
-    """Bound: ramp at max acceleration, 5 lag time constants (to 1 %), two SYNC periods of reporting."""
+    """
+    Bound: ramp at max acceleration, 5 lag time constants (to 1 %), reporting.
+
+    The reporting takes two SYNC periods.
+    """
     cfg = rig.cfg
     bounds = [u / d.limits.max_acceleration + 5 * rig.lag + 2 * cfg.bus.sync_period + 0.005
               for u, d in zip((U1, U2), cfg.drives)]

@@ -1,1 +1,6 @@
-"""Simulated needle rig: CiA 402 drives on a python-can bus, the true tip through model (1), a simulated 5-DOF tracker."""
+"""
+Simulated needle rig.
+
+CiA 402 drives on a python-can bus, the true tip through model (1), a simulated 5-DOF
+tracker.
+"""

@@ -58,7 +58,7 @@ class AuroraTracker:
 
     def due(self, t) -> bool:
         """
-        True when a tracker frame falls at or before time ``t``.
+        Return True when a tracker frame falls at or before time ``t``.
 
         Frames that a stall of the simulation let pass unmeasured are lost (the
         frame number skips them) and the schedule restarts at ``t``: a frame is
@@ -73,7 +73,7 @@ class AuroraTracker:
         return t >= self.next_time - 1e-9
 
     def measure(self, rotation, position) -> Sample:
-        """The sample of the frame due now, measured on the true pose (R, p)."""
+        """Return the sample of the frame due now, measured on the true pose (R, p)."""
         m, t = self.model, self.next_time
         self.next_time += 1.0 / m.rate
         self.frame += 1

@@ -21,7 +21,7 @@ HOST = '127.0.0.1'
 
 
 def free_port() -> int:
-    """A TCP port free on 127.0.0.1 right now."""
+    """Return a TCP port free on 127.0.0.1 right now."""
     with socket.socket() as s:
         s.bind((HOST, 0))
         return s.getsockname()[1]
@@ -34,7 +34,7 @@ def listening(port: int) -> bool:
 
 
 def url(port: int) -> str:
-    """What a remote client opens as its channel."""
+    """Return what a remote client opens as its channel."""
     return f'ws://{HOST}:{port}/'
 
 
@@ -48,7 +48,7 @@ def serve(port: int, channel: str) -> RemoteServer:
 @contextlib.contextmanager
 def server_process(channel: str, timeout: float = 10.0):
     """
-    A server process for the virtual ``channel`` on a free port.
+    Run a server process for the virtual ``channel`` on a free port.
 
     Yields its URL, kills it after.
     """

@@ -40,7 +40,11 @@ class DriveRunner:
         self._thread.join()
 
     def step_lateness(self) -> float:
-        """Worst time (s) a step came later than ``period`` since the last call, for diagnostics."""
+        """
+        Return the worst time (s) a step came later than ``period`` since the last call.
+
+        For diagnostics.
+        """
         worst, self._lateness = self._lateness, 0.0
         return worst
 

@@ -51,7 +51,11 @@ _PARAMETERS = [(i, 0) for i in (cia402.TARGET_VELOCITY, cia402.MODES_OF_OPERATIO
 
 
 def substeps(dt: float) -> Tuple[int, float]:
-    """Number and length of the substeps (<= 1 ms) that :meth:`SimDrive.advance` splits ``dt`` into."""
+    """
+    Return the number and length of the substeps of ``dt``, each <= 1 ms.
+
+    :meth:`SimDrive.advance` splits ``dt`` into them.
+    """
     n = math.ceil(dt / MAX_SUBSTEP - 1e-9) if dt > 0 else 0
     return n, (dt / n if n else 0.0)
 
@@ -136,12 +140,12 @@ class SimDrive:
     # --- host side --------------------------------------------------------
     @property
     def position(self) -> float:
-        """True shaft position (m or rad)."""
+        """Return the true shaft position, in m or rad."""
         return self.scaling.to_si(self._position)
 
     @property
     def velocity(self) -> float:
-        """True shaft velocity (m/s or rad/s)."""
+        """Return the true shaft velocity, in m/s or rad/s."""
         return self.scaling.to_si(self._velocity)
 
     @property
@@ -170,7 +174,11 @@ class SimDrive:
 
     # --- fault injection --------------------------------------------------
     def inject_fault(self, code: int = EMCY_GENERIC) -> None:
-        """A drive fault: EMCY ``code``, FAULT_REACTION_ACTIVE (ramp to zero), then FAULT."""
+        """
+        Inject a drive fault: EMCY ``code``, then FAULT.
+
+        In between FAULT_REACTION_ACTIVE (ramp to zero).
+        """
         with self._lock:
             self._fault(code)
 
@@ -207,8 +215,12 @@ class SimDrive:
         self.sdo_delay = delay
 
     def set_mode(self, mode: int) -> None:
-        """Switch the mode of operation (0x6060/0x6061) from the drive's side, as a drive's own
-        panel or a second master would; out of profile velocity mode the shaft stops."""
+        """
+        Switch the mode of operation (0x6060/0x6061) from the drive's side.
+
+        As a drive's own panel or a second master would; out of profile velocity mode the shaft
+        stops.
+        """
         with self._lock:
             self._od[(cia402.MODES_OF_OPERATION, 0)] = mode
             self._pdo.send_changed()

@@ -62,26 +62,30 @@ class SimRig:
         return 0.0 if self.insertion_start is None else t - self.insertion_start
 
     def silent(self, t):
-        """True inside the configured tracker silence."""
+        """Return True inside the configured tracker silence."""
         start, length = self.silence
         return (start >= 0 and self.insertion_start is not None
                 and start <= self.since_start(t) < start + length)
 
     def released(self, now):
-        """Samples whose release time has come, oldest first."""
+        """Return the samples whose release time has come, oldest first."""
         out = []
         while self.queue and self.queue[0].release <= now:
             out.append(self.queue.popleft())
         return out
 
     def target_position(self, t):
-        """True target position [m] at time ``t`` (moves once the insertion started)."""
+        """Return the true target position [m] at time ``t`` (moves once the insertion started)."""
         if self.target is None:
             return None
         return self.target.position + self.target.motion.offset(self.since_start(t))
 
     def target_sample(self, sample: Sample):
-        """The target coil seen in the same tracker frame as ``sample`` (same noise model)."""
+        """
+        Return the target coil seen in the same tracker frame as ``sample``.
+
+        Same noise model.
+        """
         true = self.target_position(sample.stamp)
         noise = self.tracker.model.position_noise
         return true + self.target_rng.normal(scale=noise, size=3)

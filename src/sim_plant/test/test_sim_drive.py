@@ -41,7 +41,7 @@ class Bench:
         self.sdo = self.node.sdo
 
     def barrier(self) -> None:
-        """An SDO round trip: the drive has handled every frame sent before it."""
+        """Make an SDO round trip: the drive has then handled every frame sent before it."""
         self.sdo[cia402.STATUSWORD].raw
 
     def enable(self) -> None:
