@@ -219,9 +219,10 @@ class Rig:
 
     def recover(self, attempts=3):
         """
-        ``~/recover`` and its outcome (the service answers at once; the set-up runs beside it).
+        Call ``~/recover``; return its outcome, (success, message).
 
-        (success, message). Repeated when the SDO set-up timed out (a stall of this host).
+        The service answers at once; the set-up runs beside it. Repeated when the SDO set-up timed
+        out (a stall of this host).
         """
         for _ in range(attempts):
             since = time.monotonic()
@@ -365,10 +366,8 @@ def timed(rig, trial):
     """
     Run ``trial()`` -> (figures, worst gap of its own loop, (t0, t1)) until undisturbed.
 
-    Its figures.
-
-    A gap in the joint states received in [t0, t1] (the driver or DDS stalled) also spoils the
-    trial.
+    Return its figures. A gap in the joint states received in [t0, t1] (the driver or DDS
+    stalled) also spoils the trial.
     """
     for _ in range(ATTEMPTS):
         rig.runner.step_lateness()

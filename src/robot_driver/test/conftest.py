@@ -115,7 +115,7 @@ class Rig:
         """
         Command (u1, u2) until ``accept(result)``.
 
-        That result (a host stall may trip the watchdog).
+        Return that result (a host stall may trip the watchdog).
         """
         end = time.monotonic() + timeout
         while not accept(result := self.master.command(u1, u2)):

@@ -94,9 +94,9 @@ class SimDrive:
     def __init__(self, bus: can.BusABC, node_id: int, scaling: AxisScaling, lag: float = 0.002,
                  position: float = 0.0):
         """
-        ``lag``: time constant of the shaft velocity (s); ``position``.
+        ``lag``: time constant of the shaft velocity (s).
 
-        Initial shaft position (m or rad).
+        ``position``: initial shaft position (m or rad).
         """
         self.scaling = scaling
         self.lag = lag
