@@ -1,5 +1,5 @@
 """
-The whole graph against the sim plant, every node its own process (issue 6 acceptance).
+Acceptance runs of the whole graph against the sim plant, every node its own process.
 
 Each test runs experiments of config/experiments/ through the experiment
 runner (the same code as the README's main job), so the figures here are the

@@ -742,7 +742,7 @@ def test_invalid_configuration_is_refused_by_name(overrides, name, domain_id, tm
     assert f"parameter '{name}'" in out, out
 
 
-# --- fail-safe against a misbehaving drive or bus (issue 12) ---------------------------------
+# --- fail-safe against a misbehaving drive or bus --------------------------------------------
 CW_QUICK_STOP = 0x02
 TARGET = (0x60FF, 0)
 CONTROLWORD = (0x6040, 0)

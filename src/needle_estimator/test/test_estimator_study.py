@@ -1,4 +1,4 @@
-"""Acceptance figures of the tip filter on seeded closed-loop simulations (issue 4)."""
+"""Acceptance figures of the tip filter on seeded closed-loop simulations."""
 from needle_estimator.estimator_study import (
     calibration_error, dropout_recovery, monte_carlo, orientation_cases, outlier_rejection,
     position_accuracy, roll_convergence)
