@@ -1,17 +1,20 @@
-"""Fixtures for tests that run ROS nodes: a fresh DDS domain per test, a test node, a trial graph."""
+"""
+Fixtures for tests that run ROS nodes.
+
+A fresh DDS domain per test, a test node, a trial graph.
+"""
 import itertools
 import os
 import threading
 import time
-
-import pytest
 
 from needle_experiments.background_node import BackgroundNode
 from needle_experiments.experiment_config import load
 from needle_experiments.graph import Graph, write_params
 from needle_experiments.node_processes import wait_for
 from needle_experiments.run_experiment import experiment_path, trial_overrides
-from needle_experiments.trial_client import TrialClient, goal_message
+from needle_experiments.trial_client import goal_message, TrialClient
+import pytest
 from sim_plant.can_server import free_port
 
 _domains = itertools.count()
@@ -23,7 +26,11 @@ def _domain_id():
 
 @pytest.fixture
 def domain_id():
-    """A ROS_DOMAIN_ID for this test alone (1..200; spread by PID across concurrent runs)."""
+    """
+    Return a ROS_DOMAIN_ID for this test alone.
+
+    1..200; spread by PID across concurrent runs.
+    """
     return _domain_id()
 
 
@@ -37,8 +44,12 @@ def test_node(domain_id):
 
 
 class Trial:
-    """The graph of one Table I trial (trial 3, seed 11) recording to ``tmp/bag``; its goal runs
-    in a thread from the start. ``overrides``: extra parameters per package (dotted keys)."""
+    """
+    The graph of one Table I trial (trial 3, seed 11) recording to ``tmp/bag``.
+
+    Its goal runs in a thread from the start. ``overrides``: extra parameters per package (dotted
+    keys).
+    """
 
     def __init__(self, tmp, domain_id, overrides, target=(0.02, -0.02, 0.085)):
         exp = load(experiment_path('table1'))
@@ -51,7 +62,8 @@ class Trial:
         self.domain_id, self.logs = domain_id, tmp / 'logs'
         self.graph = Graph(self.params, domain_id, self.logs, bag=tmp / 'bag')
         self.client = TrialClient(domain_id)
-        self.client.wait_ready(60.0, alive=lambda: not self.graph.dead(), recorded=TrialClient.RECORDED)
+        self.client.wait_ready(60.0, alive=lambda: not self.graph.dead(),
+                               recorded=TrialClient.RECORDED)
         self.depth0 = self.client.state.insertion_depth
         self.results = []
         self.ended = None                   # time.time() when the result came
@@ -62,7 +74,8 @@ class Trial:
     def _run(self):
         try:
             self.results.append(self.client.run(goal_message(self.goal), timeout=120.0))
-        except Exception as exc:            # a killed node leaves the client waiting until its timeout
+        # a killed node leaves the client waiting until its timeout
+        except Exception as exc:
             self.results.append(exc)
         self.ended = time.time()
 
@@ -73,7 +86,7 @@ class Trial:
                  what=f'{depth * 1e3:.0f} mm of insertion')
 
     def result(self, timeout=130.0):
-        """The goal's result (raises what the goal raised)."""
+        """Return the goal's result; raise what the goal raised."""
         self.thread.join(timeout)
         assert self.results, f'no result within {timeout} s'
         if isinstance(self.results[0], Exception):
@@ -90,8 +103,12 @@ class Trial:
 
 @pytest.fixture
 def table1_trial(tmp_path, domain_id):
-    """A factory: ``table1_trial(sim_plant={...}, needle_controller={...})`` starts a :class:`Trial`;
-    whatever it started is stopped at teardown."""
+    """
+    Provide a factory that starts a :class:`Trial`.
+
+    ``table1_trial(sim_plant={...}, needle_controller={...})``. Whatever it started is stopped
+    at teardown.
+    """
     made = []
 
     def start(**overrides):
@@ -104,8 +121,11 @@ def table1_trial(tmp_path, domain_id):
 
 @pytest.fixture(scope='module')
 def module_trial():
-    """A factory for a :class:`Trial` that the tests of one module share:
-    ``module_trial(tmp, **overrides)``, on a domain of its own; stopped after the module."""
+    """
+    Provide a factory for a :class:`Trial` that the tests of one module share.
+
+    ``module_trial(tmp, **overrides)``, on a domain of its own; stopped after the module.
+    """
     made = []
 
     def start(tmp, **overrides):

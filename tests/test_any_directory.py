@@ -1,4 +1,5 @@
-"""Installed tools work from any directory: nothing is found through the checkout.
+"""
+Installed tools work from any directory: nothing is found through the checkout.
 
 A node started from a scratch directory reads its installed profile and then
 a user file named relative to that directory; an experiment run from there
@@ -10,13 +11,12 @@ profiles.
 import os
 import subprocess
 
-import pytest
-import yaml
-from rcl_interfaces.srv import GetParameters
-
 from needle_bringup import profiles
 from needle_experiments import calibrate_curvature
 from needle_experiments.node_processes import command, ros_env, wait_for
+import pytest
+from rcl_interfaces.srv import GetParameters
+import yaml
 
 
 def test_a_node_started_elsewhere_merges_its_profile_then_the_user_file(
@@ -72,8 +72,10 @@ def test_calibration_writes_to_the_user_config_dir_by_default(tmp_path, monkeypa
     assert out == tmp_path / 'cfg' / 'needle_estimator.yaml'
     assert profiles.file_params(out, 'needle_estimator') == {'curvature': 7.5}
     bevel = calibrate_curvature.default_output('needle_tracker')
-    calibrate_curvature.write_parameter(bevel, 'needle_tracker', 'bevel_offset', -0.43, 'rad', 'test')
-    calibrate_curvature.write_parameter(bevel, 'needle_tracker', 'bevel_offset', 0.25, 'rad', 'again')
+    calibrate_curvature.write_parameter(bevel, 'needle_tracker', 'bevel_offset', -0.43, 'rad',
+                                        'test')
+    calibrate_curvature.write_parameter(bevel, 'needle_tracker', 'bevel_offset', 0.25, 'rad',
+                                        'again')
     assert bevel == tmp_path / 'cfg' / 'needle_tracker.yaml'
     assert profiles.file_params(bevel, 'needle_tracker') == {'bevel_offset': 0.25}
 

@@ -1,4 +1,5 @@
-"""bag_info on bags of known content, and what a killed recorder leaves: scan and recovery.
+"""
+bag_info on bags of known content, and what a killed recorder leaves: scan and recovery.
 
 The bags here are written directly with rosbags' Writer (as the recorder writes them,
 chunks closed and flushed as it does), so every count and time is known exactly. The
@@ -7,25 +8,24 @@ arbitrary bytes: what the disk holds after a SIGKILL at that moment.
 """
 import functools
 import json
+from pathlib import Path
 import shutil
 import subprocess
 
-from pathlib import Path
-
+from needle_experiments.bag_info import bag_summary, format_summary
+from needle_experiments.bag_recovery import recover_bag, scan_bag
+from needle_experiments.interface_types import TypeRegistry
+from needle_steering_msgs.msg import TipState
 import pytest
 from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 from sensor_msgs.msg import JointState
-from needle_steering_msgs.msg import TipState
-
-from needle_experiments.bag_info import bag_summary, format_summary
-from needle_experiments.bag_recovery import recover_bag, scan_bag
-from needle_experiments.interface_types import TypeRegistry
 
 REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 
-BAG_INFO = REPO / 'ros2_ws' / 'install' / 'needle_experiments' / 'lib' / 'needle_experiments' / 'bag_info'
+BAG_INFO = (REPO / 'ros2_ws' / 'install' / 'needle_experiments' / 'lib' / 'needle_experiments'
+            / 'bag_info')
 T0 = 1_700_000_000_000_000_000
 TOPICS = {'/estimator/tip_state': 'needle_steering_msgs/msg/TipState',
           '/robot/joint_states': 'sensor_msgs/msg/JointState'}
@@ -51,7 +51,8 @@ def write_bag(path, storage, n_tip=30, n_joint=12, close=True, flush_every=5):
         text, digest = reg.message_definition(msgtype)
         conns[topic] = writer.add_connection(topic, msgtype, msgdef=text, rihs01=digest)
     plan = sorted([(T0 + i * 10_000_000, '/estimator/tip_state', i) for i in range(n_tip)]
-                  + [(T0 + 5_000_000 + i * 25_000_000, '/robot/joint_states', i) for i in range(n_joint)])
+                  + [(T0 + 5_000_000 + i * 25_000_000, '/robot/joint_states', i)
+                     for i in range(n_joint)])
     for k, (stamp, topic, i) in enumerate(plan, 1):
         raw = payload(topic, i)
         writer.write(conns[topic], stamp, raw)
@@ -72,12 +73,14 @@ def test_summary_of_a_finished_bag(tmp_path, storage):
     _, plan = write_bag(bag, storage)
     s = bag_summary(bag)
     assert s['finished'] and s['storage'] == storage and s['message_count'] == 42
-    assert s['start_ns'] == T0 and s['end_ns'] == plan[-1][0] and s['duration_ns'] == plan[-1][0] - T0
-    assert {t['name']: (t['type'], t['count'], t['serialization_format']) for t in s['topics']} == {
+    assert (s['start_ns'] == T0 and s['end_ns'] == plan[-1][0]
+            and s['duration_ns'] == plan[-1][0] - T0)
+    assert {t['name']: (t['type'], t['count'], t['serialization_format'])
+            for t in s['topics']} == {
         '/estimator/tip_state': (TOPICS['/estimator/tip_state'], 30, 'cdr'),
         '/robot/joint_states': (TOPICS['/robot/joint_states'], 12, 'cdr')}
     text = format_summary(s)
-    assert f"Storage id:        {storage}\n" in text
+    assert f'Storage id:        {storage}\n' in text
     assert 'Duration:          0.290000000s\n' in text       # last message at T0 + 290 ms
     assert f'({T0 // 10**9}.000000000)' in text
     assert 'Messages:          42\n' in text
@@ -90,17 +93,24 @@ def test_summary_of_a_finished_bag(tmp_path, storage):
 def test_installed_executable_text_and_json(tmp_path):
     bag = tmp_path / 'bag'
     write_bag(bag, 'mcap')
-    done = subprocess.run([str(BAG_INFO), str(bag / 'bag.mcap')], capture_output=True, text=True, timeout=30)
+    done = subprocess.run([str(BAG_INFO), str(bag / 'bag.mcap')], capture_output=True, text=True,
+                          timeout=30)
     assert done.returncode == 0, done.stderr
     assert 'Files:             bag.mcap\n' in done.stdout and 'Count: 30' in done.stdout
-    done = subprocess.run([str(BAG_INFO), str(bag), '--json'], capture_output=True, text=True, timeout=30)
+    done = subprocess.run([str(BAG_INFO), str(bag), '--json'], capture_output=True, text=True,
+                          timeout=30)
     assert json.loads(done.stdout)['message_count'] == 42
-    done = subprocess.run([str(BAG_INFO), str(tmp_path / 'nothing')], capture_output=True, text=True, timeout=30)
+    done = subprocess.run([str(BAG_INFO), str(tmp_path / 'nothing')], capture_output=True,
+                          text=True, timeout=30)
     assert done.returncode == 1 and 'no such bag' in done.stderr
 
 
 def killed_copy(tmp_path, storage, cut=None):
-    """The bag directory as a SIGKILL would leave it: storage file only, maybe cut at byte CUT."""
+    """
+    Copy the bag directory as a SIGKILL would leave it.
+
+    Storage file only, maybe cut at byte CUT.
+    """
     live = tmp_path / 'live'
     live.parent.mkdir(parents=True, exist_ok=True)
     writer, plan = write_bag(live, storage, close=False)
@@ -151,8 +161,10 @@ def test_mcap_cut_mid_record_keeps_every_complete_chunk(tmp_path, fraction):
 def test_killed_sqlite3_bag_keeps_committed_rows(tmp_path):
     dead, plan = killed_copy(tmp_path, 'sqlite3')
     scan = scan_bag(dead)
-    assert scan.storage == 'sqlite3' and scan.message_count == 40      # last commit after message 40
-    done = subprocess.run([str(BAG_INFO), str(dead), '--recover'], capture_output=True, text=True, timeout=30)
+    # last commit after message 40
+    assert scan.storage == 'sqlite3' and scan.message_count == 40
+    done = subprocess.run([str(BAG_INFO), str(dead), '--recover'], capture_output=True, text=True,
+                          timeout=30)
     assert done.returncode == 0, done.stdout + done.stderr
     with AnyReader([tmp_path / 'dead_recovered']) as reader:
         got = [(c.topic, t, bytes(raw)) for c, t, raw in reader.messages()]

@@ -1,21 +1,21 @@
-"""The whole graph against the sim plant, every node its own process (issue 6 acceptance).
+"""
+Acceptance runs of the whole graph against the sim plant, every node its own process.
 
 Each test runs experiments of config/experiments/ through the experiment
 runner (the same code as the README's main job), so the figures here are the
 ones the reports show. The tracker noise is the default (0.25 mm per axis,
 0.3 deg, 40 Hz, with dropouts and outliers).
 """
-import time
 from pathlib import Path
-
-import numpy as np
-import pytest
-import yaml
+import time
 
 from needle_common import topics
 from needle_common.conversions import stamp_to_sec
 from needle_experiments.run_experiment import main
 from needle_experiments.trial_analysis import read_bag
+import numpy as np
+import pytest
+import yaml
 
 REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 
@@ -24,7 +24,8 @@ MM = 1e3
 
 
 def run(name, out, domain_id, trials=None):
-    args = [name, '--out', str(out), '--domain', str(domain_id)] + (['--trials', trials] if trials else [])
+    args = [name, '--out', str(out), '--domain',
+            str(domain_id)] + (['--trials', trials] if trials else [])
     assert main(args) == 0
     return [yaml.safe_load(p.read_text()) for p in sorted(out.glob('trial_*/trial.yaml'))]
 
@@ -33,14 +34,18 @@ def summary(records, key='true_error'):
     errs = np.array([r['metrics'][key] for r in records])
     for r in records:
         m = r['metrics']
-        print(f"  trial {r['trial']}: true {m['true_error'] * MM:.3f} mm, sensed {m['sensed_error'] * MM:.3f} mm, "
-              f"{m['insertion_time']:.1f} s, {r['result']['reason']}")
+        print(f"  trial {r['trial']}: true {m['true_error'] * MM:.3f} mm, sensed "
+              f"{m['sensed_error'] * MM:.3f} mm, {m['insertion_time']:.1f} s, "
+              f"{r['result']['reason']}")
     return errs
 
 
 def registration_errors(bag_path):
-    """(position [m], tangent [rad], roll [rad]) of the trial's registration against the sim's
-    field generator: the emulator's needle_base in aurora."""
+    """
+    Return (position [m], tangent [rad], roll [rad]) errors of the trial's registration.
+
+    Against the sim's field generator: the emulator's needle_base in aurora.
+    """
     from needle_model.so3 import matrix_from_quat
     from sim_plant.aurora_frame import FieldGenerator
     reg = read_bag(bag_path, (topics.TRACKER_REGISTRATION,))[topics.TRACKER_REGISTRATION][-1]
@@ -62,7 +67,8 @@ def test_table1_phantom(tmp_path, domain_id):
     assert len(records) == 9
     regs = np.array([registration_errors(b) for b in sorted(tmp_path.glob('trial_*/bag'))])
     print(f'registration error, worst of {len(regs)}: position {regs[:, 0].max() * MM:.3f} mm, '
-          f'tangent {np.degrees(regs[:, 1].max()):.3f} deg, roll {np.degrees(regs[:, 2].max()):.3f} deg')
+          f'tangent {np.degrees(regs[:, 1].max()):.3f} deg, roll '
+          f'{np.degrees(regs[:, 2].max()):.3f} deg')
     assert len(regs) == 9
     assert regs[:, 0].max() <= 0.1e-3 and np.degrees(regs[:, 1].max()) <= 0.2
     assert np.degrees(regs[:, 2].max()) <= 2.0
@@ -80,7 +86,7 @@ def test_table2_liver(tmp_path, domain_id):
 def test_trajectory_tracking(name, tmp_path, domain_id):
     rec, = run(name, tmp_path, domain_id)
     rms = rec['metrics']['rms_true_tracking']
-    print(f"{name}: RMS true tracking error after 2 s {rms * MM:.3f} mm "
+    print(f'{name}: RMS true tracking error after 2 s {rms * MM:.3f} mm '
           f"(sensed {rec['metrics']['rms_sensed_tracking'] * MM:.3f} mm)")
     assert rms <= 0.5e-3
 
@@ -89,7 +95,8 @@ def test_moving_target(tmp_path, domain_id):
     records = run('table3_deformation', tmp_path, domain_id)
     errs = summary(records)
     for r in records:
-        print(f"  trial {r['trial']}: target moved {r['metrics']['target_displacement'] * MM:.1f} mm")
+        print(f"  trial {r['trial']}: target moved {r['metrics']['target_displacement'] * MM:.1f} "
+              'mm')
         assert r['metrics']['target_displacement'] > 6e-3
     assert errs.max() <= 0.5e-3
 
@@ -133,7 +140,11 @@ def test_tracker_silence_holds_then_resumes(table1_trial, tmp_path):
 
 
 def test_curvature_calibration_from_a_recorded_straight_insertion(tmp_path, domain_id):
-    """Sec. IX-A through the graph: straight insertion recorded, plane + circle fit, parameter written."""
+    """
+    Sec. IX-A through the graph.
+
+    Straight insertion recorded, plane + circle fit, parameter written.
+    """
     from needle_experiments.calibrate_curvature import main as calibrate
     from needle_tracker.registration import bevel_offset, wrap
     from sim_plant.aurora_frame import FieldGenerator
@@ -144,14 +155,17 @@ def test_curvature_calibration_from_a_recorded_straight_insertion(tmp_path, doma
     tracker.write_text((REPO / 'config' / 'needle_tracker.yaml').read_text())
     before = yaml.safe_load(params.read_text())['needle_estimator']['ros__parameters']['curvature']
     assert before == 5.0
-    assert calibrate(['--run', '--depth', '0.08', '--out', str(tmp_path / 'run'), '--write', str(params),
+    assert calibrate(['--run', '--depth', '0.08', '--out', str(tmp_path / 'run'), '--write',
+                      str(params),
                       '--write-bevel', str(tracker), '--domain', str(domain_id)]) == 0
     k = yaml.safe_load(params.read_text())['needle_estimator']['ros__parameters']['curvature']
-    print(f'calibrated k = {k:.4f} 1/m (true 7.8125, file before {before}): {100 * (k / 7.8125 - 1):+.2f} %')
+    print(f'calibrated k = {k:.4f} 1/m (true 7.8125, file before {before}): '
+          f'{100 * (k / 7.8125 - 1):+.2f} %')
     assert abs(k / 7.8125 - 1) < 0.02
     # the bevel offset against the emulator's field generator (sim profile's default pose)
     rotation, _ = FieldGenerator().needle_base()
     true_phi0 = bevel_offset(rotation[:, 2], -rotation[:, 1], 0.0)
     phi0 = yaml.safe_load(tracker.read_text())['needle_tracker']['ros__parameters']['bevel_offset']
-    print(f'calibrated bevel offset {np.degrees(phi0):.2f} deg (true {np.degrees(true_phi0):.2f} deg)')
+    print(f'calibrated bevel offset {np.degrees(phi0):.2f} deg (true {np.degrees(true_phi0):.2f} '
+          'deg)')
     assert abs(np.degrees(wrap(phi0 - true_phi0))) <= 2.0

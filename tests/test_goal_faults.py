@@ -1,4 +1,5 @@
-"""Bad data and lost drives through the whole graph: no motion on them, and no false success.
+"""
+Bad data and lost drives through the whole graph: no motion on them, and no false success.
 
 Each test runs the graph of one Table I trial against the sim plant, injects a
 fault as a careless or unlucky rig would (samples published beside the
@@ -9,16 +10,15 @@ import os
 import signal
 import time
 
-import numpy as np
-import pytest
-from needle_steering_msgs.action import Steer
-from needle_steering_msgs.msg import DriverStatus, TrackerSample
-from std_srvs.srv import Trigger
-
 from needle_common import topics
 from needle_common.conversions import point, sec_to_stamp, stamp_to_sec, vector3, xyz
 from needle_experiments.node_processes import NodeProcess, wait_for
-from needle_experiments.trial_analysis import TOPICS, read_bag
+from needle_experiments.trial_analysis import read_bag, TOPICS
+from needle_steering_msgs.action import Steer
+from needle_steering_msgs.msg import DriverStatus, TrackerSample
+import numpy as np
+import pytest
+from std_srvs.srv import Trigger
 
 pytestmark = pytest.mark.slow
 R = Steer.Result
@@ -28,11 +28,12 @@ MM = 1e3
 
 
 def true_error(bag, target):
-    return float(np.linalg.norm(xyz(bag[topics.GROUND_TRUTH][-1].pose.position) - np.asarray(target)))
+    return float(np.linalg.norm(xyz(bag[topics.GROUND_TRUTH][-1].pose.position)
+                                - np.asarray(target)))
 
 
 def no_false_success(result, bag, target):
-    """The acceptance rule: a goal that ended SUCCEEDED is within 1 mm of its target."""
+    """Check the acceptance rule: a goal that ended SUCCEEDED is within 1 mm of its target."""
     err = true_error(bag, target)
     print(f'result {result.reason_code} ({result.reason}); true final error {err * MM:.3f} mm')
     assert result.reason_code not in SUCCEEDED or err <= 1e-3, (result.reason, err)
@@ -40,7 +41,11 @@ def no_false_success(result, bag, target):
 
 
 def far_valid_states(bag, distance=0.01):
-    """Valid tip states further than ``distance`` [m] from the truth at about the same time."""
+    """
+    Return the valid tip states further than ``distance`` [m] from the truth.
+
+    At about the same time.
+    """
     truth = bag[topics.GROUND_TRUTH]
     t = np.array([stamp_to_sec(m.header.stamp) for m in truth])
     out = []
@@ -53,20 +58,25 @@ def far_valid_states(bag, distance=0.01):
 
 
 def publish_samples(trial, positions, ahead=0.0, gap=0.0):
-    """Publish TrackerSamples beside the sim tracker's, once the estimator and the recorder have
-    matched us, each stamped ``ahead`` s past the moment it is sent, ``gap`` s apart."""
+    """
+    Publish TrackerSamples beside the sim tracker's, ``gap`` s apart.
+
+    Once the estimator and the recorder have matched us, each stamped ``ahead`` s past the
+    moment it is sent.
+    """
     node = trial.client.node
     pub = node.create_publisher(TrackerSample, topics.TRACKER_SAMPLE, 100)
     wait_for(lambda: pub.get_subscription_count() >= 2, 10, what='estimator and recorder matched')
     for p in positions:
         msg = TrackerSample(position=point(p), tangent=vector3([0.0, 0.0, 1.0]), visible=True)
-        msg.header.stamp, msg.header.frame_id = sec_to_stamp(time.time() + ahead), topics.BASE_FRAME
+        msg.header.stamp, msg.header.frame_id = (sec_to_stamp(time.time() + ahead),
+                                                 topics.BASE_FRAME)
         pub.publish(msg)
         time.sleep(gap)
 
 
 def estimator_counts(bag):
-    """The estimator's last diagnostic values."""
+    """Return the estimator's last diagnostic values."""
     return [{kv.key: kv.value for kv in s.values} for d in bag[topics.DIAGNOSTICS]
             for s in d.status if s.name.startswith('needle_estimator')][-1]
 
@@ -91,9 +101,13 @@ def test_a_future_stamped_sample_is_dropped_and_moves_nothing(table1_trial, tmp_
 
 def test_a_burst_of_offset_samples_reinitialises_nothing_and_the_goal_ends_on_target(
         table1_trial, tmp_path):
-    """30 samples 10 m off within 60 ms, sent while the sim tracker is silent (so that they come
-    in a row): the estimator rejects them, reacquires (state invalid) and resumes with the
-    tracker's next sample; it never re-initialises on them."""
+    """
+    30 samples 10 m off within 60 ms: rejected, reacquired, and the goal ends on target.
+
+    They are sent while the sim tracker is silent (so that they come in a row): the estimator
+    rejects them, reacquires (state invalid) and resumes with the tracker's next sample; it never
+    re-initialises on them.
+    """
     trial = table1_trial(sim_plant={'tracker.silent_from': 4.0, 'tracker.silent_for': 0.5})
     received = []
     trial.client.node.create_subscription(TrackerSample, topics.TRACKER_SAMPLE,
@@ -117,8 +131,11 @@ def test_a_burst_of_offset_samples_reinitialises_nothing_and_the_goal_ends_on_ta
 
 
 def call(node, service, timeout=3.0):
-    """The Trigger service's response, or None without one in ``timeout`` s (a killed
-    server's discovery lingers, so a request can find the dead one)."""
+    """
+    Return the Trigger service's response, or None without one in ``timeout`` s.
+
+    A killed server's discovery lingers, so a request can find the dead one.
+    """
     client = node.create_client(Trigger, service)
     try:
         if not client.wait_for_service(timeout_sec=10):
@@ -133,8 +150,11 @@ def call(node, service, timeout=3.0):
 
 
 def recover(trial, timeout=30.0):
-    """``~/recover`` the driver (again while a set-up of its own still runs) until it reports
-    motion enabled; the time that happened."""
+    """
+    Call the driver's ``~/recover`` until it reports motion enabled; return when it did.
+
+    Again while a set-up of its own still runs.
+    """
     node, statuses = trial.client.node, []
     node.create_subscription(DriverStatus, topics.DRIVER_STATUS, statuses.append, 10)
     end = time.monotonic() + timeout
@@ -174,7 +194,8 @@ def test_a_killed_driver_ends_the_goal_within_the_hold_timeout_and_its_restart_m
     assert result.reason_code == R.REASON_DRIVER_LOST
     assert took <= HOLD_TIMEOUT + 0.5
     driver = NodeProcess('robot_driver', 'driver_node', trial.domain_id,
-                         params=trial.params / 'robot_driver.yaml', log_path=trial.logs / 'driver2.log')
+                         params=trial.params / 'robot_driver.yaml',
+                         log_path=trial.logs / 'driver2.log')
     trial.graph.procs['robot_driver'] = driver
     # the drives faulted on the lost master heartbeat: reset them
     assert_still_after_recovery(trial, tmp_path, 'the restart')
@@ -194,8 +215,12 @@ def test_a_killed_sim_plant_ends_the_goal_within_the_hold_timeout(table1_trial, 
 
 def test_drives_faulted_by_a_driver_stall_end_the_goal_and_recover_moves_nothing(
         table1_trial, tmp_path):
-    """The driver stopped 0.8 s: the drives' consumer heartbeat faults them; the goal ends at
-    once on the driver's report, and ~/recover then re-enables drives that stay still."""
+    """
+    The driver stopped 0.8 s.
+
+    The drives' consumer heartbeat faults them; the goal ends at once on the driver's report, and
+    ~/recover then re-enables drives that stay still.
+    """
     trial = table1_trial()
     trial.wait_depth(0.02)
     pid = trial.graph.procs['robot_driver'].proc.pid
@@ -210,10 +235,13 @@ def test_drives_faulted_by_a_driver_stall_end_the_goal_and_recover_moves_nothing
 
 
 def test_an_estimator_restart_mid_goal_keeps_the_depth_measured(table1_trial, tmp_path):
-    """The goal's depth is the drives' joint, so a restarted estimator leaves it right; the
-    goal goes on, or ends ESTIMATE_UNRELIABLE when the new filter's first estimate jumps (it
+    """
+    The goal's depth is the drives' joint, so a restarted estimator leaves it right.
+
+    The goal goes on, or ends ESTIMATE_UNRELIABLE when the new filter's first estimate jumps (it
     starts from one sample), or aborts while the new estimator is not up yet: never a false
-    success."""
+    success.
+    """
     trial = table1_trial()
     trial.wait_depth(0.03)
     est = trial.graph.procs['needle_estimator']
@@ -234,8 +262,11 @@ def test_an_estimator_restart_mid_goal_keeps_the_depth_measured(table1_trial, tm
 
 
 def test_a_stall_of_the_whole_host_makes_no_depth_jump(table1_trial, tmp_path):
-    """Every process of the graph stopped 3 s at once, as a host stall stops them: no tip state
-    may then claim motion the drives did not make."""
+    """
+    Every process of the graph stopped 3 s at once, as a host stall stops them.
+
+    No tip state may then claim motion the drives did not make.
+    """
     trial = table1_trial()
     trial.wait_depth(0.03)
     procs = list(trial.graph.procs.values()) + [trial.graph.recorder]

@@ -1,4 +1,5 @@
-"""Bring-up and the experiment graph start exactly the nodes of the one graph description.
+"""
+Bring-up and the experiment graph start exactly the nodes of the one graph description.
 
 The node processes and the readiness probe are replaced by recorders, so
 these tests start nothing: they show which nodes, in which order, with which
@@ -8,11 +9,10 @@ parameter files each start path would start.
 import ast
 from pathlib import Path
 
-import pytest
-import yaml
-
 from needle_bringup import bringup, description, launch, profiles
 from needle_experiments import graph
+import pytest
+import yaml
 
 REPO = Path(__file__).resolve().parents[1]  # the checkout (tests only)
 

@@ -1,15 +1,14 @@
 """Every node executable starts and stops cleanly, and exits 2 naming a bad parameter or file."""
 import ast
 import os
+from pathlib import Path
 import signal
 import subprocess
 import time
-from pathlib import Path
-
-import pytest
-import yaml
 
 from needle_experiments.node_processes import NodeProcess, wait_for
+import pytest
+import yaml
 
 REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 
@@ -22,8 +21,8 @@ def console_scripts():
     for setup in sorted((REPO / 'src').glob('*/setup.py')):
         tree = ast.parse(setup.read_text())
         for node in ast.walk(tree):
-            if isinstance(node, ast.Constant) and isinstance(node.value, str) and ' = ' in node.value \
-                    and ':' in node.value:
+            if (isinstance(node, ast.Constant) and isinstance(node.value, str)
+                    and ' = ' in node.value and ':' in node.value):
                 out.append((setup.parent.name, node.value.split(' = ')[0].strip()))
     return out
 
@@ -44,8 +43,11 @@ def test_colcon_installed_executable(pkg, exe):
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 @pytest.mark.parametrize('pkg, exe', NODES)
 def test_starts_and_stops_cleanly(pkg, exe, sig, domain_id, tmp_path, test_node):
-    """Once its node is on the ROS graph (its signal handlers are set from then on), a signal
-    ends the process with exit code 0."""
+    """
+    Once its node is on the ROS graph, a signal ends the process with exit code 0.
+
+    Its signal handlers are set from then on.
+    """
     log = tmp_path / 'node.log'
     node = NodeProcess(pkg, exe, domain_id, log_path=log)
     wait_for(lambda: not node.alive() or set(test_node.node.get_node_names()) - {'test_probe'},

@@ -1,4 +1,5 @@
-"""The recorder, run as its colcon-installed executable, against a publisher process.
+"""
+The recorder, run as its colcon-installed executable, against a publisher process.
 
 A bag it records reads back with two independent readers (rosbags' AnyReader and
 mcap-ros2-support) and rclpy's own typesupport, with the right contents and counts;
@@ -9,18 +10,17 @@ part bag_info --recover turns into a readable bag.
 import array
 import json
 import os
+from pathlib import Path
 import re
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
+from needle_experiments.node_processes import ros_env, wait_for
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message
-
-from needle_experiments.node_processes import ros_env, wait_for
 
 REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 
@@ -29,7 +29,7 @@ RECORD, BAG_INFO = BIN / 'record', BIN / 'bag_info'
 
 # Message contents as a function of the index i, shared by the publisher process (as source)
 # and the checks here (exec'd): one definition of what "the published messages" are.
-CONTENT = r'''
+CONTENT = r"""
 from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
 from sensor_msgs.msg import JointState
 
@@ -71,10 +71,11 @@ TOPICS = {
     '/tracker/tip_sample': ('needle_steering_msgs/msg/TrackerSample', tracker_sample),
     '/robot/joint_states': ('sensor_msgs/msg/JointState', joint_state),
 }
-'''
+"""
 
-# argv: COUNT (0 = until SIGINT/SIGTERM) RATE_HZ LOG_JSON [TOPICS THAT MUST HAVE A SUBSCRIBER, comma-separated]
-PUBLISHER = CONTENT + r'''
+# argv: COUNT (0 = until SIGINT/SIGTERM) RATE_HZ LOG_JSON [TOPICS THAT MUST HAVE A SUBSCRIBER,
+# comma-separated]
+PUBLISHER = CONTENT + r"""
 import json, signal, sys, time
 import rclpy
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -92,7 +93,8 @@ qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=Reliabil
                  durability=DurabilityPolicy.VOLATILE)
 pubs = {t: node.create_publisher(type(make(0)), t, qos) for t, (_, make) in TOPICS.items()}
 end = time.monotonic() + 20
-while not stop and time.monotonic() < end and any(pubs[t].get_subscription_count() == 0 for t in await_topics):
+while not stop and time.monotonic() < end and any(
+        pubs[t].get_subscription_count() == 0 for t in await_topics):
     time.sleep(0.02)
 if any(pubs[t].get_subscription_count() == 0 for t in await_topics):
     print('no subscriber matched', flush=True)
@@ -114,7 +116,7 @@ print(f'published {i}', flush=True)
 time.sleep(1.0 if count else 0.0)    # reliable delivery of the last ones before the writers go
 node.destroy_node()
 rclpy.shutdown()
-'''
+"""
 
 content = {}
 exec(CONTENT, content)          # noqa: S102 - our own source, above
@@ -150,7 +152,8 @@ class Proc:
         self.log = Path(log)
         self._fh = open(self.log, 'wb')
         self.proc = subprocess.Popen([str(c) for c in cmd], env=ros_env(domain_id),
-                                     stdin=subprocess.DEVNULL, stdout=self._fh, stderr=subprocess.STDOUT)
+                                     stdin=subprocess.DEVNULL, stdout=self._fh,
+                                     stderr=subprocess.STDOUT)
 
     def text(self):
         return self.log.read_text(errors='replace')
@@ -177,7 +180,8 @@ class Proc:
 
 
 def publisher(domain_id, tmp, count, rate, await_topics=TOPICS):
-    return Proc([sys.executable, '-c', PUBLISHER, count, rate, tmp / 'published.json', ','.join(await_topics)],
+    return Proc([sys.executable, '-c', PUBLISHER, count, rate, tmp / 'published.json',
+                 ','.join(await_topics)],
                 domain_id, tmp / 'publisher.log')
 
 
@@ -238,7 +242,8 @@ def test_read_back_with_rosbags_anyreader(recorded):
             assert deserialize_message(bytes(raw), type(expected)) == expected, f'{conn.topic}#{i}'
             # and canonical CDR: rosbags' serialisation plus the wire's padding to 4 bytes
             canonical = reader.typestore.serialize_cdr(msg, conn.msgtype)
-            assert bytes(raw[:len(canonical)]) == bytes(canonical) and len(raw) - len(canonical) < 4
+            assert (bytes(raw[:len(canonical)]) == bytes(canonical)
+                    and len(raw) - len(canonical) < 4)
             assert not any(raw[len(canonical):]), f'{conn.topic}#{i}: padding is not zero'
             assert abs(stamp - time.time_ns()) < 120e9        # the receive time, not header.stamp
             seen[conn.topic].append(i)
@@ -296,16 +301,19 @@ def test_sqlite3_storage_exclude_and_header_stamps(domain_id, tmp_path):
     from rosbags.highlevel import AnyReader
     kept = {t: v for t, v in TOPICS.items() if t != '/robot/joint_states'}
     bag, out = record_bag(domain_id, tmp_path, 20, expect=kept,
-                          extra=['--storage', 'sqlite3', '--exclude', '^/robot/', '--use-header-stamp'])
+                          extra=['--storage', 'sqlite3', '--exclude', '^/robot/',
+                                 '--use-header-stamp'])
     assert (bag / 'bag.db3').is_file() and (bag / 'metadata.yaml').is_file()
     assert '/robot/joint_states' not in out
     counts = {}
     with AnyReader([bag]) as reader:
         assert '/robot/joint_states' not in {c.topic for c in reader.connections}
-        for conn, stamp, raw in reader.messages(connections=[c for c in reader.connections if c.topic in kept]):
+        for conn, stamp, raw in reader.messages(connections=[c for c in reader.connections
+                                                             if c.topic in kept]):
             msg = reader.deserialize(raw, conn.msgtype)
             assert_same(TOPICS[conn.topic][1](index_of(msg)), msg)
-            assert stamp == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec      # --use-header-stamp
+            # --use-header-stamp
+            assert stamp == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
             counts[conn.topic] = counts.get(conn.topic, 0) + 1
     assert counts == {t: 20 for t in kept}
 
@@ -316,10 +324,12 @@ def _published_before(tmp, t_kill):
 
 
 def _run_until_killed(domain_id, tmp, sig, rate=200.0, run_for=2.0):
-    """Record while 4 topics flow at RATE Hz, send SIG to the recorder mid-stream.
+    """
+    Record while 4 topics flow at RATE Hz, send SIG to the recorder mid-stream.
 
     Returns (bag, recorder exit code, recorder output, indices published before the kill,
-    total published)."""
+    total published).
+    """
     bag = tmp / 'bag'
     rec = Proc([RECORD, '-o', bag], domain_id, tmp / 'record.log')
     pub = publisher(domain_id, tmp, 0, rate)
@@ -354,8 +364,10 @@ def test_sigterm_mid_run_keeps_99_percent(domain_id, tmp_path):
     assert code == 0, out
     assert (bag / 'metadata.yaml').is_file(), out       # finished cleanly
     with AnyReader([bag]) as reader:
-        got = _indices_in((c.topic, reader.deserialize(raw, c.msgtype)) for c, _, raw in reader.messages())
-    again = _indices_in((m.channel.topic, m.ros_msg) for m in read_ros2_messages(str(bag / 'bag.mcap')))
+        got = _indices_in((c.topic, reader.deserialize(raw, c.msgtype))
+                          for c, _, raw in reader.messages())
+    again = _indices_in((m.channel.topic, m.ros_msg)
+                        for m in read_ros2_messages(str(bag / 'bag.mcap')))
     assert again == got                                 # the second reader sees the same bag
     published = len(before) * len(TOPICS)
     kept = sum(len(got[t] & before) for t in TOPICS)
@@ -376,20 +388,23 @@ def test_sigkill_leaves_a_recoverable_bag(domain_id, tmp_path):
     assert info.returncode == 0 and 'UNFINISHED' in info.stdout, info.stdout + info.stderr
     counted = int(re.search(r'^Messages:\s+(\d+)$', info.stdout, re.M).group(1))
     fixed = tmp_path / 'bag_recovered'
-    done = subprocess.run([str(BAG_INFO), str(bag), '--recover'], capture_output=True, text=True, timeout=60)
+    done = subprocess.run([str(BAG_INFO), str(bag), '--recover'], capture_output=True, text=True,
+                          timeout=60)
     assert done.returncode == 0, done.stdout + done.stderr
     assert (fixed / 'metadata.yaml').is_file()
     with AnyReader([fixed]) as reader:
         assert reader.message_count == counted
-        got = _indices_in((c.topic, reader.deserialize(raw, c.msgtype)) for c, _, raw in reader.messages())
-    again = _indices_in((m.channel.topic, m.ros_msg) for m in read_ros2_messages(str(fixed / 'bag_recovered.mcap')))
+        got = _indices_in((c.topic, reader.deserialize(raw, c.msgtype))
+                          for c, _, raw in reader.messages())
+    again = _indices_in((m.channel.topic, m.ros_msg)
+                        for m in read_ros2_messages(str(fixed / 'bag_recovered.mcap')))
     assert again == got
     published = len(before) * len(TOPICS)
     kept = sum(len(got[t] & before) for t in TOPICS)
     # everything published up to the last flush (--flush-interval 0.2 s) survives; allow 0.5 s
     lost_allowed = int(200 * 0.5) * len(TOPICS)
-    print(f'SIGKILL mid-run at 200 Hz x {len(TOPICS)} topics: recovered {kept} of {published} messages '
-          f'published before the kill = {kept / published:.4%} (lost {published - kept})')
+    print(f'SIGKILL mid-run at 200 Hz x {len(TOPICS)} topics: recovered {kept} of {published} '
+          f'messages published before the kill = {kept / published:.4%} (lost {published - kept})')
     assert kept >= published - lost_allowed
     for topic in TOPICS:       # what survives is a prefix: nothing missing in the middle
         assert got[topic] == set(range(len(got[topic]))), topic
@@ -402,15 +417,18 @@ def test_topic_selection_like_ros2_bag_record():
     def wanted(args, name):
         return Recorder._wanted(SimpleNamespace(opts=parse_args(args)), name)
 
-    assert wanted([], '/estimator/tip_state') and wanted(['-a'], '/diagnostics')     # --all by default
+    # --all by default
+    assert wanted([], '/estimator/tip_state') and wanted(['-a'], '/diagnostics')
     assert not wanted([], '/controller/steer/_action/feedback')                        # hidden
     assert wanted(['--include-hidden-topics'], '/controller/steer/_action/feedback')
     assert not wanted(['--exclude', '^/robot/'], '/robot/joint_states')
     assert wanted(['--exclude', '^/robot/'], '/needle/command')
-    only = ['needle/command', '/tracker/tip_sample']                                   # explicit topics
+    # explicit topics
+    only = ['needle/command', '/tracker/tip_sample']
     assert wanted(only, '/needle/command') and wanted(only, '/tracker/tip_sample')
     assert not wanted(only, '/estimator/tip_state')
-    assert wanted(['-e', '^/estimator/'], '/estimator/tip_state') and not wanted(['-e', '^/estimator/'], '/x')
+    assert (wanted(['-e', '^/estimator/'], '/estimator/tip_state')
+            and not wanted(['-e', '^/estimator/'], '/x'))
     opts = parse_args(['-o', 'out', '-s', 'sqlite3'])
     assert opts.output == Path('out').absolute() and opts.storage == 'sqlite3'
     assert parse_args([]).output.name.startswith('rosbag2_')

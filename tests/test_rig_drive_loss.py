@@ -1,4 +1,5 @@
-"""The rig profile's driver notices a lost drive within 200 ms, against the simulated drives.
+"""
+The rig profile's driver notices a lost drive within 200 ms, against the simulated drives.
 
 The driver runs with the installed rig profile's values, only its bus moved to
 the sim plant's CAN server (``bus.interface`` remote, ``bus.channel`` the
@@ -12,14 +13,13 @@ drives during their set-up.
 """
 
 import can
-import pytest
-import yaml
-from std_srvs.srv import Trigger
-
 from needle_bringup import description, profiles, rig_bounds, scheduling
 from needle_bringup.readiness import Readiness
 from needle_experiments.node_processes import NodeProcess, wait_for
+import pytest
 from sim_plant.can_server import free_port, url
+from std_srvs.srv import Trigger
+import yaml
 
 pytestmark = pytest.mark.slow
 QUICK_STOP = 0x0002
@@ -32,7 +32,7 @@ def params_file(path, package, params):
 
 
 def start(package, executable, domain_id, params, log_path):
-    """The node process, scheduled as ``needle_bringup.scheduling`` schedules it on a rig."""
+    """Start the node process, scheduled as ``needle_bringup.scheduling`` schedules it on a rig."""
     node = NodeProcess(package, executable, domain_id, params=params, log_path=log_path)
     print(scheduling.apply(description.node(package), node.proc.pid))
     return node

@@ -1,4 +1,5 @@
-"""Every fault of the emulated Aurora through the whole graph, during one Table I goal.
+"""
+Every fault of the emulated Aurora through the whole graph, during one Table I goal.
 
 One graph (Table I trial 3 at half the insertion speed, so that the goal
 outlasts the campaign) steers while each fault is injected in turn on the sim
@@ -12,15 +13,14 @@ truth than the sim tracker's noise allows.
 """
 import time
 
-import numpy as np
-import pytest
-from needle_steering_msgs.msg import TipState, TrackerSample
-from needle_steering_msgs.srv import InjectAuroraFault
-
 from needle_common import topics
 from needle_common.conversions import stamp_to_sec, xyz
 from needle_experiments.node_processes import wait_for
-from needle_experiments.trial_analysis import TOPICS, read_bag
+from needle_experiments.trial_analysis import read_bag, TOPICS
+from needle_steering_msgs.msg import TipState, TrackerSample
+from needle_steering_msgs.srv import InjectAuroraFault
+import numpy as np
+import pytest
 
 pytestmark = pytest.mark.slow
 DURATION = 1.5              # s of each fault: a diagnostic (1 Hz) falls inside
@@ -130,8 +130,11 @@ def test_the_goal_ends_on_target_and_no_visible_sample_is_far_from_the_truth(cam
 
 @pytest.mark.parametrize('kind', FAULTS)
 def test_fault(campaign, kind):
-    """Diagnosed by its cause; on void data nothing visible, zero commands and no motion;
-    visible samples again within 2 s of its end."""
+    """
+    Diagnosed by its cause; on void data nothing visible, zero commands and no motion.
+
+    Visible samples again within 2 s of its end.
+    """
     _, diagnosed, void = FAULTS[kind]
     sent, acked = campaign.injected[kind]
     end = sent + DURATION

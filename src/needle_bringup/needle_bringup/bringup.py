@@ -1,4 +1,5 @@
-"""bringup: start the whole graph of a profile, node by node, and keep it up.
+"""
+bringup: start the whole graph of a profile, node by node, and keep it up.
 
     bringup sim|rig [OVERRIDES.yaml ...] [--nodes PKG,...] [--domain N] [--ready-timeout S]
 
@@ -18,10 +19,10 @@ values leave the rig's safety bounds (``rig_bounds``) is refused (exit 2).
 
 import argparse
 import os
+from pathlib import Path
 import signal
 import sys
 import time
-from pathlib import Path
 
 import yaml
 

@@ -1,4 +1,5 @@
-"""The readiness checks of the graph description, observed on the graph itself.
+"""
+The readiness checks of the graph description, observed on the graph itself.
 
 :class:`Readiness` is an rclpy node in its own context, spun by a background
 thread, that keeps the latest DriverStatus and TipState and asks the ROS graph
@@ -9,14 +10,13 @@ who publishes and subscribes; :meth:`Readiness.check` evaluates one check of
 import threading
 import time
 
-import rclpy
-from needle_steering_msgs.action import Steer
-from needle_steering_msgs.msg import DriverStatus, TipState, TrackerSample
-from rclpy.action import ActionClient
-from rclpy.executors import SingleThreadedExecutor
-
 from needle_common import topics
 from needle_common.qos import STREAM
+from needle_steering_msgs.action import Steer
+from needle_steering_msgs.msg import DriverStatus, TipState, TrackerSample
+import rclpy
+from rclpy.action import ActionClient
+from rclpy.executors import SingleThreadedExecutor
 
 #: What the controller must subscribe to, each topic with a publisher, before it steers.
 CONTROLLER_INPUTS = (topics.TIP_STATE, topics.JOINT_STATES, topics.DRIVER_STATUS)
@@ -41,7 +41,8 @@ class Readiness:
         self.node.create_subscription(DriverStatus, topics.DRIVER_STATUS, self._on_driver, STREAM)
         self.node.create_subscription(TipState, topics.TIP_STATE, self._on_tip, STREAM)
         self.raw_sample = None
-        self.node.create_subscription(TrackerSample, topics.TRACKER_RAW_SAMPLE, self._on_raw, STREAM)
+        self.node.create_subscription(TrackerSample, topics.TRACKER_RAW_SAMPLE, self._on_raw,
+                                      STREAM)
         self.steer = ActionClient(self.node, Steer, topics.STEER_ACTION)
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self.node)
@@ -107,7 +108,8 @@ class Readiness:
         raise KeyError(f'no readiness check {name!r}')
 
     def wait(self, name: str, params: dict, timeout: float, alive=lambda: True) -> None:
-        """Wait until check ``name`` holds.
+        """
+        Wait until check ``name`` holds.
 
         Raises TimeoutError naming what it waits for, or RuntimeError
         when ``alive()`` turns false (a node died).

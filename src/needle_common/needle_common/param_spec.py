@@ -1,12 +1,13 @@
-"""Parameter specifications and their validation, without ROS.
+"""
+Parameter specifications and their validation, without ROS.
 
 A node lists its parameters as :class:`Param` entries; :func:`validate` checks
 values against them and raises :class:`ConfigError` naming the parameter and
 the bad value. ``ros_params.declare`` turns the same list into ROS parameter
 declarations with descriptors and ranges.
 """
-import math
 from dataclasses import dataclass, field
+import math
 from typing import Any, Callable, Optional, Sequence
 
 
@@ -22,14 +23,14 @@ class Param:
     default: Any
     description: str
     unit: str = ''
-    min: Optional[float] = None
-    max: Optional[float] = None
+    min: Optional[float] = None  # noqa: A003 (the field and keyword every SPEC uses: min=...)
+    max: Optional[float] = None  # noqa: A003 (likewise max=...)
     min_exclusive: bool = False
     choices: Sequence[Any] = field(default_factory=tuple)
     check: Optional[Callable[[Any], Optional[str]]] = None
 
     def text(self) -> str:
-        """Description with unit and range, as shown by ``ros2 param describe``."""
+        """Return the description with unit and range, as ``ros2 param describe`` shows it."""
         parts = [self.description]
         if self.unit:
             parts.append(f'[{self.unit}]')
@@ -53,7 +54,8 @@ class Param:
                 return 'must be an integer'
             if not math.isfinite(value):
                 return 'must be finite'
-            if self.min is not None and (value < self.min or (self.min_exclusive and value == self.min)):
+            if self.min is not None and (value < self.min
+                                         or (self.min_exclusive and value == self.min)):
                 return f"must be {'>' if self.min_exclusive else '>='} {self.min}"
             if self.max is not None and value > self.max:
                 return f'must be <= {self.max}'

@@ -1,9 +1,8 @@
 """Parameter files and -p rules are checked whole; each problem names the file and line or rule."""
-import pytest
-
-from needle_common.param_files import (check_arguments, file_problems, fully_qualified_name,
-                                       ros_arguments, section_matches)
+from needle_common.param_files import (
+    check_arguments, file_problems, fully_qualified_name, ros_arguments, section_matches)
 from needle_common.param_spec import ConfigError
+import pytest
 
 NODE = 'robot_driver'
 FQN = '/robot_driver'
@@ -203,7 +202,7 @@ def test_check_arguments_passes_good_arguments(tmp_path):
 def test_a_remapped_node_needs_a_section_for_its_new_name(tmp_path):
     path = tmp_path / 'params.yaml'
     path.write_text(section(['command_timeout: 0.1']))
-    with pytest.raises(ConfigError, match="no section for node /driver: sections found: "
+    with pytest.raises(ConfigError, match='no section for node /driver: sections found: '
                                           "'robot_driver'"):
         check_arguments(['exe', '--ros-args', '-r', '__node:=driver', '--params-file', str(path)],
                         NODE, NAMES)

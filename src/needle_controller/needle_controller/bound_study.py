@@ -1,4 +1,5 @@
-"""The Section VI simulation study of the error bound (14) (Fig. 2).
+"""
+The Section VI simulation study of the error bound (14) (Fig. 2).
 
 Random curvature k ~ U[1, 20] /m, initial errors ``e = [0, e_y, e_z]`` with
 ``e_y ~ U[-2/k, 0]``, ``e_z ~ U[0, 2/k]`` rejection-sampled to satisfy the
@@ -6,8 +7,8 @@ torus condition (6) (``sigma = 0``: the initial rotation done),
 ``lambda1 = 1 cm/s``, ``lambda_bar ~ U[1, 100]``; law (5) until ``e_z = 0``;
 the final ``k ||e||`` is compared with ``beta_1(lambda_bar)``.
 """
-import time
 from dataclasses import dataclass
+import time
 
 import numpy as np
 
@@ -30,7 +31,7 @@ class StudyResult:
 
     @property
     def checked(self):
-        """Runs with a valid bound (``lambda_bar > 1``)."""
+        """Return the runs with a valid bound (``lambda_bar > 1``)."""
         return np.isfinite(self.bound)
 
     @property

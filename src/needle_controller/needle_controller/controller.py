@@ -1,4 +1,5 @@
-"""One controller update: integrate the held inputs, check termination, command.
+"""
+One controller update: integrate the held inputs, check termination, command.
 
 The sequence the controller node runs on every tip-state estimate and
 :func:`closed_loop.simulate` runs at its fixed rate. Batched over leading
@@ -13,7 +14,8 @@ from .termination import Stop, StopCriteria
 
 
 class Controller:
-    """Holds a law's :class:`RotationState`, the inserted depth and the stop reason.
+    """
+    Holds a law's :class:`RotationState`, the inserted depth and the stop reason.
 
     ``reason`` latches at the first non-RUNNING :class:`Stop` code; stopped
     needles get zero inputs. The node may overwrite ``depth`` and the state's
@@ -28,7 +30,8 @@ class Controller:
         self._held = None                   # (t, u1, u2) of the previous update
 
     def set_measured(self, depth, theta):
-        """Replace the integrated depth [m] and rotation theta [rad] by measurements.
+        """
+        Replace the integrated depth [m] and rotation theta [rad] by measurements.
 
         The measurements hold at the time of the next :meth:`update`, which uses
         them as they are: it does not add the held inputs over the interval
@@ -39,7 +42,11 @@ class Controller:
         self._held = None
 
     def update(self, t, e, desired_speed=0.0):
-        """Inputs ``(u1, u2)`` to hold from time ``t`` [s] for error ``e`` (eq. 2) [m]."""
+        """
+        Return the inputs ``(u1, u2)`` to hold from time ``t`` [s].
+
+        For error ``e`` (eq. 2) [m].
+        """
         if self._held is not None:
             t0, u1, u2 = self._held
             self.depth = self.depth + u1 * (t - t0)

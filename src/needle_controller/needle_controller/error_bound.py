@@ -1,4 +1,5 @@
-"""The error bound beta_1 of eq. (14) and its inverse (Sec. V-F, VII).
+"""
+The error bound beta_1 of eq. (14) and its inverse (Sec. V-F, VII).
 
 With ``lambda_bar = lambda2 / (k lambda1)`` and ``q_bar = sqrt(1 + lambda_bar^2)``,
 law (5) on model (1) ends (at ``e_z = 0``) with ``k ||e|| <= beta_1(lambda_bar)``
@@ -30,13 +31,14 @@ def error_bound(lambda1, lambda2, k):
 
 
 def min_lambda_bar(accuracy):
-    """Smallest ``lambda_bar`` with ``beta_1 <= accuracy`` (dimensionless ``k ||e||``).
+    """
+    Smallest ``lambda_bar`` with ``beta_1 <= accuracy`` (dimensionless ``k ||e||``).
 
     beta_1 falls monotonically from inf at lambda_bar = 1 to 0, roughly as
     ``(1 + 4 pi) / lambda_bar^2``, so the smallest such lambda_bar is where it equals the accuracy.
     """
     if not accuracy > 0:
-        raise ValueError(f"accuracy must be > 0, got {accuracy}")
+        raise ValueError(f'accuracy must be > 0, got {accuracy}')
     lo, hi = 1.0, 2.0 + np.sqrt((1 + 4 * np.pi) / accuracy)     # beta_1(hi) < accuracy
     for _ in range(200):                                          # bisection to machine precision
         mid = 0.5 * (lo + hi)

@@ -1,4 +1,5 @@
-"""Sliding-mode steering laws (5), (19), (21), (22).
+"""
+Sliding-mode steering laws (5), (19), (21), (22).
 
 Every law maps the tip-frame error ``e`` of eq. (2) (``(..., 3)``, metres) and
 a :class:`RotationState` to a :class:`Command` ``(u1, u2, state)``: insertion
@@ -20,7 +21,8 @@ from .sliding_surface import sigma, switching
 
 @dataclass(frozen=True)
 class RotationState:
-    """The state a law carries between updates.
+    """
+    The state a law carries between updates.
 
     ``theta``: total base rotation [rad], eq. (20); ``limiting``: the
     hysteresis switch W of law (21) (True = unwinding). Laws (5), (19), (22)
@@ -34,7 +36,7 @@ class RotationState:
 
     @classmethod
     def zeros(cls, shape=()):
-        """theta = 0, W = 0: the state at t = 0, for a batch of ``shape``."""
+        """Return the state at t = 0 (theta = 0, W = 0), for a batch of ``shape``."""
         return cls(np.zeros(shape), np.zeros(shape, dtype=bool))
 
     def integrated(self, u2, dt):
@@ -57,8 +59,11 @@ def _require(condition, message):
 
 @dataclass(frozen=True)
 class SlidingModeLaw:
-    """``u1 = lambda1``, ``u2 = lambda2 sign(sigma)``: law (5) when ``epsilon == 0``,
-    law (19) (linear ``lambda2 sigma / epsilon`` inside ``|sigma| <= epsilon``) otherwise.
+    """
+    ``u1 = lambda1``, ``u2 = lambda2 sign(sigma)``.
+
+    Law (5) when ``epsilon == 0``, law (19) (linear ``lambda2 sigma / epsilon`` inside ``|sigma| <=
+    epsilon``) otherwise.
     """
 
     lambda1: float          # insertion speed [m/s]
@@ -66,9 +71,9 @@ class SlidingModeLaw:
     epsilon: float = 0.0    # boundary layer thickness [rad]
 
     def __post_init__(self):
-        _require(np.asarray(self.lambda1) > 0, f"lambda1 must be > 0 m/s, got {self.lambda1}")
-        _require(np.asarray(self.lambda2) > 0, f"lambda2 must be > 0 rad/s, got {self.lambda2}")
-        _require(0 <= self.epsilon <= np.pi, f"epsilon must be in [0, pi] rad, got {self.epsilon}")
+        _require(np.asarray(self.lambda1) > 0, f'lambda1 must be > 0 m/s, got {self.lambda1}')
+        _require(np.asarray(self.lambda2) > 0, f'lambda2 must be > 0 rad/s, got {self.lambda2}')
+        _require(0 <= self.epsilon <= np.pi, f'epsilon must be in [0, pi] rad, got {self.epsilon}')
 
     def command(self, e, state, desired_speed=0.0):
         """Command for error ``e``; ``desired_speed`` is only used by law (22)."""
@@ -78,7 +83,8 @@ class SlidingModeLaw:
 
 @dataclass(frozen=True)
 class RotationLimitedLaw:
-    """Law (21): law (19) while W = 0; unwind at ``-lambda2 sign(theta)`` while W = 1.
+    """
+    Law (21): law (19) while W = 0; unwind at ``-lambda2 sign(theta)`` while W = 1.
 
     W is set when ``|theta| > theta_max`` and cleared when ``|theta| < alpha``
     (hysteresis), evaluated on the state's theta at each update. With a hold
@@ -92,8 +98,8 @@ class RotationLimitedLaw:
 
     def __post_init__(self):
         _require(0 < self.alpha < self.theta_max,
-                 f"need 0 < alpha < theta_max, got alpha={self.alpha}, "
-                 f"theta_max={self.theta_max} rad")
+                 f'need 0 < alpha < theta_max, got alpha={self.alpha}, '
+                 f'theta_max={self.theta_max} rad')
 
     def command(self, e, state, desired_speed=0.0):
         """Command for error ``e`` and the updated switch W in the returned state."""
@@ -108,7 +114,8 @@ class RotationLimitedLaw:
 
 @dataclass(frozen=True)
 class TrackingLaw:
-    """Law (22) for a moving desired point ``p_d(t)``.
+    """
+    Law (22) for a moving desired point ``p_d(t)``.
 
     ``u1 = ||p_d_dot|| + k_p e_z`` clipped to ``[0, u1_max]`` (the law never
     retracts the needle, so ``|u1| = u1``); ``u2 = (lambda2/lambda1) s(sigma) u1``
@@ -125,8 +132,8 @@ class TrackingLaw:
 
     def __post_init__(self):
         SlidingModeLaw(self.lambda1, self.lambda2, self.epsilon)   # same checks
-        _require(np.asarray(self.k_p) >= 0, f"k_p must be >= 0 1/s, got {self.k_p}")
-        _require(np.asarray(self.u1_max) > 0, f"u1_max must be > 0 m/s, got {self.u1_max}")
+        _require(np.asarray(self.k_p) >= 0, f'k_p must be >= 0 1/s, got {self.k_p}')
+        _require(np.asarray(self.u1_max) > 0, f'u1_max must be > 0 m/s, got {self.u1_max}')
 
     def command(self, e, state, desired_speed=0.0):
         """Command for error ``e`` with feed-forward ``desired_speed = ||p_d_dot||`` [m/s]."""

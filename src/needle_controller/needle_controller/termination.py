@@ -1,4 +1,5 @@
-"""When to stop inserting (Sec. IV, V-F).
+"""
+When to stop inserting (Sec. IV, V-F).
 
 ``d||e||^2/dt = -2 e_z u1``: the error decreases while the target is in front
 of the tip, so insertion stops once ``e_z <= 0`` (the error stopped
@@ -31,13 +32,16 @@ class StopCriteria:
 
     def __post_init__(self):
         if not self.tolerance >= 0:
-            raise ValueError(f"tolerance must be >= 0 m, got {self.tolerance}")
+            raise ValueError(f'tolerance must be >= 0 m, got {self.tolerance}')
         if not self.depth_limit > 0:
-            raise ValueError(f"depth_limit must be > 0 m, got {self.depth_limit}")
+            raise ValueError(f'depth_limit must be > 0 m, got {self.depth_limit}')
 
     def check(self, e, depth):
-        """:class:`Stop` codes (int array) for errors ``e`` ``(..., 3)`` [m] after
-        ``depth`` [m] of insertion; priority INVALID_ERROR, REACHED, PASSED, DEPTH_LIMIT."""
+        """
+        :class:`Stop` codes (int array) for errors ``e`` ``(..., 3)`` [m].
+
+        After ``depth`` [m] of insertion; priority INVALID_ERROR, REACHED, PASSED, DEPTH_LIMIT.
+        """
         e = np.asarray(e, dtype=float)
         code = np.where(np.asarray(depth) >= self.depth_limit, int(Stop.DEPTH_LIMIT),
                         int(Stop.RUNNING))

@@ -1,4 +1,5 @@
-"""A desired tip trajectory p_d(t) for the tracking law (22), sampled and interpolated.
+"""
+A desired tip trajectory p_d(t) for the tracking law (22), sampled and interpolated.
 
 A Steer goal in trajectory mode carries samples ``(t_i, p_i, v_i)``: time from
 the goal's start [s], desired position [m] and desired velocity dp_d/dt [m/s]
@@ -21,15 +22,19 @@ class Trajectory:
 
     @classmethod
     def from_samples(cls, t, p, v):
-        """Validated trajectory; ValueError naming the problem (at least 2 samples,
-        finite values, times >= 0 and strictly increasing)."""
+        """
+        Return the validated trajectory; ValueError naming the problem.
+
+        It needs at least 2 samples, finite values, times >= 0 and strictly increasing.
+        """
         t = np.asarray(t, dtype=float).reshape(-1)
         p = np.asarray(p, dtype=float).reshape(-1, 3)
         v = np.asarray(v, dtype=float).reshape(-1, 3)
         if len(t) < 2:
             raise ValueError(f'trajectory needs at least 2 points, got {len(t)}')
         if not (len(p) == len(v) == len(t)):
-            raise ValueError(f'trajectory has {len(t)} times, {len(p)} positions, {len(v)} velocities')
+            raise ValueError(f'trajectory has {len(t)} times, {len(p)} positions, {len(v)} '
+                             'velocities')
         for name, a in (('time_from_start', t), ('position', p), ('velocity', v)):
             bad = np.flatnonzero(~np.isfinite(a).reshape(len(t), -1).all(axis=1))
             if len(bad):

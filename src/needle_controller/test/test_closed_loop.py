@@ -1,13 +1,12 @@
 """Ideal closed loop at 1 kHz on the paper's Table I/II targets; rotation limit (21); sensing."""
-import numpy as np
-import pytest
-
 from needle_controller.bound_study import sample_cases
 from needle_controller.closed_loop import fixed_target, simulate
 from needle_controller.exact_sign_law import simulate_sign_law
 from needle_controller.laws import RotationLimitedLaw, SlidingModeLaw
 from needle_controller.reachability import ideal_insertion_length
 from needle_controller.termination import Stop, StopCriteria
+import numpy as np
+import pytest
 
 LAW19 = SlidingModeLaw(0.005, 2 * np.pi, np.radians(10))     # Sec. IX-B parameters
 
@@ -42,7 +41,10 @@ def test_rotation_limited_law_respects_theta_max_and_reaches_table_i(table_i):
 
 def test_injected_sensing_bias_moves_the_final_tip_by_the_bias(table_i):
     bias = np.array([0.3e-3, -0.2e-3, 0.0])
-    sense = lambda t, r, p: (r, p + bias)
+
+    def sense(t, r, p):
+        return r, p + bias
+
     targets, k = table_i
     target = targets[[0, 4]]
     res = simulate(LAW19, k, *start(2), fixed_target(target), duration=40.0, sense=sense)

@@ -1,17 +1,15 @@
 """Sigma (4) and the laws (5), (19), (21), (22): signs per Fig. 1, speed limits, hysteresis."""
+from needle_controller.laws import RotationLimitedLaw, RotationState, SlidingModeLaw, TrackingLaw
+from needle_controller.sliding_surface import sigma
+from needle_model.unicycle import propagate_error
 import numpy as np
 import pytest
-from needle_model.unicycle import propagate_error
-
-from needle_controller.laws import (RotationLimitedLaw, RotationState, SlidingModeLaw,
-                                    TrackingLaw)
-from needle_controller.sliding_surface import sigma
 
 LAW5 = SlidingModeLaw(0.005, 2 * np.pi)
 LAW19 = SlidingModeLaw(0.005, 2 * np.pi, np.radians(10))
 
 
-@pytest.mark.parametrize("e, lo, hi", [
+@pytest.mark.parametrize('e, lo, hi', [
     ([0.01, -0.01, 0.05], 0, np.pi / 2),             # +x, -y: blue region, sigma > 0
     ([0.01, 0.01, 0.05], np.pi / 2, np.pi),          # +x, +y
     ([-0.01, -0.01, 0.05], -np.pi / 2, 0),           # -x, -y: red region, sigma < 0
@@ -35,7 +33,10 @@ def test_manifold_is_the_minus_y_half_plane_and_insertion_there_turns_towards_th
     assert abs(sigma([0.0, 0.02, 0.08])) == pytest.approx(np.pi)
     # the tip curves towards -y (model 1): the target's angle off the tip axis shrinks
     after = propagate_error(e, 0.005, 0.0, 1 / 0.128, 1.0)
-    angle = lambda v: np.arctan2(np.hypot(v[0], v[1]), v[2])
+
+    def angle(v):
+        return np.arctan2(np.hypot(v[0], v[1]), v[2])
+
     straight = e - [0, 0, 0.005]
     assert angle(after) < angle(straight) - 0.02 and after[0] == pytest.approx(0.0, abs=1e-15)
 
@@ -74,7 +75,7 @@ def test_rotation_limit_hysteresis():
     assert RotationState(1.0).integrated(-2.0, 0.25).theta == 0.5    # eq. (20)
 
 
-@pytest.mark.parametrize("make", [
+@pytest.mark.parametrize('make', [
     lambda: SlidingModeLaw(0.0, 1.0), lambda: SlidingModeLaw(0.005, -1.0),
     lambda: SlidingModeLaw(0.005, 1.0, -0.1), lambda: RotationLimitedLaw(LAW19, 1.0, 2.0),
     lambda: TrackingLaw(0.005, 1.0, k_p=-1.0, u1_max=0.1),

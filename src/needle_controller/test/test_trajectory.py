@@ -1,8 +1,7 @@
 """Trajectory samples for law (22): validation and linear interpolation in time."""
+from needle_controller.trajectory import Trajectory
 import numpy as np
 import pytest
-
-from needle_controller.trajectory import Trajectory
 
 
 def test_linear_interpolation_and_clamping():
@@ -14,7 +13,8 @@ def test_linear_interpolation_and_clamping():
     assert np.allclose(p, [0, 0, 0.005]) and np.allclose(v, [0, 0, 0.01])
     p, v = traj.at(2.0)
     assert np.allclose(p, [0, -0.005, 0.02]) and np.allclose(v, [0, -0.0025, 0.01])
-    assert np.allclose(traj.at(-1.0)[0], [0, 0, 0]) and np.allclose(traj.at(10.0)[0], [0, -0.01, 0.03])
+    assert np.allclose(traj.at(-1.0)[0], [0, 0, 0]) and np.allclose(traj.at(10.0)[0],
+                                                                    [0, -0.01, 0.03])
 
 
 @pytest.mark.parametrize('t, p, words', [

@@ -1,4 +1,5 @@
-"""The filter's error state on SE(3): ordering, injection, linearised motion.
+"""
+The filter's error state on SE(3): ordering, injection, linearised motion.
 
 Ordering of the 6-vector ``x`` (and of every 6x6 covariance here)::
 
@@ -13,9 +14,8 @@ about the needle axis (the tracker does not see it).
 Process noise ``n = [n_rho, n_phi]`` perturbs the tip at the end of a step in
 its own frame, ``g_true <- g_true (exp(hat(n_phi)), n_rho)``.
 """
-import numpy as np
-
 from needle_model.so3 import exp_so3, hat, log_so3
+import numpy as np
 
 POSITION = slice(0, 3)
 ROTATION = slice(3, 6)
@@ -34,7 +34,8 @@ def inject(r, p, dx):
 
 
 def reset_jacobian(dx):
-    """Jacobian of the error after injecting ``dx`` w.r.t. the error before.
+    """
+    Jacobian of the error after injecting ``dx`` w.r.t. the error before.
 
     ``log(exp(-d) exp(d + e)) ~ (I - hat(d)/2) e`` for the rotation block.
     """
@@ -44,7 +45,8 @@ def reset_jacobian(dx):
 
 
 def transition(r, r_new, dp):
-    """Error transition over a step ``(R, p) -> (R_new, p + dp)`` of model (1).
+    """
+    Error transition over a step ``(R, p) -> (R_new, p + dp)`` of model (1).
 
     With ``R_new = R R*`` and ``dp = R p*``: ``dp' = dp - R hat(p*) dphi
     = dp - hat(dp) R dphi`` and ``dphi' = R*^T dphi = R_new^T R dphi``.
@@ -56,7 +58,7 @@ def transition(r, r_new, dp):
 
 
 def noise_jacobian(r_new):
-    """Maps the tip-frame noise ``[n_rho, n_phi]`` into the error state."""
+    """Map the tip-frame noise ``[n_rho, n_phi]`` into the error state."""
     g = np.eye(6)
     g[POSITION, POSITION] = r_new
     return g

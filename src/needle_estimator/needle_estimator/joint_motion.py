@@ -1,4 +1,5 @@
-"""The inputs (u1, u2) of model (1) over a filter step, from the drives.
+"""
+The inputs (u1, u2) of model (1) over a filter step, from the drives.
 
 Joints: ``insertion`` [m] (u1 = its rate) and ``rotation`` [rad] (u2 = its
 rate, positive about the tip's +z axis).  With fresh joint feedback the motion
@@ -41,7 +42,8 @@ class JointMotion:
         self.feedback_timeout = feedback_timeout   # s
         self.history = history                     # s of joint states kept
         self.command_horizon = command_horizon     # s of commanded motion past the latest feedback
-        self._states = collections.deque()   # kept joint states (stamp, position (2,), velocity (2,))
+        # kept joint states (stamp, position (2,), velocity (2,))
+        self._states = collections.deque()
         self._command = np.zeros(2)
         self._handed = None        # (stamp, joint position (2,)) the filter has integrated up to
         self._start = math.nan     # stamp of ``start``
@@ -50,7 +52,7 @@ class JointMotion:
 
     def add_joint_state(self, stamp, insertion, rotation,
                         insertion_velocity=None, rotation_velocity=None):
-        """A joint state [s, m, rad, m/s, rad/s]; velocities are differenced when not given."""
+        """Add a joint state [s, m, rad, m/s, rad/s]; velocities are differenced when not given."""
         if self._joint is not None and stamp <= self._joint[0]:
             return                                   # out of order or repeated: keep the latest
         position = np.array([insertion, rotation], dtype=float)
@@ -65,8 +67,11 @@ class JointMotion:
             self._states.popleft()
 
     def set_command(self, u1, u2):
-        """The commanded rates [m/s, rad/s], used while there is no fresh feedback; a non-finite
-        command counts as zero, as the driver refuses it and stops the drives."""
+        """
+        Set the commanded rates [m/s, rad/s], used while there is no fresh feedback.
+
+        A non-finite command counts as zero, as the driver refuses it and stops the drives.
+        """
         finite = math.isfinite(u1) and math.isfinite(u2)
         self._command = np.array([u1, u2], dtype=float) if finite else np.zeros(2)
 
@@ -79,7 +84,7 @@ class JointMotion:
 
     @property
     def _joint(self):
-        """The latest joint state, or None."""
+        """Return the latest joint state, or None."""
         return self._states[-1] if self._states else None
 
     @property
@@ -100,10 +105,11 @@ class JointMotion:
         return self._joint is not None and not self.fresh(stamp)
 
     def joint_position(self, stamp):
-        """The measured joints (insertion [m], rotation [rad]) at ``stamp``, or None without feedback.
+        """
+        Return the measured joints (insertion [m], rotation [rad]) at ``stamp``.
 
-        Past the latest joint state it extrapolates with that state's velocity
-        for at most ``feedback_timeout``: beyond that the joints are not known.
+        None without feedback. Past the latest joint state it extrapolates with that state's
+        velocity for at most ``feedback_timeout``: beyond that the joints are not known.
         """
         if self._joint is None:
             return None
@@ -114,11 +120,15 @@ class JointMotion:
         return bool(self._states) and self._states[0][0] <= stamp
 
     def state(self):
-        """What has been handed out (for ``restore``)."""
+        """Return what has been handed out (for ``restore``)."""
         return self._handed, self._on_feedback, self.travelled
 
     def restore(self, state):
-        """Hand out again from a ``state`` saved earlier; the joint states received since are kept."""
+        """
+        Hand out again from a ``state`` saved earlier.
+
+        The joint states received since are kept.
+        """
         self._handed, self._on_feedback, self.travelled = state
 
     def advance(self, stamp):
@@ -143,7 +153,8 @@ class JointMotion:
     def _position(self, stamp):
         """Joint position at ``stamp`` from the kept joint states (see the module's docstring)."""
         states = self._states
-        i = len(states) if stamp >= states[-1][0] else bisect.bisect_right(states, stamp, key=lambda j: j[0])
+        i = len(states) if stamp >= states[-1][0] else bisect.bisect_right(states, stamp,
+                                                                           key=lambda j: j[0])
         if i > 0 and states[i - 1][0] == stamp:
             return states[i - 1][1]
         if 0 < i < len(states):

@@ -1,4 +1,5 @@
-"""The 5-DOF tracker sample and its residual against a tip pose.
+"""
+The 5-DOF tracker sample and its residual against a tip pose.
 
 The residual is 5-D: the position difference in needle_base [m], and the tilt
 taking the estimated tangent (tip z axis) onto the measured one, as the x and
@@ -6,8 +7,8 @@ y components of a rotation vector in the tip frame [rad].  Its z component is
 zero by construction, so the filter never sees roll directly.  To first order
 the residual is ``JACOBIAN @ x`` with ``x`` the error state (error_state.py).
 """
-import math
 from dataclasses import dataclass
+import math
 
 import numpy as np
 
@@ -25,8 +26,11 @@ class TrackerSample:
     visible: bool = True    # the tracker's own validity flag
 
     def usable(self):
-        """Visible, finite, and with a non-zero tangent (on floats: on the latency path, a
-        handful of numpy calls cost more than the check)."""
+        """
+        Visible, finite, and with a non-zero tangent.
+
+        Checked on floats: on the latency path, a handful of numpy calls cost more than the check.
+        """
         values = [*np.ravel(self.position), *np.ravel(self.tangent)]
         return (self.visible and len(values) == 6 and all(map(math.isfinite, values))
                 and any(values[3:]))

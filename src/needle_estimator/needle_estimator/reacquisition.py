@@ -1,4 +1,5 @@
-"""A consistent set of tracker samples to re-initialise the tip filter from.
+"""
+A consistent set of tracker samples to re-initialise the tip filter from.
 
 After too many samples in a row fail the innovation gate, either the state or
 the samples are wrong.  The filter then re-initialises only from a run of
@@ -32,8 +33,11 @@ class Reacquisition:
         self._run = []
 
     def add(self, sample, insertion):
-        """Add a usable ``sample`` with the insertion joint [m] at its stamp; True once the
-        run holds ``count`` agreeing samples spanning at least ``span``."""
+        """
+        Add a usable ``sample`` with the insertion joint [m] at its stamp.
+
+        True once the run holds ``count`` agreeing samples spanning at least ``span``.
+        """
         if self._run and not self.agree(*self._run[-1], sample, insertion):
             self._run = []
             self.restarts += 1
@@ -48,5 +52,6 @@ class Reacquisition:
         tb = np.asarray(b.tangent, dtype=float) / np.linalg.norm(b.tangent)
         moved = np.asarray(b.position, dtype=float) - np.asarray(a.position, dtype=float) - ta * ds
         turned = math.acos(min(1.0, max(-1.0, float(ta @ tb))))
-        return (float(np.linalg.norm(moved)) <= self.position_tolerance + 0.5 * self.curvature * ds * ds
+        return (float(np.linalg.norm(moved))
+                <= self.position_tolerance + 0.5 * self.curvature * ds * ds
                 and turned <= self.tangent_tolerance + self.curvature * abs(ds))

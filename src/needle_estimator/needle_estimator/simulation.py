@@ -1,4 +1,5 @@
-"""Seeded closed-loop simulation of model (1) for the estimator study (no ROS).
+"""
+Seeded closed-loop simulation of model (1) for the estimator study (no ROS).
 
 The truth is model (1) driven by the drives' joint motion plus the filter's
 own process-noise model (noise.py, error_state.py); the tracker adds its
@@ -9,15 +10,14 @@ command, reported with the joint states at every filter tick.
 """
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from needle_model.so3 import exp_so3, rot_z
 from needle_model.unicycle import propagate, tip_error
+import numpy as np
 
 from .error_state import pose_error
 from .measurement import TrackerSample
 from .noise import ProcessNoise, TrackerNoise
-from .tip_filter import UNKNOWN_ROLL_SIGMA, TipFilter
+from .tip_filter import TipFilter, UNKNOWN_ROLL_SIGMA
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,7 @@ class InsertionLog:
 
     def nees(self):
         x = self.pose_error()
-        return np.einsum("ni,ni->n", x, np.linalg.solve(self.covariance, x[..., None])[..., 0])
+        return np.einsum('ni,ni->n', x, np.linalg.solve(self.covariance, x[..., None])[..., 0])
 
     def position_error(self):
         """(N,) m, 3-D distance of the estimate from the truth."""
@@ -102,7 +102,7 @@ class InsertionLog:
 
 
 def measure(r, p, noise, stamp, rng):
-    """A 5-DOF sample of the tip ``(r, p)`` with per-axis Gaussian noise."""
+    """Return a 5-DOF sample of the tip ``(r, p)`` with per-axis Gaussian noise."""
     position = p + rng.normal(scale=noise.position_sigma, size=3)
     tilt = np.append(rng.normal(scale=noise.tangent_sigma, size=2), 0.0)
     return TrackerSample(stamp, position, r @ exp_so3(tilt)[:, 2])

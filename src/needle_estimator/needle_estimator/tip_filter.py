@@ -1,4 +1,5 @@
-"""Error-state Kalman filter of the needle tip pose on SE(3) (Sec. IX-A).
+"""
+Error-state Kalman filter of the needle tip pose on SE(3) (Sec. IX-A).
 
 The nominal pose ``(R, p)`` is a rotation matrix and a position; it moves by
 the exact solution (7)-(9) of model (1) (``needle_model.propagate``) driven by
@@ -41,12 +42,11 @@ import copy
 from dataclasses import dataclass, field, replace
 from enum import Enum
 
-import numpy as np
 from filterpy.kalman import KalmanFilter
-from scipy.stats import chi2
-
 from needle_model.so3 import exp_so3
 from needle_model.unicycle import propagate
+import numpy as np
+from scipy.stats import chi2
 
 from .error_state import inject, noise_jacobian, reset_jacobian, transition
 from .joint_motion import JointMotion
@@ -58,14 +58,14 @@ UNKNOWN_ROLL_SIGMA = np.pi / np.sqrt(3.0)   # rad: the spread of a roll uniform 
 
 
 class SampleOutcome(Enum):
-    INITIALISED = "initialised"   # the sample started the filter
-    FUSED = "fused"
-    REJECTED = "rejected"         # failed the innovation gate
-    SKIPPED = "skipped"           # not visible, or NaN
-    DROPPED = "dropped"           # older than the filter's state time
-    FUTURE = "future"             # stamped ahead of the clock by more than the tolerance
-    EXPIRED = "expired"           # older than the filter's window at the clock
-    REINITIALISED = "reinitialised"   # completed a consistent set while reacquiring
+    INITIALISED = 'initialised'   # the sample started the filter
+    FUSED = 'fused'
+    REJECTED = 'rejected'         # failed the innovation gate
+    SKIPPED = 'skipped'           # not visible, or NaN
+    DROPPED = 'dropped'           # older than the filter's state time
+    FUTURE = 'future'             # stamped ahead of the clock by more than the tolerance
+    EXPIRED = 'expired'           # older than the filter's window at the clock
+    REINITIALISED = 'reinitialised'   # completed a consistent set while reacquiring
 
 
 @dataclass
@@ -96,13 +96,14 @@ class _SavedState:
 
 
 def align_tangent(r_guess, tangent):
-    """The rotation nearest ``r_guess`` whose z axis is ``tangent`` (tilts ``r_guess``)."""
+    """Return the rotation nearest ``r_guess`` whose z axis is ``tangent`` (tilts ``r_guess``)."""
     x, y = tilt(r_guess, tangent)
     return r_guess @ exp_so3(np.array([x, y, 0.0]))
 
 
 class TipFilter:
-    """Tip pose ``(R, p)`` in needle_base from 5-DOF samples and the joint motion.
+    """
+    Tip pose ``(R, p)`` in needle_base from 5-DOF samples and the joint motion.
 
     ``curvature`` [1/m] is k of model (1).  ``initial_rotation`` is the guess
     the first sample's tangent tilts (its roll about the needle axis is kept,
@@ -132,7 +133,8 @@ class TipFilter:
         self.max_sample_age = max_sample_age
         self.max_consecutive_rejections = max_consecutive_rejections
         self.reacquisition = Reacquisition(curvature, tracker_noise.position_sigma,
-                                           tracker_noise.tangent_sigma, reinit_samples, reinit_span)
+                                           tracker_noise.tangent_sigma, reinit_samples,
+                                           reinit_span)
         self.last_reinitialisation = ''         # why the filter last re-initialised
         self._kf = KalmanFilter(dim_x=6, dim_z=5)
         self._kf.H = JACOBIAN
@@ -198,7 +200,8 @@ class TipFilter:
         return True
 
     def predicted(self, stamp):
-        """A copy of this filter predicted to ``stamp`` by :meth:`predict`; this one is unchanged.
+        """
+        Return a copy predicted to ``stamp`` by :meth:`predict`; this filter is unchanged.
 
         Shallow: ``predict`` only rebinds attributes (of the filter, its
         KalmanFilter and its JointMotion), so the copy shares nothing it changes.
@@ -209,7 +212,8 @@ class TipFilter:
         return ahead
 
     def update(self, sample, now=None):
-        """Predict to the sample's stamp, gate it, fuse it; returns the outcome.
+        """
+        Predict to the sample's stamp, gate it, fuse it; returns the outcome.
 
         ``now`` [s]: the clock the stamps are judged against (None: not judged).
         """
@@ -245,13 +249,20 @@ class TipFilter:
         return outcome
 
     def _consistent_set_with(self, sample):
-        """Whether ``sample`` completes a consistent set; never without joint feedback, which
-        the agreement with the motion needs."""
+        """
+        Whether ``sample`` completes a consistent set.
+
+        Never without joint feedback, which the agreement with the motion needs.
+        """
         joints = self.motion.joint_position(sample.stamp)
         return joints is not None and self.reacquisition.add(sample, float(joints[0]))
 
     def _reinitialise(self, sample, why):
-        """Start again at ``sample``, keeping the orientation as the roll guess and the counters."""
+        """
+        Start again at ``sample``.
+
+        The orientation is kept as the roll guess, and the counters are kept.
+        """
         d = self.diagnostics
         self.initial_rotation = self.rotation
         self.initialise(sample)
@@ -261,7 +272,11 @@ class TipFilter:
         self.last_reinitialisation = why
 
     def _saved(self):
-        """The state, copied shallowly: ``predict`` and ``_fuse`` rebind what they change."""
+        """
+        Return the state, copied shallowly.
+
+        ``predict`` and ``_fuse`` rebind what they change.
+        """
         return _SavedState(self.time, self.rotation, self.position, copy.copy(self._kf),
                            replace(self.diagnostics), self.motion.state())
 
@@ -272,7 +287,11 @@ class TipFilter:
         self.motion.restore(saved.motion)
 
     def _fuse_again_with_feedback(self):
-        """Back to the oldest saved state the joint history covers; fuse the samples since again."""
+        """
+        Back to the oldest saved state the joint history covers.
+
+        Fuse the samples since again.
+        """
         entries, self._replay = self._replay, collections.deque()
         while entries and not self.motion.covers(entries[0][0].time):
             entries.popleft()

@@ -1,10 +1,9 @@
 """The 5-DOF residual: its Jacobian, its blindness to roll, its validity checks."""
+from needle_estimator.error_state import inject
+from needle_estimator.measurement import JACOBIAN, residual, tilt, TrackerSample
+from needle_model.so3 import exp_so3, rot_z
 import numpy as np
 import pytest
-
-from needle_model.so3 import exp_so3, rot_z
-from needle_estimator.error_state import inject
-from needle_estimator.measurement import JACOBIAN, TrackerSample, residual, tilt
 
 
 def test_jacobian_matches_finite_differences():
@@ -20,7 +19,7 @@ def test_jacobian_matches_finite_differences():
 
 
 def test_residual_of_the_true_pose_is_minus_the_error():
-    """y = z - h(estimate) = H (truth - estimate) to first order."""
+    """The residual y = z - h(estimate) = H (truth - estimate) to first order."""
     rng = np.random.default_rng(2)
     r, p = exp_so3(rng.normal(size=3)), rng.normal(size=3)
     dx = rng.normal(size=6) * 1e-6
@@ -40,7 +39,7 @@ def test_roll_is_invisible():
     assert np.allclose(residual(r, p, TrackerSample(0.0, p, r[:, 2]))[3:], 0.0)
 
 
-@pytest.mark.parametrize("angle", [1e-9, 0.3, 2.0, np.pi - 1e-6])
+@pytest.mark.parametrize('angle', [1e-9, 0.3, 2.0, np.pi - 1e-6])
 def test_tilt_is_the_angle_between_tangents(angle):
     r = exp_so3([0.4, -1.0, 2.0])
     tangent = r @ exp_so3([angle * 0.6, angle * 0.8, 0.0])[:, 2]

@@ -1,15 +1,15 @@
 """Which consecutive samples agree with each other and with the insertion between them."""
-import numpy as np
-
 from needle_estimator.measurement import TrackerSample
 from needle_estimator.reacquisition import Reacquisition
+import numpy as np
 
 K = 1 / 0.128
 Z = np.array([0.0, 0.0, 1.0])
 
 
 def sample(stamp, position, tangent=Z):
-    return TrackerSample(stamp, np.asarray(position, dtype=float), np.asarray(tangent, dtype=float))
+    return TrackerSample(stamp, np.asarray(position, dtype=float),
+                         np.asarray(tangent, dtype=float))
 
 
 def test_motion_along_the_tangent_by_the_insertion_agrees():

@@ -1,11 +1,10 @@
 """TargetFilter: the target coil's noisy samples averaged while the target moves."""
 import math
 
-import numpy as np
-import pytest
-
 from needle_estimator.target_filter import TargetFilter
 from needle_estimator.tip_filter import SampleOutcome
+import numpy as np
+import pytest
 
 SIGMA = 2.5e-4      # m per axis, the tracker's default noise
 RATE = 40.0         # Hz
@@ -14,13 +13,13 @@ DISPLACEMENT = np.array([0.002, -0.0109, 0.002])   # Table III, trial 3
 
 
 def moving(t, start=2.0, duration=8.0):
-    """The sim plant's half-cosine deformation profile (tissue_motion.py)."""
+    """Return the sim plant's half-cosine deformation profile (tissue_motion.py)."""
     s = np.clip((t - start) / duration, 0.0, 1.0)
     return TARGET + DISPLACEMENT * 0.5 * (1.0 - np.cos(np.pi * s))
 
 
 def run(truth, seed, seconds=20.0):
-    """(times, true positions, filtered positions, raw samples) of one run at 40 Hz."""
+    """Return (times, true positions, filtered positions, raw samples) of one run at 40 Hz."""
     rng = np.random.default_rng(seed)
     f = TargetFilter(SIGMA)
     t = np.arange(0.0, seconds, 1.0 / RATE)
@@ -41,7 +40,8 @@ def test_static_target_noise_is_averaged():
         final.append(np.linalg.norm(est[-1] - x[-1]))
         raw.append(np.linalg.norm(z[-1] - x[-1]))
     rms, raw_rms = np.sqrt(np.mean(np.square(final))), np.sqrt(np.mean(np.square(raw)))
-    print(f'static target after 10 s: filtered {rms * 1e3:.3f} mm RMS, raw sample {raw_rms * 1e3:.3f} mm')
+    print(f'static target after 10 s: filtered {rms * 1e3:.3f} mm RMS, raw sample '
+          f'{raw_rms * 1e3:.3f} mm')
     assert rms < 0.1e-3 < 0.3e-3 < raw_rms
 
 

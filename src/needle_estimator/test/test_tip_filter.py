@@ -1,13 +1,11 @@
 """TipFilter bookkeeping: initialisation, time handling, gating, counters, covariance."""
-import numpy as np
-import pytest
-
-from needle_model.so3 import exp_so3, log_so3, rot_z
-from needle_model.unicycle import propagate
 from needle_estimator.measurement import TrackerSample
 from needle_estimator.noise import ProcessNoise, TrackerNoise
-from needle_estimator.tip_filter import (UNKNOWN_ROLL_SIGMA, SampleOutcome, TipFilter,
-                                         align_tangent)
+from needle_estimator.tip_filter import align_tangent, SampleOutcome, TipFilter, UNKNOWN_ROLL_SIGMA
+from needle_model.so3 import exp_so3, log_so3, rot_z
+from needle_model.unicycle import propagate
+import numpy as np
+import pytest
 
 K = 1 / 0.128
 NOISE = TrackerNoise()
@@ -41,7 +39,7 @@ def test_known_initial_roll_is_kept():
     assert np.allclose(flt.rotation, rot_z(0.3)) and np.isclose(flt.covariance()[5, 5], 1e-4)
 
 
-@pytest.mark.parametrize("tangent", [[0, 0, -1.0], [-1.0, 0, 0], [0, 1.0, 0], [0.3, -0.4, -0.866]])
+@pytest.mark.parametrize('tangent', [[0, 0, -1.0], [-1.0, 0, 0], [0, 1.0, 0], [0.3, -0.4, -0.866]])
 def test_align_tangent_only_tilts_the_guess(tangent):
     guess = rot_z(0.7)
     tangent = np.array(tangent) / np.linalg.norm(tangent)
@@ -72,14 +70,17 @@ def test_predicted_is_a_prediction_that_leaves_the_filter_alone():
     flt = started(process_noise=ProcessNoise())
     flt.motion.set_command(0.005, 3.0)
     flt.predict(0.2)
-    before = (flt.time, flt.rotation.copy(), flt.position.copy(), flt.covariance(), flt.motion.travelled.copy())
+    before = (flt.time, flt.rotation.copy(), flt.position.copy(), flt.covariance(),
+              flt.motion.travelled.copy())
     ahead = flt.predicted(0.35)
     assert (flt.time, flt.motion.travelled.tolist()) == (before[0], before[4].tolist())
     assert np.array_equal(flt.rotation, before[1]) and np.array_equal(flt.position, before[2])
     assert np.array_equal(flt.covariance(), before[3])
-    flt.predict(0.35)                                     # the same as predicting the filter itself
+    # the same as predicting the filter itself
+    flt.predict(0.35)
     assert ahead.time == flt.time and np.allclose(ahead.motion.travelled, flt.motion.travelled)
-    assert np.array_equal(ahead.rotation, flt.rotation) and np.array_equal(ahead.position, flt.position)
+    assert np.array_equal(ahead.rotation, flt.rotation) and np.array_equal(ahead.position,
+                                                                           flt.position)
     assert np.array_equal(ahead.covariance(), flt.covariance())
 
 
@@ -144,15 +145,19 @@ def test_covariance_is_equivariant_under_a_change_of_needle_base():
     assert np.allclose(pa[3:, 3:], pb[3:, 3:], rtol=1e-9, atol=1e-20)
 
 
-@pytest.mark.parametrize("drive_rate", [0.0, 2.0])
-@pytest.mark.parametrize("delay", [0.25, 0.9, 1.5])
+@pytest.mark.parametrize('drive_rate', [0.0, 2.0])
+@pytest.mark.parametrize('delay', [0.25, 0.9, 1.5])
 def test_late_joint_feedback_replaces_the_commanded_motion(delay, drive_rate):
-    """From t = 1 s the commands ask u2 = -3.7 rad/s while the drives stand still but for 0.2 s
+    """
+    Late joint feedback replaces the commanded motion.
+
+    From t = 1 s the commands ask u2 = -3.7 rad/s while the drives stand still but for 0.2 s
     at ``drive_rate`` late in the delay (0: the liver trajectory's 0.24 s case); their joint
     states arrive ``delay`` s late. Once they come the samples are fused again with the measured
     motion, so no roll error is left; past the joint history (1 s) they are not fused again, but
     the first step on fresh feedback hands out what the joints did, so the motion is the
-    measured one all the same."""
+    measured one all the same.
+    """
     flt = started(process_noise=QUIET)
     late = []
     turn_from, turn_to = max(1.0 + delay - 0.3, 1.0), max(1.0 + delay - 0.1, 1.2)
@@ -180,19 +185,24 @@ def test_late_joint_feedback_replaces_the_commanded_motion(delay, drive_rate):
     d = flt.diagnostics
     assert d.replays == 1 and d.fused == int(flt.time / 0.025) and d.skipped == 1
     assert flt.motion.travelled[1] == pytest.approx(joint(flt.time)[0], abs=1e-9)
-    assert np.allclose(rot_z(flt.motion.travelled[1]), flt.rotation, atol=1e-9)   # the roll followed
+    # the roll followed
+    assert np.allclose(rot_z(flt.motion.travelled[1]), flt.rotation, atol=1e-9)
 
 
 def test_a_rejected_sample_leaves_the_time_where_it_was():
-    """A bogus sample far ahead must not move the filter's time (it would then drop every
-    good sample after it as older than the state)."""
+    """
+    A bogus sample far ahead must not move the filter's time.
+
+    Else the filter would drop every good sample after it as older than the state.
+    """
     flt = started()
     assert flt.update(TrackerSample(1e6, np.array([5.0, 0, 0]), Z)) is SampleOutcome.REJECTED
     assert flt.time == 0.0
     assert flt.update(TrackerSample(0.025, np.zeros(3), Z)) is SampleOutcome.FUSED
 
 
-@pytest.mark.parametrize('stamp, outcome', [(10.2, SampleOutcome.FUTURE), (8.5, SampleOutcome.EXPIRED)])
+@pytest.mark.parametrize('stamp, outcome',
+                         [(10.2, SampleOutcome.FUTURE), (8.5, SampleOutcome.EXPIRED)])
 def test_stamps_are_judged_against_the_clock(stamp, outcome):
     flt = TipFilter(K, future_tolerance=0.05, max_sample_age=1.0)
     assert flt.update(TrackerSample(stamp, np.zeros(3), Z), now=10.0) is outcome
@@ -241,7 +251,8 @@ def test_agreeing_samples_over_the_span_reinitialise_with_the_cause():
     assert outcomes[-1] is SampleOutcome.REINITIALISED
     assert SampleOutcome.REINITIALISED not in outcomes[:-1]
     assert not flt.reacquiring and np.allclose(flt.position, [0.02, 0, 0])
-    assert flt.diagnostics.reinitialisations == 1 and 'rejected in a row' in flt.last_reinitialisation
+    assert (flt.diagnostics.reinitialisations == 1
+            and 'rejected in a row' in flt.last_reinitialisation)
 
 
 def test_without_joint_feedback_nothing_reinitialises():

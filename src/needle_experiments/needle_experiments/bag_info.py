@@ -1,4 +1,5 @@
-"""bag_info: a person-readable summary of a rosbag2 bag, like ``ros2 bag info``.
+"""
+bag_info: a person-readable summary of a rosbag2 bag, like ``ros2 bag info``.
 
     bag_info BAG                  summary (BAG: the bag directory, or its .mcap / .db3 file)
     bag_info BAG --json           the same as JSON
@@ -13,12 +14,12 @@ it could finish it -- is summarised from its storage file alone
 """
 import argparse
 import json
+from pathlib import Path
 import sys
 import time
-from pathlib import Path
 
-import yaml
 from rosbags.rosbag2 import Reader
+import yaml
 
 from .bag_recovery import BagError, recover_bag, scan_bag, storage_file
 
@@ -85,11 +86,12 @@ def _size(n: int) -> str:
 
 def _stamp(ns: int) -> str:
     sec, frac = divmod(ns, 1_000_000_000)
-    return f"{time.strftime('%b %e %Y %H:%M:%S', time.localtime(sec))}.{frac:09d} ({sec}.{frac:09d})"
+    return (f"{time.strftime('%b %e %Y %H:%M:%S', time.localtime(sec))}.{frac:09d} "
+            f'({sec}.{frac:09d})')
 
 
 def format_summary(s: dict) -> str:
-    """The summary as ``ros2 bag info`` lays it out."""
+    """Format the summary as ``ros2 bag info`` lays it out."""
     pad = 19
     lines = [f"{'Path:':<{pad}}{s['path']}"]
     if not s['finished']:
@@ -111,7 +113,8 @@ def format_summary(s: dict) -> str:
     for i, t in enumerate(s['topics']):
         head = label if i == 0 else ''
         lines.append(f"{head:<{pad}}Topic: {t['name']:<{width}} | Type: {t['type']:<{twidth}} | "
-                     f"Count: {t['count']:>{cwidth}} | Serialization Format: {t['serialization_format']}")
+                     f"Count: {t['count']:>{cwidth}} | Serialization Format: "
+                     f"{t['serialization_format']}")
     if not s['topics']:
         lines.append(f'{label:<{pad}}')
     return '\n'.join(lines) + '\n'
@@ -124,8 +127,10 @@ def main(argv=None):
     parser.add_argument('bag', help='bag directory (or its .mcap / .db3 file)')
     parser.add_argument('--json', action='store_true', help='print the summary as JSON')
     parser.add_argument('--recover', action='store_true',
-                        help='copy the readable messages of an unfinished bag into a new finished bag')
-    parser.add_argument('-o', '--output', help='with --recover: the new bag (default BAG_recovered)')
+                        help='copy the readable messages of an unfinished bag into a new finished '
+                             'bag')
+    parser.add_argument('-o', '--output',
+                        help='with --recover: the new bag (default BAG_recovered)')
     args = parser.parse_args(argv)
     try:
         if args.recover:
@@ -148,7 +153,8 @@ def main(argv=None):
     except Exception as exc:    # rosbags ReaderError and friends: name the bag
         print(f'bag_info: {args.bag}: {type(exc).__name__}: {exc}', file=sys.stderr)
         return 1
-    print(json.dumps(summary, indent=2) if args.json else format_summary(summary), end='\n' if args.json else '')
+    print(json.dumps(summary, indent=2) if args.json else format_summary(summary),
+          end='\n' if args.json else '')
     return 0
 
 

@@ -1,4 +1,5 @@
-"""Unfinished bags: what a recorder killed with SIGKILL (or a power cut) leaves, and its recovery.
+"""
+Unfinished bags: what a recorder killed with SIGKILL (or a power cut) leaves, and its recovery.
 
 A rosbag2 bag is finished when its writer closes it: the MCAP file then ends
 with its summary section and footer, and ``metadata.yaml`` is written. A
@@ -15,19 +16,19 @@ finished bag (``metadata.yaml``, index, footer) that every reader opens --
 the equivalent of ``ros2 bag reindex`` for a bag whose MCAP file lacks its
 footer. Pure: no rclpy.
 """
-import re
-import sqlite3
-import struct
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
+import re
+import sqlite3
+import struct
 
 from mcap.exceptions import EndOfFile, InvalidMagic, RecordLengthLimitExceeded
 from mcap.records import Channel, DataEnd, Footer, Message, Schema
-from mcap.stream_reader import MAGIC_SIZE, CRCValidationError, StreamReader
+from mcap.stream_reader import CRCValidationError, MAGIC_SIZE, StreamReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.metadata import parse_qos
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 
 from .interface_types import installed_type_hash
 
@@ -51,6 +52,7 @@ class ScannedTopic:
 @dataclass
 class ScanResult:
     """What the storage file of a bag holds, read without its index or metadata.yaml."""
+
     path: Path
     storage: str                       # 'mcap' | 'sqlite3'
     finished: bool                     # MCAP: the data section ended properly (DataEnd record)
@@ -83,7 +85,11 @@ def storage_file(bag: Path):
 # --- MCAP, read record by record (mcap's StreamReader) ----------------------------------
 
 def _complete_records(fh, limit: int):
-    """Records of the MCAP file FH in order (chunks opened), up to its first incomplete one."""
+    """
+    Return the records of the MCAP file FH in order (chunks opened).
+
+    Up to its first incomplete one.
+    """
     try:
         yield from StreamReader(fh, validate_crcs=True, record_size_limit=limit).records
     except InvalidMagic:
@@ -102,7 +108,8 @@ def _type_hash(msgtype: str, text: str, encoding: str) -> str:
         try:
             store = get_typestore(Stores.EMPTY)
             store.register(get_types_from_msg(text, msgtype))
-            if not re.search(r'^\s*char\b', text, re.M):   # rosbags hashes char fields unlike rosidl
+            # rosbags hashes char fields unlike rosidl
+            if not re.search(r'^\s*char\b', text, re.M):
                 return store.hash_rihs01(msgtype)
         except Exception:       # an odd definition must not stop the recovery
             pass
@@ -110,7 +117,8 @@ def _type_hash(msgtype: str, text: str, encoding: str) -> str:
 
 
 def iter_mcap(path: Path, scan: ScanResult):
-    """Yield ('channel', id) when a channel is first defined and ('message', id, log_time, data).
+    """
+    Yield ('channel', id) when a channel is first defined and ('message', id, log_time, data).
 
     Fills SCAN's topics as channels appear; sets scan.finished and scan.readable_bytes.
     """
@@ -126,7 +134,8 @@ def iter_mcap(path: Path, scan: ScanResult):
                 name, encoding, text = schemas.get(record.schema_id, ('', 'ros2msg', ''))
                 scan.topics[record.id] = ScannedTopic(
                     record.topic, name, record.message_encoding, text, encoding,
-                    _type_hash(name, text, encoding), record.metadata.get('offered_qos_profiles', ''))
+                    _type_hash(name, text, encoding),
+                    record.metadata.get('offered_qos_profiles', ''))
                 yield ('channel', record.id)
             elif isinstance(record, Message):
                 yield ('message', record.channel_id, record.log_time, record.data)
@@ -139,22 +148,25 @@ def iter_mcap(path: Path, scan: ScanResult):
 # --- sqlite3 ---------------------------------------------------------------------------
 
 def iter_sqlite3(path: Path, scan: ScanResult):
-    """Same events as iter_mcap, from the committed rows of a rosbag2 .db3 file."""
+    """Yield the same events as iter_mcap, from the committed rows of a rosbag2 .db3 file."""
     scan.file_bytes = scan.readable_bytes = Path(path).stat().st_size
     conn = sqlite3.connect(f'file:{path}?mode=ro', uri=True)
     try:
         cols = {row[1] for row in conn.execute('PRAGMA table_info(topics)')}
         defs = {}
-        if conn.execute("SELECT name FROM sqlite_master WHERE name='message_definitions'").fetchone():
+        if conn.execute(
+                "SELECT name FROM sqlite_master WHERE name='message_definitions'").fetchone():
             for typ, enc, text, digest in conn.execute(
-                    'SELECT topic_type, encoding, encoded_message_definition, type_description_hash '
-                    'FROM message_definitions'):
+                    'SELECT topic_type, encoding, encoded_message_definition, '
+                    'type_description_hash FROM message_definitions'):
                 defs[typ] = (enc, text, digest)
         query = 'SELECT id, name, type, serialization_format, offered_qos_profiles' + (
-            ', type_description_hash' if 'type_description_hash' in cols else ", ''") + ' FROM topics'
+            ', type_description_hash' if 'type_description_hash' in cols
+            else ", ''") + ' FROM topics'
         for tid, name, typ, fmt, qos, digest in conn.execute(query):
             enc, text, ddigest = defs.get(typ, ('ros2msg', '', ''))
-            scan.topics[tid] = ScannedTopic(name, typ, fmt, text, enc, digest or ddigest, qos or '')
+            scan.topics[tid] = ScannedTopic(name, typ, fmt, text, enc, digest or ddigest,
+                                            qos or '')
             yield ('channel', tid)
         for tid, stamp, blob in conn.execute(
                 'SELECT topic_id, timestamp, data FROM messages ORDER BY timestamp, id'):
@@ -197,7 +209,8 @@ def recover_bag(bag, out, storage=None) -> ScanResult:
     """Copy every readable message of BAG into a new finished bag OUT; return what was copied."""
     out = Path(out)
     scan, events = _events(bag)
-    plugin = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}[storage or scan.storage]
+    plugin = {'mcap': StoragePlugin.MCAP,
+              'sqlite3': StoragePlugin.SQLITE3}[storage or scan.storage]
     writer = Writer(out, version=9, storage_plugin=plugin)
     writer.open()
     conns = {}

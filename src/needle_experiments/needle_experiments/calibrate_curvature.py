@@ -1,4 +1,5 @@
-"""calibrate_curvature: the needle's path curvature from an insertion without rotation (Sec. IX-A).
+"""
+calibrate_curvature: the needle's path curvature from an insertion without rotation (Sec. IX-A).
 
     calibrate_curvature BAG [--write FILE]          # fit the tracker samples of a recorded bag
     calibrate_curvature --run [--depth 0.08] [--plant table1] [--write FILE]
@@ -27,21 +28,20 @@ tracked configs are never written.
 """
 import argparse
 import os
+from pathlib import Path
 import re
 import sys
 import time
-from pathlib import Path
-
-import numpy as np
-import yaml
-from needle_steering_msgs.msg import NeedleCommand
 
 from needle_bringup import description, profiles
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp, xyz
 from needle_estimator.curvature_calibration import calibrate_curvature
+from needle_steering_msgs.msg import NeedleCommand
 from needle_tracker.registration import bevel_offset
+import numpy as np
 from sim_plant.can_server import free_port, url
+import yaml
 
 from .background_node import BackgroundNode
 from .experiment_config import load
@@ -63,7 +63,8 @@ def circle_distances(fit, points):
 
 
 def fit_samples(samples, what):
-    """(CurvatureFit, inliers, positions at rest, tangents at rest) of tracker samples.
+    """
+    (CurvatureFit, inliers, positions at rest, tangents at rest) of tracker samples.
 
     Fits the visible samples once the tip moved, drops those farther than OUTLIER
     times the RMS residual from the circle (the tracker's occasional outliers),
@@ -83,9 +84,14 @@ def fit_samples(samples, what):
 
 
 def fit_bag(bag_path):
-    """(CurvatureFit, inliers) of the bag's tracker samples, and the bevel offset phi0 [rad]
-    from its raw samples and rotation joint (None without raw samples)."""
-    bag = read_bag(bag_path, (topics.TRACKER_SAMPLE, topics.TRACKER_RAW_SAMPLE, topics.JOINT_STATES))
+    """
+    Return (CurvatureFit, inliers) of the bag's tracker samples, and the bevel offset.
+
+    The bevel offset phi0 [rad] comes from the raw samples and the rotation joint (None without
+    raw samples).
+    """
+    bag = read_bag(bag_path,
+                   (topics.TRACKER_SAMPLE, topics.TRACKER_RAW_SAMPLE, topics.JOINT_STATES))
     fit, n, _, _ = fit_samples(bag[topics.TRACKER_SAMPLE], bag_path)
     if not bag[topics.TRACKER_RAW_SAMPLE]:
         return fit, n, None
@@ -102,7 +108,11 @@ def fit_bag(bag_path):
 
 
 def record_straight_insertion(out: Path, plant: dict, depth, speed, domain_id) -> Path:
-    """Run the graph without the controller and insert ``depth`` m at ``speed`` m/s, no rotation."""
+    """
+    Run the graph without the controller and insert ``depth`` m at ``speed`` m/s.
+
+    No rotation.
+    """
     port = free_port()
     params = write_params(out / 'params', {'sim_plant': dict(plant, **{'can.port': port}),
                                            'robot_driver': {'bus.channel': url(port)}})
@@ -134,14 +144,17 @@ def record_straight_insertion(out: Path, plant: dict, depth, speed, domain_id) -
 
 
 def default_output(package: str = 'needle_estimator') -> Path:
-    """The user's override file of ``package`` in the user configuration directory."""
+    """Return the user's override file of ``package`` in the user configuration directory."""
     return profiles.user_config_dir() / f'{package}.yaml'
 
 
 def write_parameter(path: Path, package: str, key: str, value: float, unit: str, note: str):
-    """Set the top-level parameter ``key`` of ``package`` in the file ``path``, keeping its other
-    lines and comments; a missing file is created holding only it. Refuses the installed
-    profiles."""
+    """
+    Set the top-level parameter ``key`` of ``package`` in the file ``path``.
+
+    Its other lines and comments are kept; a missing file is created holding only it. Refuses
+    the installed profiles.
+    """
     path = Path(path)
     if path.resolve().is_relative_to(profiles.config_dir().resolve()):
         raise ValueError(f'{path}: an installed profile file; name a file of your own')
@@ -151,7 +164,8 @@ def write_parameter(path: Path, package: str, key: str, value: float, unit: str,
     line = re.compile(rf'^(    {re.escape(key)}:\s*)([^#\n]*)#?.*$', re.M)
     text = f'{value:.6g}'
     text, n = line.subn(lambda m: f'{m[1]}{text}{" " * max(1, len(m[2]) - len(text))}'
-                                  f'# [{unit}] calibrate_curvature: {note}', path.read_text(), count=1)
+                                  f'# [{unit}] calibrate_curvature: {note}', path.read_text(),
+                        count=1)
     if n != 1:
         raise ValueError(f'{path}: no {key} line to update')
     if yaml.safe_load(text)[package]['ros__parameters'][key] != float(f'{value:.6g}'):
@@ -162,16 +176,19 @@ def write_parameter(path: Path, package: str, key: str, value: float, unit: str,
 def main(argv=None):
     ap = argparse.ArgumentParser(prog='calibrate_curvature', description=__doc__.split('\n\n')[0])
     ap.add_argument('bag', nargs='?', type=Path, help='a recorded bag (without --run)')
-    ap.add_argument('--run', action='store_true', help='record a straight insertion against the sim plant')
-    ap.add_argument('--plant', default='table1', help='experiment whose plant settings to use with --run')
+    ap.add_argument('--run', action='store_true',
+                    help='record a straight insertion against the sim plant')
+    ap.add_argument('--plant', default='table1',
+                    help='experiment whose plant settings to use with --run')
     ap.add_argument('--depth', type=float, default=0.08, help='insertion depth [m] (--run)')
     ap.add_argument('--speed', type=float, default=0.005, help='insertion speed [m/s] (--run)')
     ap.add_argument('--out', type=Path, default=Path('/tmp/curvature_calibration'))
     ap.add_argument('--write', type=Path, nargs='?', const=default_output(),
                     help='estimator parameter file to update or create (default %(const)s)')
     ap.add_argument('--write-bevel', type=Path, nargs='?', const=default_output('needle_tracker'),
-                    help="tracker parameter file to put the bevel offset in (default %(const)s)")
-    ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) or 44)
+                    help='tracker parameter file to put the bevel offset in (default %(const)s)')
+    ap.add_argument('--domain', type=int,
+                    default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0) or 44)
     args = ap.parse_args(argv)
     if args.run == (args.bag is not None):
         sys.exit('calibrate_curvature: give a BAG or --run')
@@ -191,7 +208,8 @@ def main(argv=None):
         print(f'wrote curvature {fit.curvature:.4f} 1/m to {args.write}')
     if args.write_bevel:
         if phi0 is None:
-            sys.exit(f'calibrate_curvature: {bag} has no {topics.TRACKER_RAW_SAMPLE}: no bevel offset')
+            sys.exit(f'calibrate_curvature: {bag} has no {topics.TRACKER_RAW_SAMPLE}: no bevel '
+                     'offset')
         write_parameter(args.write_bevel, 'needle_tracker', 'bevel_offset', phi0, 'rad',
                         f'from {bag}')
         print(f'wrote bevel offset {phi0:.4f} rad to {args.write_bevel}')

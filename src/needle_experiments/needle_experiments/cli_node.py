@@ -1,4 +1,5 @@
-"""ROS glue shared by the command-line tools (record, echo).
+"""
+ROS glue shared by the command-line tools (record, echo).
 
 - ``run_tool``: rclpy up with the tool's own SIGINT/SIGTERM handling (as
   ``needle_common.node_main`` does for the graph nodes), one single-threaded
@@ -19,8 +20,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
-RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE, 'best_effort': ReliabilityPolicy.BEST_EFFORT}
-DURABILITY = {'volatile': DurabilityPolicy.VOLATILE, 'transient_local': DurabilityPolicy.TRANSIENT_LOCAL}
+RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
+               'best_effort': ReliabilityPolicy.BEST_EFFORT}
+DURABILITY = {'volatile': DurabilityPolicy.VOLATILE,
+              'transient_local': DurabilityPolicy.TRANSIENT_LOCAL}
 
 
 def split_ros_args(argv=None):
@@ -30,9 +33,13 @@ def split_ros_args(argv=None):
 
 
 def adapted_qos(publishers, depth, reliability=None, durability=None) -> QoSProfile:
-    """Keep-last DEPTH; reliable unless a publisher is best effort (a reliable reader would not
-    match it); transient-local only when every publisher is (to get their latched samples).
-    RELIABILITY / DURABILITY (rclpy policies) override the choice."""
+    """
+    Keep-last DEPTH QoS adapted to the publishers.
+
+    Reliable unless a publisher is best effort (a reliable reader would not match it);
+    transient-local only when every publisher is (to get their latched samples).
+    RELIABILITY / DURABILITY (rclpy policies) override the choice.
+    """
     offered = [p.qos_profile for p in publishers]
     if reliability is None:
         reliability = (ReliabilityPolicy.BEST_EFFORT
@@ -40,7 +47,8 @@ def adapted_qos(publishers, depth, reliability=None, durability=None) -> QoSProf
                        else ReliabilityPolicy.RELIABLE)
     if durability is None:
         durability = (DurabilityPolicy.TRANSIENT_LOCAL
-                      if offered and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
+                      if offered
+                      and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
                       else DurabilityPolicy.VOLATILE)
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=reliability, durability=durability)
@@ -52,7 +60,8 @@ def is_hidden(topic: str) -> bool:
 
 
 def run_tool(make_node, argv) -> int:
-    """Run the node MAKE_NODE() builds until SIGINT/SIGTERM or ``node.done``; return the exit code.
+    """
+    Run the node MAKE_NODE() builds until SIGINT/SIGTERM or ``node.done``; return the exit code.
 
     The node may define ``finish(executor)`` (runs after the loop, context still up) and
     ``exit_code`` (default 0).

@@ -1,17 +1,17 @@
-"""Experiment definitions (config/experiments/*.yaml), loaded and checked.
+"""
+Experiment definitions (config/experiments/*.yaml), loaded and checked.
 
 An experiment names the plant, the gains and the goals: fixed targets
 (Tables I, II), moving targets (Table III), or a trajectory (eq. 24), with
 the paper's figures beside them, the repetitions and the seed. SI units.
 """
-import math
 from dataclasses import dataclass, field
+import math
 from pathlib import Path
 from typing import Optional
 
-import yaml
-
 from needle_common.param_spec import ConfigError
+import yaml
 
 from .paths import Trajectory, trajectory_from
 
@@ -116,6 +116,8 @@ def load(path) -> Experiment:
     if not isinstance(reps, int) or reps < 1:
         raise ConfigError(f'{where}: repetitions = {reps!r}: must be an integer >= 1')
     return Experiment(name=str(raw['name']), title=str(raw.get('title', raw['name'])), goals=goals,
-                      plant=dict(raw.get('plant') or {}), controller=dict(raw.get('controller') or {}),
-                      estimator=dict(raw.get('estimator') or {}), driver=dict(raw.get('driver') or {}),
+                      plant=dict(raw.get('plant') or {}),
+                      controller=dict(raw.get('controller') or {}),
+                      estimator=dict(raw.get('estimator') or {}),
+                      driver=dict(raw.get('driver') or {}),
                       repetitions=reps, seed=int(raw.get('seed', 1)))

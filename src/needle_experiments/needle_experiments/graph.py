@@ -1,4 +1,5 @@
-"""The graph of one trial: parameter files, the node processes, the recorder.
+"""
+The graph of one trial: parameter files, the node processes, the recorder.
 
 Which nodes, in which order, how each is known to be ready and how it is
 scheduled come from the graph description (``needle_bringup.description``),
@@ -8,12 +9,12 @@ overrides (dotted or nested keys) and the trial's own values (seed, CAN port,
 target coil); each trial writes its files, so a trial can be re-run from its
 folder.
 """
-import time
 from pathlib import Path
+import time
 
-import yaml
 from needle_bringup import description, profiles, scheduling
 from needle_bringup.launch import GraphProcesses
+import yaml
 
 from .node_processes import NodeProcess
 
@@ -21,14 +22,20 @@ RECORDER = ('needle_experiments', 'record')
 
 
 def aurora_link(folder: Path) -> dict:
-    """The sim plant's Aurora link in ``folder``, for the plant and the tracker node: each graph
-    has its own, so that graphs side by side do not share one device."""
+    """
+    Return the sim plant's Aurora link in ``folder``, for the plant and the tracker node.
+
+    Each graph has its own, so that graphs side by side do not share one device.
+    """
     link = str(folder.resolve() / 'aurora')
     return {'sim_plant': {'aurora.device': link}, 'needle_tracker': {'device': link}}
 
 
 def write_params(folder: Path, overrides: dict, profile: str = 'sim') -> Path:
-    """Write the installed ``profile`` + ``overrides[PKG]`` to folder/PKG.yaml per node; return folder.
+    """
+    Write the installed ``profile`` + ``overrides[PKG]`` to folder/PKG.yaml per node.
+
+    Return folder.
 
     In the sim profile the Aurora link is ``folder/aurora`` (:func:`aurora_link`) unless
     ``overrides`` name one.
@@ -39,12 +46,14 @@ def write_params(folder: Path, overrides: dict, profile: str = 'sim') -> Path:
         pkg = spec.package
         params = profiles.merge(profiles.load(profile, pkg), profiles.nest(links.get(pkg, {})))
         params = profiles.merge(params, profiles.nest(overrides.get(pkg, {})))
-        (folder / f'{pkg}.yaml').write_text(yaml.safe_dump({pkg: {'ros__parameters': params}}, sort_keys=False))
+        (folder / f'{pkg}.yaml').write_text(yaml.safe_dump({pkg: {'ros__parameters': params}},
+                                                           sort_keys=False))
     return folder
 
 
 class Graph(GraphProcesses):
-    """The description's nodes of ``profile`` as separate processes, plus an optional recorder.
+    """
+    The description's nodes of ``profile`` as separate processes, plus an optional recorder.
 
     Node PKG reads ``params/PKG.yaml`` (written by :func:`write_params`); see
     :class:`needle_bringup.launch.GraphProcesses` for the start order and the

@@ -1,4 +1,5 @@
-"""Message types by name: installed interface definitions -> a rosbags typestore, and message classes.
+"""
+Message types by name: installed interface definitions -> a rosbags typestore, and message classes.
 
 A bag is only self-describing when it carries the complete definition of every
 type it holds (the message and everything nested in it). ``TypeRegistry``
@@ -17,11 +18,11 @@ No rclpy import.
 import importlib
 import json
 import os
+from pathlib import Path
 import struct
 import sys
-from pathlib import Path
 
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from rosbags.typesys.base import Nodetype
 
 # Fields rosidl adds to the types it derives from an .action / .srv file.
@@ -92,7 +93,8 @@ def _event_fields(prefix):
 
 
 def installed_definitions(msgtype: str):
-    """{type: (consts, fields)} for MSGTYPE from the installed interface files, or None.
+    """
+    {type: (consts, fields)} for MSGTYPE from the installed interface files, or None.
 
     Handles pkg/msg/Name (.msg), pkg/action/Name_{Goal,Result,Feedback,FeedbackMessage,
     SendGoal_Request,SendGoal_Response,GetResult_Request,GetResult_Response,
@@ -116,7 +118,8 @@ def installed_definitions(msgtype: str):
         own = {'Goal': goal, 'Result': result, 'Feedback': feedback}
         full = f'{pkg}/action/{base}_'
         derived = {
-            'FeedbackMessage': [('goal_id', _UUID), ('feedback', (Nodetype.NAME, full + 'Feedback'))],
+            'FeedbackMessage': [('goal_id', _UUID),
+                                ('feedback', (Nodetype.NAME, full + 'Feedback'))],
             'SendGoal_Request': [('goal_id', _UUID), ('goal', (Nodetype.NAME, full + 'Goal'))],
             'SendGoal_Response': [('accepted', (Nodetype.BASE, ('bool', 0))), ('stamp', _TIME)],
             'GetResult_Request': [('goal_id', _UUID)],
@@ -155,7 +158,8 @@ def _referenced_types(fields):
 
 
 def _short(msgtype: str) -> str:
-    """'pkg/msg/Name' -> 'pkg/Name', as nested types are named in a ros2msg definition.
+    """
+    'pkg/msg/Name' -> 'pkg/Name', as nested types are named in a ros2msg definition.
 
     Types rosidl derives from an action or service keep their full name
     ('pkg/action/Steer_Feedback'): rosbags then resolves them to the same types (and
@@ -197,7 +201,8 @@ class TypeRegistry:
         return self._builtin
 
     def ensure(self, msgtype: str) -> str:
-        """Register MSGTYPE and every type it nests; return its normalised name.
+        """
+        Register MSGTYPE and every type it nests; return its normalised name.
 
         Raises UnknownType (and registers nothing) when a definition is missing.
         """
@@ -227,7 +232,8 @@ class TypeRegistry:
         return msgtype
 
     def message_definition(self, msgtype: str):
-        """(ros2msg text with all nested definitions, RIHS01 type hash).
+        """
+        (ros2msg text with all nested definitions, RIHS01 type hash).
 
         The text is the concatenated form rosbag2 stores (the type, then each nested
         type after a '=' * 80 line and 'MSG: pkg/Name'; see _short for the nested types
@@ -242,7 +248,8 @@ class TypeRegistry:
         msgtype = self.ensure(msgtype)
         nested = {}
         text = self._definition_text(msgtype, nested)
-        parts = [text] + [f"{'=' * 80}\nMSG: {_short(name)}\n{body}" for name, body in nested.items()]
+        parts = [text] + [f"{'=' * 80}\nMSG: {_short(name)}\n{body}"
+                          for name, body in nested.items()]
         installed = installed_type_hash(msgtype)
         if installed and any(self._has_char(t) for t in [msgtype, *nested]):
             return ''.join(parts), installed
@@ -287,7 +294,11 @@ class TypeRegistry:
         return '\n'.join(lines)
 
     def header_first(self, msgtype: str) -> bool:
-        """True when the type's first field is a std_msgs/Header (its stamp leads the CDR)."""
+        """
+        Return True when the type's first field is a std_msgs/Header.
+
+        Its stamp then leads the CDR.
+        """
         fields = self.store.fielddefs[self.ensure(msgtype)][1]
         return bool(fields) and fields[0][1] == (Nodetype.NAME, 'std_msgs/msg/Header')
 
@@ -302,7 +313,11 @@ def header_stamp_ns(cdr: bytes):
 
 
 def import_message_class(msgtype: str):
-    """The rosidl Python class of 'pkg/msg/Name' (also pkg/action/Name_Part, pkg/srv/Name_Part)."""
+    """
+    Return the rosidl Python class of 'pkg/msg/Name'.
+
+    Also of pkg/action/Name_Part and pkg/srv/Name_Part.
+    """
     pkg, kind, name = split_type_name(msgtype)
     try:
         module = importlib.import_module(f'{pkg}.{kind}')

@@ -1,4 +1,5 @@
-"""Messages as readable YAML text, the way ``ros2 topic echo`` prints them.
+"""
+Messages as readable YAML text, the way ``ros2 topic echo`` prints them.
 
 A pure walk over ``get_fields_and_field_types()`` of rosidl Python messages
 (no rclpy, no rosidl_runtime_py): nested messages become mappings, arrays and
@@ -25,7 +26,7 @@ DEFAULT_TRUNCATE_LENGTH = 128   # ros2 topic echo's default
 
 
 def is_message(value) -> bool:
-    """True for a rosidl message instance."""
+    """Return True for a rosidl message instance."""
     return hasattr(type(value), 'get_fields_and_field_types') and not isinstance(value, type)
 
 
@@ -34,7 +35,8 @@ def _convert(value, truncate_length, no_arr, no_str):
         return message_to_dict(value, truncate_length, no_arr, no_str)
     if isinstance(value, (bytes, bytearray)):         # 'byte' fields
         more = truncate_length is not None and len(value) > truncate_length
-        return ''.join(chr(c) for c in (value[:truncate_length] if more else value)) + ('...' if more else '')
+        return ''.join(chr(c) for c in (value[:truncate_length] if more
+                                        else value)) + ('...' if more else '')
     if isinstance(value, str):
         if no_str:
             return f'<string length: <{len(value)}>>'
@@ -47,7 +49,8 @@ def _convert(value, truncate_length, no_arr, no_str):
                 return f'<array type: {value.typecode}[{len(value)}]>'
             if isinstance(value, numpy.ndarray):
                 return f'<array type: {value.dtype}, shape: {value.shape}>'
-            return f'<sequence type: {type(value[0]).__name__ if len(value) else "?"}, length: {len(value)}>'
+            return (f'<sequence type: {type(value[0]).__name__ if len(value) else "?"}, '
+                    f'length: {len(value)}>')
         items = list(value)
         more = truncate_length is not None and len(items) > truncate_length
         if more:
@@ -85,7 +88,8 @@ def message_to_yaml(msg, truncate_length=DEFAULT_TRUNCATE_LENGTH, no_arr=False, 
 
 
 def get_field(msg, path: str):
-    """The value at 'a.b.c' (like ``ros2 topic echo --field``); an integer part indexes a list.
+    """
+    Return the value at 'a.b.c' (like ``ros2 topic echo --field``); an integer part indexes a list.
 
     Raises ValueError naming the first part that does not exist.
     """
@@ -99,12 +103,13 @@ def get_field(msg, path: str):
                                  f"{' at ' + '.'.join(done) if done else ''} has no field "
                                  f"'{part}' (fields: {fields})")
             value = getattr(value, part)
-        elif isinstance(value, (list, tuple, array.array, numpy.ndarray)) and part.lstrip('-').isdigit():
+        elif (isinstance(value, (list, tuple, array.array, numpy.ndarray))
+              and part.lstrip('-').isdigit()):
             try:
                 value = value[int(part)]
             except IndexError:
                 raise ValueError(f"invalid field '{path}': index {part} out of range "
-                                 f"(length {len(value)})") from None
+                                 f'(length {len(value)})') from None
         else:
             raise ValueError(f"invalid field '{path}': '{'.'.join(done)}' is a "
                              f"{type(value).__name__}, it has no field '{part}'")

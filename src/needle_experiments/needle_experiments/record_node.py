@@ -1,4 +1,5 @@
-"""record: record topics into a rosbag2 bag (MCAP by default), like ``ros2 bag record``.
+"""
+record: record topics into a rosbag2 bag (MCAP by default), like ``ros2 bag record``.
 
     record [-o OUT] [-s mcap|sqlite3] [-a] [-e REGEX] [-x|--exclude REGEX] [TOPIC ...]
 
@@ -31,17 +32,18 @@ metadata.yaml and is made readable with ``bag_info BAG --recover``
 """
 import argparse
 import os
+from pathlib import Path
 import re
 import sys
 import time
-from pathlib import Path
 
 from rclpy.node import Node
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.interfaces import (
+    Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime)
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from .cli_node import RELIABILITY, adapted_qos, is_hidden, run_tool, split_ros_args
-from .interface_types import TypeRegistry, header_stamp_ns, import_message_class
+from .cli_node import adapted_qos, is_hidden, RELIABILITY, run_tool, split_ros_args
+from .interface_types import header_stamp_ns, import_message_class, TypeRegistry
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 
@@ -60,8 +62,10 @@ def parse_args(args):
     p.add_argument('-e', '--regex', help='record the topics matching this regular expression')
     p.add_argument('-x', '--exclude', '--exclude-regex', dest='exclude',
                    help='do not record the topics matching this regular expression (with -a / -e)')
-    p.add_argument('-o', '--output', help='bag directory to create (default rosbag2_YYYY_MM_DD-HH_MM_SS)')
-    p.add_argument('-s', '--storage', choices=sorted(STORAGES), default='mcap', help='storage (default mcap)')
+    p.add_argument('-o', '--output',
+                   help='bag directory to create (default rosbag2_YYYY_MM_DD-HH_MM_SS)')
+    p.add_argument('-s', '--storage', choices=sorted(STORAGES), default='mcap',
+                   help='storage (default mcap)')
     p.add_argument('--include-hidden-topics', action='store_true',
                    help='also record hidden topics (e.g. /controller/steer/_action/feedback)')
     p.add_argument('--include-unpublished-topics', action='store_true',
@@ -71,7 +75,8 @@ def parse_args(args):
     p.add_argument('--use-header-stamp', action='store_true',
                    help='bag timestamp = header.stamp for types starting with a std_msgs/Header '
                         '(default: receive time)')
-    p.add_argument('--qos-depth', type=int, default=1000, help='subscription queue depth (default 1000)')
+    p.add_argument('--qos-depth', type=int, default=1000,
+                   help='subscription queue depth (default 1000)')
     p.add_argument('--qos-reliability', choices=sorted(RELIABILITY),
                    help='force the subscription reliability (default: adapted to the publishers)')
     p.add_argument('--flush-interval', type=float, default=0.2, metavar='S',
@@ -82,7 +87,8 @@ def parse_args(args):
     p.add_argument('--fsync', action='store_true',
                    help='fsync at every flush (survives a power cut, not only a killed process)')
     opts = p.parse_args(args)
-    opts.topics = [t if t.startswith('/') else '/' + t for t in opts.topics_positional + opts.topics]
+    opts.topics = [t if t.startswith('/') else '/' + t
+                   for t in opts.topics_positional + opts.topics]
     opts.record_all = opts.all or (not opts.topics and not opts.regex)
     try:
         opts.regex = re.compile(opts.regex) if opts.regex else None
@@ -98,7 +104,11 @@ def parse_args(args):
 
 
 def _bag_qos(q) -> Qos:
-    """rclpy QoSProfile -> rosbags Qos (the offered_qos_profiles of the bag's metadata)."""
+    """
+    Convert an rclpy QoSProfile to a rosbags Qos.
+
+    The offered_qos_profiles of the bag's metadata.
+    """
     def span(d):
         sec, nsec = divmod(d.nanoseconds, 1_000_000_000)
         return QosTime(sec, nsec)
@@ -178,7 +188,8 @@ class Recorder(Node):
             msgtype = self.registry.ensure(types[0])
             msgdef, digest = self.registry.message_definition(msgtype)
             cls = import_message_class(msgtype)
-        except Exception as exc:    # UnknownType, a bad name, an odd definition: skip this topic only
+        # UnknownType, a bad name, an odd definition: skip this topic only
+        except Exception as exc:
             _log(f'warning: not recording {name}: {exc}')
             self._skipped.add(name)
             return
@@ -223,7 +234,11 @@ class Recorder(Node):
 
     # --- ending -------------------------------------------------------------------------
     def finish(self, executor, drain=0.5, quiet=0.05):
-        """Take what has already arrived (up to DRAIN s, until QUIET s without a message), close."""
+        """
+        Take what has already arrived, then close.
+
+        Up to DRAIN s, until QUIET s without a message.
+        """
         self.closing = True
         now = time.monotonic()
         end, last = now + drain, now

@@ -1,4 +1,5 @@
-"""retract: back the needle out along its path, no rotation, to an insertion depth.
+"""
+retract: back the needle out along its path, no rotation, to an insertion depth.
 
     retract [DEPTH] [--speed M/S] [--wait S]
 
@@ -26,12 +27,11 @@ import math
 import sys
 import time
 
+from needle_common import topics
+from needle_common.qos import LATCHED, STREAM
 from needle_steering_msgs.msg import ControllerStatus, DriverStatus, NeedleCommand, Registration
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-
-from needle_common import topics
-from needle_common.qos import LATCHED, STREAM
 
 from .cli_node import run_tool, split_ros_args
 from .retraction import DEFAULT_SPEED, MAX_SPEED, Retraction, speed_problem
@@ -181,7 +181,8 @@ class Retract(Node):
             self._next(self._wait_quiet, now)
 
     def _hears_every_commander(self):
-        """Tell whether the command subscription hears every publisher, the controller's too.
+        """
+        Tell whether the command subscription hears every publisher, the controller's too.
 
         Before that, silence on the topic says nothing.
         """

@@ -1,4 +1,5 @@
-"""run_experiment: run an experiment of config/experiments/ against the sim plant, or on a rig.
+"""
+run_experiment: run an experiment of config/experiments/ against the sim plant, or on a rig.
 
     run_experiment NAME|FILE [--out DIR] [--trials 1,3-5] [--domain N] [--running-graph]
 
@@ -22,32 +23,34 @@ reports what the controller sensed, and no report is written.
 """
 import argparse
 import os
+from pathlib import Path
 import signal
 import sys
 import time
-from pathlib import Path
-
-import yaml
 
 from needle_bringup import profiles
+from needle_common import topics
 from needle_common.param_spec import ConfigError
 from sim_plant.can_server import free_port, url
+import yaml
 
 from . import report
 from .experiment_config import load
-from needle_common import topics
-
-from .graph import RECORDER, Graph, write_params
+from .graph import Graph, RECORDER, write_params
 from .node_processes import NodeProcess
 from .trial_analysis import point_metrics, read_bag, trajectory_metrics
-from .trial_client import TrialClient, goal_message
+from .trial_client import goal_message, TrialClient
 
 COAST = 0.5   # s recorded after the goal ends, so the bag holds the needle at rest
 CANCEL_TIMEOUT = 5.0   # s for each step of canceling a goal on Ctrl-C
 
 
 def experiment_path(name) -> Path:
-    """A YAML file as given, or an installed experiment (config/experiments/NAME.yaml) by name."""
+    """
+    Return a YAML file as given, or an installed experiment by name.
+
+    The installed one is config/experiments/NAME.yaml.
+    """
     path = Path(name)
     return path if path.suffix in ('.yaml', '.yml') else profiles.experiment_file(name)
 
@@ -69,7 +72,8 @@ def goal_record(goal) -> dict:
         return {'trajectory': dict(vars(goal.trajectory), form='eq24')}
     rec = {'target': list(goal.target), 'paper_error': goal.paper_error}
     if goal.moving:
-        rec['moving'] = {'displacement': list(goal.moving.displacement), 'start': goal.moving.start,
+        rec['moving'] = {'displacement': list(goal.moving.displacement),
+                         'start': goal.moving.start,
                          'duration': goal.moving.duration}
     return rec
 
@@ -213,7 +217,8 @@ def main(argv=None):
     if args.domain is None:
         env = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
         args.domain = env if env or args.running_graph else 42
-    signal.signal(signal.SIGTERM, signal.default_int_handler)   # SIGTERM stops the graph as Ctrl-C does
+    # SIGTERM stops the graph as Ctrl-C does
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     try:
         exp = load(experiment_path(args.experiment))
     except ConfigError as exc:
@@ -230,7 +235,8 @@ def main(argv=None):
     for number, goal, _, seed in trials:
         if number not in chosen:
             continue
-        rec = run_trial(exp, number, goal, seed, out / f'trial_{number:02d}', args.domain, len(trials), started)
+        rec = run_trial(exp, number, goal, seed, out / f'trial_{number:02d}', args.domain,
+                        len(trials), started)
         print(trial_line(rec), flush=True)
         records.append(rec)
     summary = report.write(out, exp, records)

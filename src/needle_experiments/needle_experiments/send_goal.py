@@ -1,4 +1,5 @@
-"""send_goal: send one Steer goal to a running graph and follow it to its end.
+"""
+send_goal: send one Steer goal to a running graph and follow it to its end.
 
     send_goal X Y Z [--moving] [--tolerance M] [--max-depth M] [--register]   # a target [m]
     send_goal --file FILE [--goal N] [--tolerance M] [--max-depth M] [--register]
@@ -27,22 +28,21 @@ seconds; 4 interrupted and the cancel not confirmed (check the needle:
 import argparse
 import math
 import os
+from pathlib import Path
 import signal
 import sys
 import time
-from pathlib import Path
 
-import yaml
 from action_msgs.msg import GoalStatus
-from needle_steering_msgs.action import Steer
-
 from needle_common import topics
 from needle_common.param_spec import ConfigError
+from needle_steering_msgs.action import Steer
+import yaml
 
 from .experiment_config import Goal, goal_from, load
 from .paths import trajectory_from_csv
 from .run_experiment import experiment_path
-from .trial_client import TrialClient, goal_message
+from .trial_client import goal_message, TrialClient
 
 OK, NOT_SUCCEEDED, BAD_ARGUMENTS, NO_SERVER, CANCEL_UNCONFIRMED = range(5)
 ATTEMPTS = 3                   # sends of a goal refused NOT_READY
@@ -112,7 +112,8 @@ def parse_args(argv):
     ap.add_argument('--max-depth', type=_length, default=0.0,
                     help="insertion depth limit of the goal [m] (0: the controller's)")
     ap.add_argument('--register', action='store_true',
-                    help='first register the tracker (/needle_tracker/register), reset the estimator')
+                    help='first register the tracker (/needle_tracker/register), reset the '
+                         'estimator')
     ap.add_argument('--rate', type=float, default=2.0, help='progress lines per second (0: none)')
     ap.add_argument('--wait', type=float, default=10.0,
                     help='seconds to wait for the action server')

@@ -1,4 +1,5 @@
-"""What a trial achieved, computed from its bag alone (so any bag gives the same report).
+"""
+What a trial achieved, computed from its bag alone (so any bag gives the same report).
 
 Point goals (Tables I-III): the true final error is the distance from the
 true tip (/sim_plant/ground_truth) to the true target (/sim_plant/target_truth
@@ -12,12 +13,11 @@ status.
 from dataclasses import asdict, dataclass
 from typing import Optional
 
+from needle_common import topics
+from needle_common.conversions import stamp_to_sec, xyz
 import numpy as np
 from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import Reader
-
-from needle_common import topics
-from needle_common.conversions import stamp_to_sec, xyz
 
 from .interface_types import import_message_class
 
@@ -39,7 +39,7 @@ def read_bag(path, wanted=TOPICS) -> dict:
 
 
 def series(msgs, value):
-    """(times [s], values) of stamped messages."""
+    """Return (times [s], values) of stamped messages."""
     t = np.array([stamp_to_sec(m.header.stamp) for m in msgs])
     return t, np.array([value(m) for m in msgs])
 
@@ -66,14 +66,19 @@ def _insertion_time(bag):
 
 
 def point_metrics(bag, target) -> TrialMetrics:
-    """Final errors of a point goal with ``target`` [m] (the initial target if it moves)."""
+    """
+    Return the final errors of a point goal with ``target`` [m].
+
+    The target is the initial one if it moves.
+    """
     truth, est = bag[topics.GROUND_TRUTH], [m for m in bag[topics.TIP_STATE] if m.valid]
     if not truth or not est:
         raise ValueError('the bag has no ground truth or no valid tip state')
     true_target = xyz(bag[TARGET_TRUTH][-1].point) if bag[TARGET_TRUTH] else np.asarray(target)
     used_target = xyz(bag[topics.CONTROLLER_TARGET][-1].point) if bag[topics.CONTROLLER_TARGET] \
         else np.asarray(target)
-    moved = np.linalg.norm(true_target - xyz(bag[TARGET_TRUTH][0].point)) if bag[TARGET_TRUTH] else 0.0
+    moved = (np.linalg.norm(true_target - xyz(bag[TARGET_TRUTH][0].point)) if bag[TARGET_TRUTH]
+             else 0.0)
     return TrialMetrics(
         true_error=float(np.linalg.norm(xyz(truth[-1].pose.position) - true_target)),
         sensed_error=float(np.linalg.norm(xyz(est[-1].pose.position) - used_target)),

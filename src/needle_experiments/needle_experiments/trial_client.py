@@ -4,6 +4,9 @@ import time
 import uuid
 
 from action_msgs.msg import GoalStatus
+from needle_common import topics
+from needle_common.conversions import point, stamp_to_sec, vector3
+from needle_common.qos import STREAM
 from needle_steering_msgs.action import Steer
 from needle_steering_msgs.msg import ControllerStatus, TipState, TrajectoryPoint
 from rclpy.action import ActionClient
@@ -11,16 +14,12 @@ from rclpy.action.client import ClientGoalHandle
 from std_srvs.srv import Trigger
 from unique_identifier_msgs.msg import UUID
 
-from needle_common import topics
-from needle_common.conversions import point, stamp_to_sec, vector3
-from needle_common.qos import STREAM
-
 from .background_node import BackgroundNode
 from .record_node import NODE_NAME as RECORDER
 
 
 def goal_message(goal) -> Steer.Goal:
-    """The Steer goal of an experiment goal (experiment_config.Goal)."""
+    """Return the Steer goal of an experiment goal (experiment_config.Goal)."""
     msg = Steer.Goal()
     if goal.trajectory is not None:
         tr = goal.trajectory
@@ -40,8 +39,10 @@ def goal_message(goal) -> Steer.Goal:
 class TrialClient(BackgroundNode):
     """The runner's node on the experiment's domain: latest tip state, the Steer client."""
 
-    #: what a trial's bag must hold from the goal's start on (the recorder subscribes as topics appear)
-    RECORDED = (topics.GROUND_TRUTH, topics.TRACKER_SAMPLE, topics.TIP_STATE, topics.NEEDLE_COMMAND,
+    #: what a trial's bag must hold from the goal's start on (the recorder subscribes as topics
+    #: appear)
+    RECORDED = (topics.GROUND_TRUTH, topics.TRACKER_SAMPLE, topics.TIP_STATE,
+                topics.NEEDLE_COMMAND,
                 topics.CONTROLLER_STATUS)
 
     def __init__(self, domain_id, name='experiment_runner'):
@@ -52,7 +53,8 @@ class TrialClient(BackgroundNode):
         self._followed = None           # its handle when followed by id (acceptance lost)
         self.status = None              # GoalStatus of the latest result
         self.node.create_subscription(TipState, topics.TIP_STATE, self._on_state, STREAM)
-        self.node.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS, self._on_status, STREAM)
+        self.node.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS, self._on_status,
+                                      STREAM)
         self.client = ActionClient(self.node, Steer, topics.STEER_ACTION)
 
     def _on_state(self, msg):
@@ -62,13 +64,15 @@ class TrialClient(BackgroundNode):
         self.controller = (time.monotonic(), msg)
 
     def _goal_active(self, max_age=0.5):
-        """The controller reports a goal active (steering or holding), freshly."""
+        """Tell whether the controller reports a goal active (steering or holding), freshly."""
         if self.controller is None or time.monotonic() - self.controller[0] > max_age:
             return False
-        return self.controller[1].state in (ControllerStatus.STATE_STEERING, ControllerStatus.STATE_HOLDING)
+        return self.controller[1].state in (ControllerStatus.STATE_STEERING,
+                                            ControllerStatus.STATE_HOLDING)
 
     def wait_ready(self, timeout=60.0, alive=lambda: True, recorded=(), after=-math.inf):
-        """Wait until the graph can take a goal; raise TimeoutError after ``timeout`` s.
+        """
+        Wait until the graph can take a goal; raise TimeoutError after ``timeout`` s.
 
         That is: the estimator publishes valid states (stamped after ``after`` [s]), the
         controller subscribes, its action server is up, and the recorder subscribes to every
@@ -83,18 +87,20 @@ class TrialClient(BackgroundNode):
                     and all(self._subscribed(RECORDER, topic) for topic in recorded)):
                 return
             time.sleep(0.05)
-        raise TimeoutError('the graph did not come up (no valid tip state, no controller, or a topic of '
-                           f'{list(recorded)} not recorded)')
+        raise TimeoutError('the graph did not come up (no valid tip state, no controller, or a '
+                           f'topic of {list(recorded)} not recorded)')
 
     def published(self, names):
         """Return the topics of ``names`` that have a publisher now."""
         return tuple(t for t in names if self.node.get_publishers_info_by_topic(t))
 
     def _subscribed(self, node_name, topic):
-        return any(i.node_name == node_name for i in self.node.get_subscriptions_info_by_topic(topic))
+        return any(i.node_name == node_name
+                   for i in self.node.get_subscriptions_info_by_topic(topic))
 
     def run(self, goal, on_feedback=None, timeout=300.0, attempts=20):
-        """Send ``goal`` (Steer.Goal); return its result, or raise TimeoutError.
+        """
+        Send ``goal`` (Steer.Goal); return its result, or raise TimeoutError.
 
         A goal refused as NOT_READY (the controller has no fresh tip state yet, or
         the drives are not enabled: the graph is still coming up), or whose acceptance
@@ -106,7 +112,8 @@ class TrialClient(BackgroundNode):
         feedback = (lambda fb: on_feedback(fb.feedback)) if on_feedback else None
         for attempt in range(attempts):
             goal_id = UUID(uuid=list(uuid.uuid4().bytes))
-            future = self.client.send_goal_async(goal, feedback_callback=feedback, goal_uuid=goal_id)
+            future = self.client.send_goal_async(goal, feedback_callback=feedback,
+                                                 goal_uuid=goal_id)
             try:
                 self._sent, self._followed = future, None
                 handle = self._wait(future, 5.0, 'goal acceptance')
@@ -130,7 +137,8 @@ class TrialClient(BackgroundNode):
         return result
 
     def cancel(self, timeout=5.0):
-        """Cancel the goal :meth:`run` sent last; return its result once the controller confirmed.
+        """
+        Cancel the goal :meth:`run` sent last; return its result once the controller confirmed.
 
         Waits for the goal's acceptance if it is still on its way. Returns None when no goal
         was accepted; raises TimeoutError when the acceptance, the cancel's answer or the
@@ -146,7 +154,8 @@ class TrialClient(BackgroundNode):
         return self._result(handle, timeout, 'result of the canceled goal')
 
     def trigger(self, name, wait=5.0, timeout=30.0):
-        """Call the std_srvs/Trigger service ``name``; its response, None if it does not exist.
+        """
+        Call the std_srvs/Trigger service ``name``; its response, None if it does not exist.
 
         The service counts as absent when it is not found within ``wait`` s; raises
         TimeoutError when its answer does not come within ``timeout`` s.
@@ -160,7 +169,8 @@ class TrialClient(BackgroundNode):
             self.node.destroy_client(client)
 
     def register(self, say=print) -> bool:
-        """Have the tracker take a registration, reset the estimator, wait for its first state.
+        """
+        Have the tracker take a registration, reset the estimator, wait for its first state.
 
         Calls ``/needle_tracker/register`` (without that service no registration is taken; said),
         then the estimator's ``~/reset`` (its filter starts again from the needle at rest),
@@ -185,7 +195,8 @@ class TrialClient(BackgroundNode):
         return True
 
     def _result(self, handle, timeout, what):
-        """The goal's result; asked again while the server answers STATUS_UNKNOWN.
+        """
+        Return the goal's result; asked again while the server answers STATUS_UNKNOWN.
 
         The server answers so for a goal it does not know (yet): a result request that
         overtook the goal's acceptance. That answer carries a default result, never an
@@ -193,7 +204,8 @@ class TrialClient(BackgroundNode):
         """
         end = time.monotonic() + timeout
         while True:
-            response = self._wait(handle.get_result_async(), max(0.0, end - time.monotonic()), what)
+            response = self._wait(handle.get_result_async(),
+                                  max(0.0, end - time.monotonic()), what)
             if response.status != GoalStatus.STATUS_UNKNOWN:
                 break
             if time.monotonic() > end:

@@ -1,4 +1,5 @@
-"""Rotation helpers on SO(3): hat/vee, exponential, logarithm, quaternions.
+"""
+Rotation helpers on SO(3): hat/vee, exponential, logarithm, quaternions.
 
 All functions broadcast over leading dimensions: vectors are ``(..., 3)``,
 matrices ``(..., 3, 3)``. Quaternions are ``(x, y, z, w)``, the order of
@@ -19,7 +20,11 @@ _SMALL = 1e-6
 
 
 def hat(w):
-    """Skew-symmetric matrix of ``w``: ``hat(w) @ v == cross(w, v)``."""
+    """
+    Return the skew-symmetric matrix of ``w``.
+
+    ``hat(w) @ v == cross(w, v)``.
+    """
     w = np.asarray(w, dtype=float)
     if w.shape == (3,):
         x, y, z = w.tolist()
@@ -43,7 +48,8 @@ def vee(m):
 
 
 def exp_coefficients(theta):
-    """Coefficients a = sin(t)/t, b = (1-cos t)/t^2, c = (t-sin t)/t^3.
+    """
+    Coefficients a = sin(t)/t, b = (1-cos t)/t^2, c = (t-sin t)/t^3.
 
     Taylor series below a small angle, so that the Rodrigues and SE(3)
     formulas stay exact to double precision at every angle.
@@ -66,12 +72,17 @@ def exp_coefficients_of(theta: float):
         t2 = theta * theta
         return 1.0 - t2 / 6.0, 0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0
     s = math.sin(theta)
-    return s / theta, (1.0 - math.cos(theta)) / (theta * theta), (theta - s) / (theta * theta * theta)
+    return (s / theta, (1.0 - math.cos(theta)) / (theta * theta),
+            (theta - s) / (theta * theta * theta))
 
 
 def components(v, depth: int):
-    """The entries of ``v`` over its last ``depth`` axes as nested lists: floats for one vector
-    (``depth`` 1) or matrix (2), arrays over the batch when ``v`` has more dimensions."""
+    """
+    Return the entries of ``v`` over its last ``depth`` axes as nested lists.
+
+    Floats for one vector (``depth`` 1) or matrix (2), arrays over the batch when ``v`` has more
+    dimensions.
+    """
     if v.ndim == depth:
         return v.tolist()
     moved = np.moveaxis(v, tuple(range(-depth, 0)), tuple(range(depth)))
@@ -79,8 +90,11 @@ def components(v, depth: int):
 
 
 def stacked(nested, depth: int):
-    """Nested lists (``depth`` levels) of floats or of arrays as one array, the lists' axes last:
-    the inverse of :func:`components`."""
+    """
+    Nested lists (``depth`` levels) of floats or of arrays as one array, the lists' axes last.
+
+    The inverse of :func:`components`.
+    """
     m = np.array(nested)
     return m if m.ndim == depth else np.moveaxis(m, tuple(range(depth)), tuple(range(-depth, 0)))
 
@@ -104,7 +118,7 @@ def exp_so3(phi):
 
 
 def quat_from_matrix(r):
-    """Unit quaternion (x, y, z, w), w >= 0, of ``r`` (Shepperd's method)."""
+    """Return the unit quaternion (x, y, z, w), w >= 0, of ``r`` (Shepperd's method)."""
     r = np.asarray(r, dtype=float)
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = components(r, 2)
     tr = r00 + r11 + r22

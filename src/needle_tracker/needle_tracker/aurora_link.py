@@ -1,4 +1,5 @@
-"""An NDI Aurora over ndicapy (NDI's combined-API client): connect, poll, decode 5-DOF coils.
+"""
+An NDI Aurora over ndicapy (NDI's combined-API client): connect, poll, decode 5-DOF coils.
 
 Connect (:meth:`AuroraLink.open`): ``INIT:`` (when the unit does not answer,
 a serial break and ``INIT:`` again: it may still run at the baud of an earlier
@@ -30,14 +31,13 @@ bad CRC that is not valid UTF-8 up to its first NUL byte crashes the process
 (ndicapy 3.7.6 releases a NULL reply); hence the node runs the link in a
 process of its own (``aurora_worker``).
 """
+from dataclasses import dataclass
 import math
 import time
-from dataclasses import dataclass
 from typing import Dict, Optional, Sequence
 
-import numpy as np
-
 from needle_model.so3 import matrix_from_quat
+import numpy as np
 
 from . import tracker_status as ts
 
@@ -106,7 +106,7 @@ class Coil:
 
     @property
     def visible(self) -> bool:
-        """True when position and axis are a valid measurement."""
+        """Return True when position and axis are a valid measurement."""
         return self.state == VISIBLE
 
 
@@ -126,7 +126,8 @@ class Frame:
 
 
 def unextend(raw: int, nbytes: int) -> int:
-    """Undo ndicapi's sign extension of a BX status field of ``nbytes`` bytes.
+    """
+    Undo ndicapi's sign extension of a BX status field of ``nbytes`` bytes.
 
     ndicapi widens each byte as a signed char: a byte with bit 7 set fills
     every byte above it with ones, so those are lost and read as zero here.
@@ -150,7 +151,8 @@ def _void_reason(port_status: int, system_status: int) -> Optional[str]:
 
 def decode_coil(handle: int, transform, port_status: int, frame_number: Optional[int],
                 system_status: int, coil_axis) -> Coil:
-    """Decode one coil into a :class:`Coil`.
+    """
+    Decode one coil into a :class:`Coil`.
 
     ``transform`` is ndicapy's (q0 qx qy qz, x y z [mm], error [mm]) or its
     string ``MISSING``/``DISABLED``; the port and system status void it.
@@ -190,11 +192,12 @@ class AuroraLink:
 
     @property
     def is_open(self) -> bool:
-        """True between a successful :meth:`open` and :meth:`close` or a failure."""
+        """Return True between a successful :meth:`open` and :meth:`close` or a failure."""
         return self._dev is not None
 
-    def open(self) -> Frame:
-        """Open the device and run the connect sequence; on failure the link is closed.
+    def open(self) -> Frame:  # noqa: A003 (the link's public open/close pair)
+        """
+        Open the device and run the connect sequence; on failure the link is closed.
 
         Returns the frame of the sequence's poll: the one current when tracking
         started, measured before the link could see it, so its receive time

@@ -1,4 +1,5 @@
-"""The Aurora link in a process of its own: polling, reopening, new frames only.
+"""
+The Aurora link in a process of its own: polling, reopening, new frames only.
 
 ndicapy 3.7.6 crashes its process (it releases a NULL reply) when a reply
 fails its CRC and is not valid UTF-8 up to its first NUL byte, as line noise
@@ -14,16 +15,17 @@ the opening poll's frame (no new frame), ``('frame', frame, repeats,
 reply_time)`` with the time [s] from sending the poll to its reply,
 ``('repeated', frame_number, repeats)`` when only repeats came for
 ``KEEPALIVE`` s, ``('bad_reply', text)`` for a reply with a bad CRC (the link
-stays open until bad CRCs alone came for ``crc_errors_for`` s), ``('failed', kind, text)`` with ``kind`` the name of the
-LinkError subclass.
-A reader that hears nothing for long knows the exchange hangs (ndicapi waits
-5 s for a reply) and may kill the process. Receive times are time.monotonic(), one clock
-for every process of the host.
+stays open until bad CRCs alone came for ``crc_errors_for`` s), ``('failed',
+kind, text)`` with ``kind`` the name of the LinkError subclass. A reader that
+hears nothing for long knows the exchange hangs (ndicapi waits 5 s for a
+reply) and may kill the process. Receive times are time.monotonic(), one
+clock for every process of the host.
 
 ``python -m needle_tracker.aurora_worker`` serves with the WorkerConfig
 pickled on its stdin, the reports pickled on its stdout, until its stdin
 closes; :class:`LinkProcess` is the parent's side.
 """
+from dataclasses import dataclass
 import pickle
 import random
 import signal
@@ -31,7 +33,6 @@ import subprocess
 import sys
 import threading
 import time
-from dataclasses import dataclass
 from typing import Optional
 
 from .aurora_link import AuroraLink, CrcError, LinkConfig, LinkError
@@ -43,8 +44,12 @@ KEEPALIVE = 0.1
 
 @dataclass(frozen=True)
 class WorkerConfig:
-    """The link, the mean poll period [s], the reopening period [s], and how long [s] bad
-    CRCs alone may come before the link is reopened."""
+    """
+    What the worker serves, and how.
+
+    The link, the mean poll period [s], the reopening period [s], and how long
+    [s] bad CRCs alone may come before the link is reopened.
+    """
 
     link: LinkConfig
     poll_period: float
@@ -103,7 +108,8 @@ def serve(config: WorkerConfig, report, stopped: threading.Event, link=None) -> 
 
 
 class LinkProcess:
-    """The parent's side of the worker: start it, read its reports, stop it.
+    """
+    The parent's side of the worker: start it, read its reports, stop it.
 
     A spare process, its modules imported, waits for the next :meth:`start`,
     so that a worker killed or crashed is replaced without the seconds a
@@ -130,7 +136,7 @@ class LinkProcess:
 
     @staticmethod
     def _spawn() -> subprocess.Popen:
-        """A worker process waiting for its configuration (stderr shared with this process)."""
+        """Start a worker process that waits for its configuration (stderr shared)."""
         return subprocess.Popen([sys.executable, '-m', __name__], stdin=subprocess.PIPE,
                                 stdout=subprocess.PIPE)
 
@@ -154,8 +160,7 @@ class LinkProcess:
             self.proc.kill()
 
     def stop(self, timeout: float = 7.0) -> None:
-        """End the worker (its stdin closed; killed after ``timeout`` s) and the spare;
-        idempotent."""
+        """End the worker (stdin closed; killed after ``timeout`` s) and the spare; idempotent."""
         if self.spare is not None:
             self.spare.kill()
             self.spare.wait()

@@ -1,13 +1,12 @@
 """Registration to needle_base: the reference and roll conventions, round trips, refusals."""
 import math
 
-import numpy as np
-import pytest
-
 from needle_model.so3 import exp_so3
 from needle_model.unicycle import propagate
-from needle_tracker.registration import (Registration, RegistrationError, RestLimits,
-                                         bevel_offset, reference, register, wrap)
+from needle_tracker.registration import (
+    bevel_offset, reference, register, Registration, RegistrationError, RestLimits, wrap)
+import numpy as np
+import pytest
 
 K = 1 / 0.128
 
@@ -66,7 +65,8 @@ def test_roll_convention_gives_back_a_pose_built_with_a_known_phi():
 
 
 def test_bevel_offset_from_a_model_1_insertion_registers_its_curving_plane():
-    """Insert along model (1) without rotation from a pose of known roll.
+    """
+    Insert along model (1) without rotation from a pose of known roll.
 
     The bend measured from the path gives the bevel offset, and a registration
     with it has the path's initial frame.

@@ -1,4 +1,5 @@
-"""The one place a python-can bus is opened: socketcan on a rig, remote or virtual in simulation.
+"""
+The one place a python-can bus is opened: socketcan on a rig, remote or virtual in simulation.
 
 python-can-remote's ``RemoteBus`` hands periodic messages to the server
 (``CyclicSendTask``), which has two faults for CANopen: its ``modify_data``
@@ -26,7 +27,11 @@ def open_bus(interface: str, channel: str, bitrate: int) -> can.BusABC:
 
 @functools.cache
 def _local_cyclic_remote_bus() -> type:
-    """RemoteBus whose periodic messages this process sends (python-can-remote imported only if used)."""
+    """
+    Return a RemoteBus whose periodic messages this process sends.
+
+    python-can-remote is imported only if used.
+    """
     from can_remote.client import RemoteBus
 
     class LocalCyclicRemoteBus(RemoteBus):

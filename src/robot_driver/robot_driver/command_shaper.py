@@ -1,10 +1,11 @@
-"""Commands (u1 m/s, u2 rad/s) -> drive target velocities: limits, soft travel limits, watchdog.
+"""
+Commands (u1 m/s, u2 rad/s) -> drive target velocities: limits, soft travel limits, watchdog.
 
 Pure and clock-free: every call takes ``now`` (s, monotonic), so the master
 calls it from its SYNC cycle and tests call it with chosen times.
 """
-import math
 from dataclasses import dataclass
+import math
 from typing import Optional, Sequence, Tuple
 
 Pair = Tuple[float, float]
@@ -31,7 +32,11 @@ class CommandResult:
 
 
 def stopping_speed(distance: float, deceleration: float, reaction_time: float) -> float:
-    """Highest speed that can still stop within ``distance``: ``reaction_time`` at speed, then braking."""
+    """
+    Highest speed that can still stop within ``distance``.
+
+    ``reaction_time`` at speed, then braking.
+    """
     if distance <= 0.0:
         return 0.0
     ar = deceleration * reaction_time
@@ -41,7 +46,8 @@ def stopping_speed(distance: float, deceleration: float, reaction_time: float) -
 class CommandShaper:
     """Shapes the two axes' commands into targets, at each command and on every cycle."""
 
-    def __init__(self, limits: Sequence[AxisLimits], timeout: float, feedback_age: float, period: float):
+    def __init__(self, limits: Sequence[AxisLimits], timeout: float, feedback_age: float,
+                 period: float):
         """``feedback_age``: how old positions may be; ``period``: time to the next update (s)."""
         self.limits = tuple(limits)
         self.timeout = timeout
@@ -66,7 +72,7 @@ class CommandShaper:
 
     def command(self, velocities: Pair, now: float, positions: Pair, enabled: bool,
                 actual: Optional[Pair] = None) -> CommandResult:
-        """A new command (m/s, rad/s); returns the shaped targets."""
+        """Shape a new command [m/s, rad/s]; return the shaped targets."""
         self.requested = [float(v) for v in velocities]
         self._t_command = now
         return self.update(now, positions, enabled, actual)
@@ -78,8 +84,11 @@ class CommandShaper:
 
     def update(self, now: float, positions: Pair, enabled: bool,
                actual: Optional[Pair] = None) -> CommandResult:
-        """Re-shape the current request with the latest positions (m, rad) and, if given,
-        the actual velocities (m/s, rad/s) fed back with them."""
+        """
+        Re-shape the current request with the latest positions (m, rad).
+
+        Also with the actual velocities (m/s, rad/s) fed back with them, if given.
+        """
         self.check_watchdog(now)
         dt = 0.0 if self._t_update is None else max(0.0, now - self._t_update)
         self._t_update = now
@@ -108,4 +117,5 @@ class CommandShaper:
             self.target[i] = target
             flags.append((clamped, target != goal, soft))
         clamped, accel, soft = zip(*flags)
-        return CommandResult(tuple(self.requested), tuple(self.target), clamped, accel, soft, enabled)
+        return CommandResult(tuple(self.requested), tuple(self.target), clamped, accel, soft,
+                             enabled)

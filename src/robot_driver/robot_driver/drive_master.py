@@ -1,4 +1,5 @@
-"""CANopen master of the insertion and rotation drives (CiA 402, profile velocity mode).
+"""
+CANopen master of the insertion and rotation drives (CiA 402, profile velocity mode).
 
 One cycle thread produces SYNC (the drives answer with their feedback
 TPDOs) and the master heartbeat, and on every cycle checks the drives'
@@ -24,11 +25,11 @@ fails or a receive thread that died (the bus or its server went away) latches
 opens the bus again every ``bus.reconnect_period`` s until it is back. No
 exception of the bus leaves the master.
 """
+from dataclasses import dataclass
 import logging
 import math
 import threading
 import time
-from dataclasses import dataclass
 from typing import Callable, Dict, List, Optional
 
 import can
@@ -39,8 +40,8 @@ from .can_bus import NOTIFIER_CYCLE, open_bus
 from .cia402 import Command, State
 from .command_shaper import CommandResult, CommandShaper, Pair
 from .following import FollowingMonitor
-from .remote_drive import (SDO_ERRORS, DriveError, DriveStatus, NoAnswer, RemoteDrive,
-                           SetupCancelled)
+from .remote_drive import (
+    DriveError, DriveStatus, NoAnswer, RemoteDrive, SDO_ERRORS, SetupCancelled)
 
 logger = logging.getLogger(__name__)
 
@@ -87,7 +88,8 @@ class _GuardedNetwork(canopen.Network):
 
 
 class DriveMaster:
-    """open() -> enable() -> command()... -> halt() / recover() / disable() -> close().
+    """
+    open() -> enable() -> command()... -> halt() / recover() / disable() -> close().
 
     Thread-safe: command() and joint_state() may come from any thread.
     start_setup() returns at once; enable(), disable() and recover() start it
@@ -95,8 +97,11 @@ class DriveMaster:
     """
 
     def __init__(self, cfg: DriverConfig, listener: Callable[[], None] = lambda: None):
-        """``listener()`` is called (from any thread, briefly) when a fault latches, a set-up
-        moves on or ends, and when the bus is lost or back."""
+        """
+        Call ``listener()`` (from any thread, briefly) on the master's events.
+
+        The events: a fault latches, a set-up moves on or ends, the bus is lost or back.
+        """
         self.cfg = cfg
         self.listener = listener
         self.drives: List[RemoteDrive] = []
@@ -123,7 +128,7 @@ class DriveMaster:
         self._bus_error = ''
 
     # --- life cycle -------------------------------------------------------
-    def open(self) -> None:
+    def open(self) -> None:  # noqa: A003 (the master's public open/close pair)
         """Connect to the bus and start SYNC, heartbeat and the guard cycle."""
         b = self.cfg.bus
         self.network = _GuardedNetwork(open_bus(b.interface, b.channel, b.bitrate),
@@ -137,8 +142,12 @@ class DriveMaster:
         self._thread.start()
 
     def close(self, timeout: float = 1.0) -> None:
-        """Quick stop, disable voltage once stopped (or after ``timeout``), release every
-        drive's watch of the master's heartbeat (so none faults on its absence), disconnect."""
+        """
+        Quick stop, disable voltage, release the drives' heartbeat watch, disconnect.
+
+        Voltage is disabled once stopped (or after ``timeout``); every drive's watch of the
+        master's heartbeat is released, so that none faults on its absence.
+        """
         if self.network is None:
             return
         self.halt()
@@ -171,7 +180,8 @@ class DriveMaster:
     # --- set-up -----------------------------------------------------------
     def start_setup(self, fault_reset: bool = False, target: State = State.OPERATION_ENABLED
                     ) -> Optional[str]:
-        """Start the set-up on the worker thread; None, or why it was refused (at once).
+        """
+        Start the set-up on the worker thread; None, or why it was refused (at once).
 
         The set-up: both drives in parallel NMT pre-operational, SDO set-up and
         PDO mapping, NMT operational; with ``fault_reset`` latched faults cleared
@@ -312,11 +322,15 @@ class DriveMaster:
             self.listener()
 
     def _await_heartbeat(self, deadline: float) -> None:
-        """Wait for a master heartbeat sent from now on: once on the bus after the consumer
-        heartbeat writes, every drive watches the master before it is enabled."""
+        """
+        Wait for a master heartbeat sent from now on.
+
+        Once on the bus after the consumer heartbeat writes, every drive watches the master before
+        it is enabled.
+        """
         self._heartbeat_sent.clear()
         if not self._heartbeat_sent.wait(max(0.0, deadline - time.monotonic())):
-            raise DriveError('set-up timed out: no master heartbeat went out to arm the drives\' '
+            raise DriveError("set-up timed out: no master heartbeat went out to arm the drives' "
                              'consumer heartbeat')
 
     # --- motion -----------------------------------------------------------
@@ -349,8 +363,11 @@ class DriveMaster:
         return result
 
     def update(self, now: float) -> None:
-        """The guard step of every cycle: heartbeats, states and modes, :meth:`check_watchdog`
-        (shaping, RPDO1 to every set-up drive), then the following monitors.
+        """
+        Run the guard step of every cycle.
+
+        Heartbeats, states and modes, :meth:`check_watchdog` (shaping, RPDO1 to every set-up
+        drive), then the following monitors.
 
         Heartbeats are not judged in the first cycle after this process stalled
         (a late cycle): the drives' heartbeats may still wait in the receive queue.
@@ -367,7 +384,8 @@ class DriveMaster:
             self._follow(now)
 
     def check_watchdog(self, now: float) -> bool:
-        """Zero both axes if no command came for command_timeout (True when it did so now).
+        """
+        Zero both axes if no command came for command_timeout (True when it did so now).
 
         Then re-shape the targets (soft limits, ramps) and send them to every set-up drive.
         """
@@ -438,7 +456,7 @@ class DriveMaster:
         self.listener()
 
     def _on_bus_error(self, exc: BaseException) -> None:
-        """A send failed or the receive thread died: the bus is lost."""
+        """Mark the bus lost: a send failed or the receive thread died."""
         with self._lock:
             if self._bus_error:
                 return
@@ -483,7 +501,8 @@ class DriveMaster:
         return True
 
     def _run(self) -> None:
-        """Cycle: heartbeat and SYNC when due, the guard step; the bus opened again while lost.
+        """
+        Cycle: heartbeat and SYNC when due, the guard step; the bus opened again while lost.
 
         An unexpected exception ends it, and with it the heartbeat, so the drives stop.
         """
@@ -523,6 +542,6 @@ class DriveMaster:
 
 
 def _next_due(due: float, period: float, now: float) -> float:
-    """The next due time of a periodic action; skips what was missed."""
+    """Return the next due time of a periodic action; skip what was missed."""
     due += period
     return due if due > now else now + period

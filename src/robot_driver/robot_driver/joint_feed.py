@@ -1,4 +1,5 @@
-"""Joint states out of the drives' feedback TPDOs: one snapshot per SYNC, from a thread of its own.
+"""
+Joint states out of the drives' feedback TPDOs: one snapshot per SYNC, from a thread of its own.
 
 canopen's receive thread counts each drive's synchronous TPDOs; when every
 set-up drive's have come once more (the drives' answers to one SYNC, even when
@@ -14,7 +15,7 @@ import functools
 import threading
 from typing import Callable, Sequence
 
-from .remote_drive import SYNC_TPDOS, RemoteDrive
+from .remote_drive import RemoteDrive, SYNC_TPDOS
 
 
 class JointFeed:

@@ -1,4 +1,5 @@
-"""One CiA 402 drive as the master sees it, through a canopen RemoteNode.
+"""
+One CiA 402 drive as the master sees it, through a canopen RemoteNode.
 
 SDO set-up (identity, profile velocity mode, ramps, heartbeats, PDO mapping)
 as a list of steps run with retries and a deadline, the command RPDO, the
@@ -7,10 +8,10 @@ position and velocity on every SYNC), the drive's heartbeat and its EMCYs.
 Every reason the drive cannot move on command is latched as ``fault`` and
 reported through ``on_fault``.
 """
+from dataclasses import dataclass
 import math
 import threading
 import time
-from dataclasses import dataclass
 from typing import Callable, List, Optional, Tuple
 
 import canopen
@@ -109,7 +110,7 @@ class RemoteDrive:
     # --- feedback ---------------------------------------------------------
     @property
     def state(self) -> Optional[State]:
-        """CiA 402 state of the latest statusword (None before the first)."""
+        """Return the CiA 402 state of the latest statusword (None before the first)."""
         return None if self.statusword is None else cia402.state_of(self.statusword)
 
     @property
@@ -144,9 +145,13 @@ class RemoteDrive:
             self.check_state()
 
     def check_state(self) -> None:
-        """Latch a fault on a set-up drive out of profile velocity mode, or out of
-        OPERATION_ENABLED (but not in FAULT: latched on the way there) while the master
-        expects it there. Called on each statusword TPDO and on every cycle."""
+        """
+        Latch a fault on a set-up drive out of the mode or state the master expects.
+
+        Out of profile velocity mode, or out of OPERATION_ENABLED (but not in FAULT: latched on the
+        way there) while the master expects it there. Called on each statusword TPDO and on every
+        cycle.
+        """
         state = self.state
         if self.configured and self.mode is not None and \
                 self.mode != cia402.PROFILE_VELOCITY_MODE:
@@ -177,7 +182,7 @@ class RemoteDrive:
             self._on_fault(self, reason)
 
     def heartbeat_ok(self, now: float, multiplier: float) -> bool:
-        """A heartbeat came within the last ``multiplier`` heartbeat periods."""
+        """Tell whether a heartbeat came within the last ``multiplier`` heartbeat periods."""
         return now - self._last_heartbeat <= multiplier * self.cfg.heartbeat_period
 
     def check_heartbeat(self, now: float, multiplier: float) -> None:
@@ -187,7 +192,7 @@ class RemoteDrive:
             self._latch(f'heartbeat lost (none for {silence:.3f} s)')
 
     def status(self, now: float, multiplier: float) -> DriveStatus:
-        """The drive as the master sees it now."""
+        """Return the drive as the master sees it now."""
         state = self.state
         return DriveStatus(state.name if state else 'UNKNOWN', self.node.nmt.state,
                            self.heartbeat_ok(now, multiplier), self.fault,
@@ -196,7 +201,7 @@ class RemoteDrive:
 
     # --- set-up -----------------------------------------------------------
     def setup_steps(self) -> List[SdoStep]:
-        """The SDOs of the set-up, in order; each may be repeated without harm."""
+        """Return the SDOs of the set-up, in order; each may be repeated without harm."""
         cfg = self.cfg
         steps = []
         for (index, sub), expected, what in ((DEVICE_TYPE, cfg.device_type, 'device type'),
@@ -226,8 +231,12 @@ class RemoteDrive:
 
     @staticmethod
     def _map_steps(name: str, pdo_map, trans_type: Optional[int], objects) -> List[SdoStep]:
-        """Set up ``pdo_map`` locally; the SDOs that write it to the drive (CiA 301 order:
-        disable, parameters, mapping, enable). An unused map is only disabled."""
+        """
+        Set up ``pdo_map`` locally.
+
+        The SDOs that write it to the drive (CiA 301 order: disable, parameters, mapping, enable).
+        An unused map is only disabled.
+        """
         pdo_map.clear()
         for index in objects:
             pdo_map.add_variable(index)
@@ -248,7 +257,8 @@ class RemoteDrive:
 
     def setup(self, timeout: float, attempts: int, deadline: float,
               cancelled: Callable[[], bool], progress: Callable[[], None]) -> None:
-        """NMT pre-operational, the SDO set-up, then NMT operational.
+        """
+        NMT pre-operational, the SDO set-up, then NMT operational.
 
         Each SDO waits ``timeout`` s for its answer; one that got none is tried
         again, up to ``attempts`` times, until ``deadline`` (monotonic). An abort
@@ -322,8 +332,11 @@ class RemoteDrive:
         self.node.nmt.state = 'STOPPED'
 
     def release(self, timeout: float) -> None:
-        """At close: the drive forgets the master's heartbeat (so it does not fault on its
-        absence). A drive the set-up left stopped is taken to pre-operational for that."""
+        """
+        At close: the drive forgets the master's heartbeat (so it does not fault on its absence).
+
+        A drive the set-up left stopped is taken to pre-operational for that.
+        """
         self.node.sdo.RESPONSE_TIMEOUT = timeout
         stopped = not self.configured
         if stopped:
@@ -349,7 +362,8 @@ class RemoteDrive:
 
     def walk_to(self, target: State, timeout: float, lock: threading.Lock,
                 fault_reset: bool = False, cancelled: Callable[[], bool] = lambda: False) -> None:
-        """Step the state machine to ``target`` (zero velocity), one statusword per step.
+        """
+        Step the state machine to ``target`` (zero velocity), one statusword per step.
 
         A drive in FAULT is reset on the way only if ``fault_reset``. A step is
         commanded once, again after STEP_RETRY s without a change of state.

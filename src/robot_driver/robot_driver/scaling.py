@@ -1,6 +1,6 @@
 """SI units <-> drive units (encoder counts, counts/s, counts/s^2) of one axis."""
-import math
 from dataclasses import dataclass
+import math
 
 
 @dataclass(frozen=True)
@@ -11,7 +11,11 @@ class AxisScaling:
 
     @classmethod
     def lead_screw(cls, pitch: float, counts_per_rev: int, gear_ratio: float) -> 'AxisScaling':
-        """Carriage on a lead screw: ``pitch`` m per screw rev, ``gear_ratio`` motor revs per screw rev."""
+        """
+        Carriage on a lead screw.
+
+        ``pitch`` m per screw rev, ``gear_ratio`` motor revs per screw rev.
+        """
         return cls(counts_per_rev * gear_ratio / pitch)
 
     @classmethod
@@ -24,5 +28,5 @@ class AxisScaling:
         return round(value * self.counts_per_unit)
 
     def to_si(self, counts: float) -> float:
-        """Counts (, /s, /s^2) -> SI."""
+        """Convert counts (, /s, /s^2) to SI."""
         return counts / self.counts_per_unit

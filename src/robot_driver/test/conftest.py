@@ -1,4 +1,7 @@
-"""Fixtures: configurations on private buses, a python-can-remote server, a master with simulated drives.
+"""
+Fixtures of the robot_driver tests.
+
+Configurations on private buses, a python-can-remote server, a master with simulated drives.
 
 Every bus is real python-can: ``virtual`` with a channel of its own per test
 in-process, a python-can-remote server bound to 127.0.0.1 on a free port
@@ -26,14 +29,16 @@ def _merge(base: dict, overrides: dict) -> dict:
 
 
 def _make_config(interface: str, channel: str, **overrides) -> bus_config.DriverConfig:
-    return bus_config.load(_merge({'bus': {'interface': interface, 'channel': channel}}, overrides))
+    return bus_config.load(_merge({'bus': {'interface': interface, 'channel': channel}},
+                                  overrides))
 
 
 class SimDrives:
     """Simulated insertion and rotation drives on the configured bus, advanced in real time."""
 
     def __init__(self, cfg: bus_config.DriverConfig, lag: float = 0.002):
-        self.drives = [SimDrive(open_bus(cfg.bus.interface, cfg.bus.channel, cfg.bus.bitrate), d.node_id,
+        self.drives = [SimDrive(open_bus(cfg.bus.interface, cfg.bus.channel, cfg.bus.bitrate),
+                                d.node_id,
                                 d.scaling, lag) for d in cfg.drives]
         self.runner = DriveRunner(self.drives).start()
 
@@ -45,7 +50,11 @@ class SimDrives:
 
 @pytest.fixture
 def make_config():
-    """``make_config(interface, channel, **nested_overrides)``: the default parameters on that bus."""
+    """
+    Provide a factory of the default parameters on a bus.
+
+    ``make_config(interface, channel, **nested_overrides)``.
+    """
     return _make_config
 
 
@@ -57,7 +66,11 @@ def child_env() -> dict:
 
 @pytest.fixture
 def sim_drives():
-    """``sim_drives(cfg)``: started SimDrives, stopped afterwards."""
+    """
+    Provide a factory of started SimDrives, stopped afterwards.
+
+    ``sim_drives(cfg)``.
+    """
     started = []
 
     def start(cfg: bus_config.DriverConfig) -> SimDrives:
@@ -77,7 +90,8 @@ class Rig:
     """Master and two simulated drives on a virtual bus of their own."""
 
     def __init__(self, lag: float = 0.002, **overrides):
-        self.cfg = _make_config('virtual', 'rig-' + uuid.uuid4().hex, **_merge(TOLERANT, overrides))
+        self.cfg = _make_config('virtual', 'rig-' + uuid.uuid4().hex,
+                                **_merge(TOLERANT, overrides))
         self.lag = lag
         self.sim = SimDrives(self.cfg, lag)
         self.drives = self.sim.drives
@@ -98,7 +112,11 @@ class Rig:
             time.sleep(period)
 
     def command_until(self, u1: float, u2: float, accept, timeout: float = 2.0):
-        """Command (u1, u2) until ``accept(result)``; that result (a host stall may trip the watchdog)."""
+        """
+        Command (u1, u2) until ``accept(result)``.
+
+        Return that result (a host stall may trip the watchdog).
+        """
         end = time.monotonic() + timeout
         while not accept(result := self.master.command(u1, u2)):
             assert time.monotonic() < end, f'timed out commanding ({u1}, {u2}): {result}'
@@ -108,14 +126,16 @@ class Rig:
     def reach(self, u1: float, u2: float, timeout: float = 2.0):
         """Command (u1, u2) until both are reported within 1 %."""
         def there():
-            return all(abs(v - u) <= 0.01 * abs(u) for v, u in zip(self.master.joint_state().velocity, (u1, u2)))
+            return all(abs(v - u) <= 0.01 * abs(u)
+                       for v, u in zip(self.master.joint_state().velocity, (u1, u2)))
         self.wait_for(there, timeout, f'speed ({u1}, {u2})', command=(u1, u2))
 
     def wait_for(self, predicate, timeout: float = 2.0, what: str = 'condition', command=None):
         """Poll ``predicate()``, commanding ``command`` (u1, u2) meanwhile if given."""
         end = time.monotonic() + timeout
         while not predicate():
-            assert time.monotonic() < end, f'timed out waiting for {what}: {self.master.joint_state()}'
+            assert time.monotonic() < end, \
+                f'timed out waiting for {what}: {self.master.joint_state()}'
             if command is not None:
                 self.master.command(*command)
             time.sleep(0.002)
@@ -135,7 +155,7 @@ def rig_factory():
 
 @pytest.fixture
 def rig(rig_factory) -> Rig:
-    """An enabled rig with the default configuration."""
+    """Provide an enabled rig with the default configuration."""
     r = rig_factory()
     r.master.enable()
     return r

@@ -1,4 +1,7 @@
-"""Child process of test_master_process: a DriveMaster over python-can-remote, commanding until killed.
+"""
+Child process of test_master_process.
+
+A DriveMaster over python-can-remote, commanding until killed.
 
 Usage: master_process.py WS_URL U1 U2. Prints 'moving' once both axes report
 the commanded speed. A fault before that (a loaded host can starve a heartbeat)
@@ -11,7 +14,8 @@ from robot_driver import bus_config
 from robot_driver.drive_master import DriveMaster
 
 url, u1, u2 = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
-master = DriveMaster(bus_config.load({'bus': {'interface': 'remote', 'channel': url, 'heartbeat_multiplier': 6.0}}))
+master = DriveMaster(bus_config.load({'bus': {'interface': 'remote', 'channel': url,
+                                              'heartbeat_multiplier': 6.0}}))
 master.open()
 master.enable()
 announced = False

@@ -1,4 +1,5 @@
-r"""An NDI Aurora on the wire, as a state machine: one command in, its reply bytes out.
+r"""
+An NDI Aurora on the wire, as a state machine: one command in, its reply bytes out.
 
 Use::
 
@@ -25,11 +26,11 @@ offer, ERROR01. Wired Aurora coils occupy their handles by themselves.
 ndicapi 3.7.6 checks a binary CRC on the ERROR text that answers a BX, so
 its caller sees a bad reply CRC (0x0100) there, not the error code.
 """
+from collections import deque
+from dataclasses import dataclass
 import math
 import re
 import threading
-from collections import deque
-from dataclasses import dataclass
 from typing import Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
@@ -59,7 +60,8 @@ class CoilReading:
 
 @dataclass(frozen=True)
 class AuroraFault:
-    """A fault of the unit for ``duration`` s from its injection.
+    """
+    A fault of the unit for ``duration`` s from its injection.
 
     The coil faults hit the coils of ``handles`` (empty: all). coil_missing:
     MISSING. out_of_volume: port status 0x40, the transform only with reply
@@ -163,7 +165,7 @@ class AuroraEmulator:
     def inject(self, fault: AuroraFault, now: float):
         """Start ``fault`` at ``now``; it ends by itself after its duration."""
         if fault.kind == 'link_closed':
-            raise ValueError('link_closed is the pty layer\'s fault (AuroraPty.inject)')
+            raise ValueError("link_closed is the pty layer's fault (AuroraPty.inject)")
         with self._lock:
             frozen = self._current(now) if fault.kind == 'repeated_frames' else None
             self._faults.append(_Active(fault, now, frozen))

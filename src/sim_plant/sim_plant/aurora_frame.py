@@ -1,4 +1,5 @@
-"""What the Aurora reports of a coil: its pose in the field generator's frame ``aurora``.
+"""
+What the Aurora reports of a coil: its pose in the field generator's frame ``aurora``.
 
 :class:`FieldGenerator` puts the frame ``aurora`` at ``position`` [m] in
 needle_base, turned by roll-pitch-yaw ``rpy`` [rad]: R = Rz(yaw) Ry(pitch)
@@ -19,9 +20,8 @@ pose (R, p) in needle_base, into the :class:`CoilReading` the emulator is fed;
 """
 import math
 
-import numpy as np
-
 from needle_model.so3 import exp_so3, quat_from_matrix
+import numpy as np
 
 from .aurora_emulator import CoilReading
 from .aurora_tracker import Sample

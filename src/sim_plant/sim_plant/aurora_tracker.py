@@ -1,4 +1,5 @@
-"""A simulated 5-DOF electromagnetic tracker (NDI Aurora-like) on the needle tip.
+"""
+A simulated 5-DOF electromagnetic tracker (NDI Aurora-like) on the needle tip.
 
 Samples at ``rate`` Hz: position with isotropic Gaussian noise of standard
 deviation ``position_noise`` per axis, tangent (tip z axis) tilted about the
@@ -13,9 +14,8 @@ noise.
 from dataclasses import dataclass
 from typing import Optional
 
-import numpy as np
-
 from needle_model.so3 import exp_so3
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -57,7 +57,8 @@ class AuroraTracker:
         self.hidden_until = -np.inf
 
     def due(self, t) -> bool:
-        """True when a tracker frame falls at or before time ``t``.
+        """
+        Return True when a tracker frame falls at or before time ``t``.
 
         Frames that a stall of the simulation let pass unmeasured are lost (the
         frame number skips them) and the schedule restarts at ``t``: a frame is
@@ -72,7 +73,7 @@ class AuroraTracker:
         return t >= self.next_time - 1e-9
 
     def measure(self, rotation, position) -> Sample:
-        """The sample of the frame due now, measured on the true pose (R, p)."""
+        """Return the sample of the frame due now, measured on the true pose (R, p)."""
         m, t = self.model, self.next_time
         self.next_time += 1.0 / m.rate
         self.frame += 1
@@ -87,5 +88,6 @@ class AuroraTracker:
         visible = t >= self.hidden_until
         if not visible:
             pos, tangent = np.full(3, np.nan), np.full(3, np.nan)
-        return Sample(stamp=t, position=pos, tangent=tangent, visible=visible, frame_number=self.frame,
+        return Sample(stamp=t, position=pos, tangent=tangent, visible=visible,
+                      frame_number=self.frame,
                       rms_error=m.position_noise, release=t + m.latency)

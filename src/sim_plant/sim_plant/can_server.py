@@ -1,4 +1,5 @@
-"""The simulated CAN bus between processes: a python-can-remote server on loopback.
+"""
+The simulated CAN bus between processes: a python-can-remote server on loopback.
 
 The server serves a python-can ``virtual`` channel over a websocket bound to
 127.0.0.1 only (loopback, no other interface): drives on that channel in the server's process and
@@ -20,7 +21,7 @@ HOST = '127.0.0.1'
 
 
 def free_port() -> int:
-    """A TCP port free on 127.0.0.1 right now."""
+    """Return a TCP port free on 127.0.0.1 right now."""
     with socket.socket() as s:
         s.bind((HOST, 0))
         return s.getsockname()[1]
@@ -33,7 +34,7 @@ def listening(port: int) -> bool:
 
 
 def url(port: int) -> str:
-    """What a remote client opens as its channel."""
+    """Return what a remote client opens as its channel."""
     return f'ws://{HOST}:{port}/'
 
 
@@ -46,10 +47,15 @@ def serve(port: int, channel: str) -> RemoteServer:
 
 @contextlib.contextmanager
 def server_process(channel: str, timeout: float = 10.0):
-    """A server process for the virtual ``channel`` on a free port; yields its URL, kills it after."""
+    """
+    Run a server process for the virtual ``channel`` on a free port.
+
+    Yields its URL, kills it after.
+    """
     port = free_port()
-    proc = subprocess.Popen([sys.executable, '-m', 'can_remote', '-i', 'virtual', '-c', channel, '-H', HOST,
-                             '-p', str(port)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen([sys.executable, '-m', 'can_remote', '-i', 'virtual', '-c', channel,
+                             '-H', HOST, '-p', str(port)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         end = time.monotonic() + timeout
         while True:

@@ -11,7 +11,8 @@ StepCallback = Callable[[float, Sequence[np.ndarray]], None]
 
 
 class DriveRunner:
-    """Calls ``advance(dt)`` of every drive about every ``period`` s with the elapsed time.
+    """
+    Calls ``advance(dt)`` of every drive about every ``period`` s with the elapsed time.
 
     ``dt`` is at most ``max_step``: when the host stalls the process, simulated
     time slows down instead of leaping past heartbeats still queued on the bus.
@@ -19,7 +20,8 @@ class DriveRunner:
     same substeps for all drives, so a caller can integrate their motion.
     """
 
-    def __init__(self, drives: Sequence[SimDrive], period: float = MAX_SUBSTEP, max_step: float = 0.005,
+    def __init__(self, drives: Sequence[SimDrive], period: float = MAX_SUBSTEP,
+                 max_step: float = 0.005,
                  on_step: Optional[StepCallback] = None):
         self.drives = tuple(drives)
         self.period = period
@@ -38,7 +40,11 @@ class DriveRunner:
         self._thread.join()
 
     def step_lateness(self) -> float:
-        """Worst time (s) a step came later than ``period`` since the last call, for diagnostics."""
+        """
+        Return the worst time (s) a step came later than ``period`` since the last call.
+
+        For diagnostics.
+        """
         worst, self._lateness = self._lateness, 0.0
         return worst
 

@@ -1,4 +1,5 @@
-"""The true needle of the simulated rig: model (1) driven by the drives' shaft motion.
+"""
+The true needle of the simulated rig: model (1) driven by the drives' shaft motion.
 
 The tip frame integrates exactly (eq. (7)-(8), needle_model.relative_motion,
 one vectorised call per batch) over sub-steps of constant shaft velocity, at
@@ -14,9 +15,8 @@ insertion are optional and off by default:
 """
 from dataclasses import dataclass
 
-import numpy as np
-
 from needle_model.unicycle import relative_motion
+import numpy as np
 
 MAX_STEP = 1e-3  # s
 
@@ -68,7 +68,8 @@ class TrueNeedle:
         self.advance_substeps(dt / n, [insertion_velocity] * n, [rotation_velocity] * n)
 
     def advance_substeps(self, h, insertion_velocities, rotation_velocities):
-        """Sub-steps of ``h`` s (at most MAX_STEP), each with its constant shaft velocities.
+        """
+        Sub-steps of ``h`` s (at most MAX_STEP), each with its constant shaft velocities.
 
         Returns the tip frames ``(R, p)`` at the start of each sub-step and the
         carriage travel [m] at the end of each.
@@ -80,7 +81,8 @@ class TrueNeedle:
             self.carriage += dcar
             self.base_angle += v_rot * h
             if self.dist.torsion_tau > 0:
-                dangle = (self.base_angle - self.tip_angle) * (1 - np.exp(-h / self.dist.torsion_tau))
+                dangle = ((self.base_angle - self.tip_angle)
+                          * (1 - np.exp(-h / self.dist.torsion_tau)))
             else:
                 dangle = self.base_angle - self.tip_angle
             self.tip_angle += dangle
@@ -92,5 +94,6 @@ class TrueNeedle:
         starts = []
         for r_star, p_star in zip(*relative_motion(u1, u2, k, h)):     # eq. (7): g <- g g*
             starts.append((self.rotation, self.position))
-            self.rotation, self.position = self.rotation @ r_star, self.rotation @ p_star + self.position
+            self.rotation, self.position = (self.rotation @ r_star,
+                                            self.rotation @ p_star + self.position)
         return starts, carriage

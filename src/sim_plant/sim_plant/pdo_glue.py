@@ -1,4 +1,5 @@
-"""What a canopen (2.4) LocalNode lacks to act as a PDO device.
+"""
+What a canopen (2.4) LocalNode lacks to act as a PDO device.
 
 LocalNode keeps PDO maps but neither applies a received RPDO to its object
 dictionary nor sends its TPDOs on SYNC. This glue does both, only in NMT
@@ -81,7 +82,8 @@ class PdoGlue:
             return
         self._sync_count += 1
         for pdo_map in self.node.tpdo.map.values():
-            if pdo_map.enabled and 1 <= pdo_map.trans_type <= 240 and self._sync_count % pdo_map.trans_type == 0:
+            if (pdo_map.enabled and 1 <= pdo_map.trans_type <= 240
+                    and self._sync_count % pdo_map.trans_type == 0):
                 for var in pdo_map.map:
                     var.set_data(self.node.get_data(var.index, var.subindex))
                 pdo_map.transmit()

@@ -1,4 +1,5 @@
-"""A simulated CiA 402 servo drive (profile velocity mode) on a python-can bus.
+"""
+A simulated CiA 402 servo drive (profile velocity mode) on a python-can bus.
 
 The drive is a canopen LocalNode on the generic CiA 402 object dictionary
 (robot_driver's EDS): SDO server, NMT, heartbeat producer, EMCY, and through
@@ -42,19 +43,26 @@ EMCY_HEARTBEAT = 0x8130          # life guard / heartbeat error
 EMCY_FOLLOWING_ERROR = 0x8611
 ERROR_REGISTER = 0x1001
 CONSUMER_HEARTBEAT = (0x1016, 1)
-_PARAMETERS = [(i, 0) for i in (cia402.TARGET_VELOCITY, cia402.MODES_OF_OPERATION, cia402.PROFILE_ACCELERATION,
+_PARAMETERS = [(i, 0) for i in (cia402.TARGET_VELOCITY, cia402.MODES_OF_OPERATION,
+                                cia402.PROFILE_ACCELERATION,
                                 cia402.PROFILE_DECELERATION, cia402.QUICK_STOP_DECELERATION,
-                                cia402.FOLLOWING_ERROR_WINDOW, cia402.FOLLOWING_ERROR_TIMEOUT)] + [CONSUMER_HEARTBEAT]
+                                cia402.FOLLOWING_ERROR_WINDOW,
+                                cia402.FOLLOWING_ERROR_TIMEOUT)] + [CONSUMER_HEARTBEAT]
 
 
 def substeps(dt: float) -> Tuple[int, float]:
-    """Number and length of the substeps (<= 1 ms) that :meth:`SimDrive.advance` splits ``dt`` into."""
+    """
+    Return the number and length of the substeps of ``dt``, each <= 1 ms.
+
+    :meth:`SimDrive.advance` splits ``dt`` into them.
+    """
     n = math.ceil(dt / MAX_SUBSTEP - 1e-9) if dt > 0 else 0
     return n, (dt / n if n else 0.0)
 
 
 def _lag(v: float, d0: float, d1: float, h: float, tau: float) -> Tuple[float, float]:
-    """First-order lag ``tau v' = d - v`` over ``h`` with the demand ``d`` linear from d0 to d1.
+    """
+    First-order lag ``tau v' = d - v`` over ``h`` with the demand ``d`` linear from d0 to d1.
 
     Exact: the end velocity and the mean velocity (distance / h).
     """
@@ -85,7 +93,11 @@ class SimDrive:
 
     def __init__(self, bus: can.BusABC, node_id: int, scaling: AxisScaling, lag: float = 0.002,
                  position: float = 0.0):
-        """``lag``: time constant of the shaft velocity (s); ``position``: initial shaft position (m or rad)."""
+        """
+        ``lag``: time constant of the shaft velocity (s).
+
+        ``position``: initial shaft position (m or rad).
+        """
         self.scaling = scaling
         self.lag = lag
         self.time = 0.0
@@ -98,7 +110,8 @@ class SimDrive:
         self._controlword = 0
         self._error_code = 0
         self._blocked = False
-        self._master_heartbeat = None     # sim time of the last master heartbeat; None: not watching
+        # sim time of the last master heartbeat; None: not watching
+        self._master_heartbeat = None
         self._heartbeat_cob_id = None
         self._fault_persistent = False
         self.sdo_delay = 0.0              # s an SDO answer comes late (wall clock)
@@ -116,7 +129,8 @@ class SimDrive:
         threading.Thread(target=self._serve_sdo, name=f'sim_drive_{node_id}_sdo',
                          daemon=True).start()
         self._pdo = PdoGlue(self.node)
-        self._od = {(i, s): self._od_object(i, s).default for i, s in _PARAMETERS}   # what the physics reads
+        # what the physics reads
+        self._od = {(i, s): self._od_object(i, s).default for i, s in _PARAMETERS}
         self.node.add_write_callback(self._on_write)
         self.node.add_read_callback(self._on_read)
         self.node.nmt.state = 'INITIALISING'      # boot-up message
@@ -126,17 +140,21 @@ class SimDrive:
     # --- host side --------------------------------------------------------
     @property
     def position(self) -> float:
-        """True shaft position (m or rad)."""
+        """Return the true shaft position, in m or rad."""
         return self.scaling.to_si(self._position)
 
     @property
     def velocity(self) -> float:
-        """True shaft velocity (m/s or rad/s)."""
+        """Return the true shaft velocity, in m/s or rad/s."""
         return self.scaling.to_si(self._velocity)
 
     @property
     def watching_master(self) -> bool:
-        """Whether the consumer heartbeat (0x1016) watches the master: it had one since it was set."""
+        """
+        Whether the consumer heartbeat (0x1016) watches the master.
+
+        It had one since it was set.
+        """
         return self._master_heartbeat is not None
 
     def advance(self, dt: float) -> np.ndarray:
@@ -156,7 +174,11 @@ class SimDrive:
 
     # --- fault injection --------------------------------------------------
     def inject_fault(self, code: int = EMCY_GENERIC) -> None:
-        """A drive fault: EMCY ``code``, FAULT_REACTION_ACTIVE (ramp to zero), then FAULT."""
+        """
+        Inject a drive fault: EMCY ``code``, then FAULT.
+
+        In between FAULT_REACTION_ACTIVE (ramp to zero).
+        """
         with self._lock:
             self._fault(code)
 
@@ -193,8 +215,12 @@ class SimDrive:
         self.sdo_delay = delay
 
     def set_mode(self, mode: int) -> None:
-        """Switch the mode of operation (0x6060/0x6061) from the drive's side, as a drive's own
-        panel or a second master would; out of profile velocity mode the shaft stops."""
+        """
+        Switch the mode of operation (0x6060/0x6061) from the drive's side.
+
+        As a drive's own panel or a second master would; out of profile velocity mode the shaft
+        stops.
+        """
         with self._lock:
             self._od[(cia402.MODES_OF_OPERATION, 0)] = mode
             self._pdo.send_changed()
@@ -251,7 +277,8 @@ class SimDrive:
             self._following_time = 0.0
             return
         self._position_demand += self._demand * h
-        if abs(self._position_demand - self._position) <= self._od[(cia402.FOLLOWING_ERROR_WINDOW, 0)]:
+        if (abs(self._position_demand - self._position)
+                <= self._od[(cia402.FOLLOWING_ERROR_WINDOW, 0)]):
             self._following_time = 0.0
             return
         self._following_time += h
@@ -260,7 +287,8 @@ class SimDrive:
 
     def _watch_heartbeat(self) -> None:
         timeout = (self._od[CONSUMER_HEARTBEAT] & 0xFFFF) / 1000
-        if timeout and self._master_heartbeat is not None and self.time - self._master_heartbeat > timeout:
+        if (timeout and self._master_heartbeat is not None
+                and self.time - self._master_heartbeat > timeout):
             self._master_heartbeat = None     # watch again from the next heartbeat
             self._fault(EMCY_HEARTBEAT)
 
@@ -301,7 +329,11 @@ class SimDrive:
             self.node.emcy.reset()
 
     def _watch_master(self, master_id: int) -> None:
-        """Listen to the heartbeat of ``master_id`` (0: to none); watching starts at its first heartbeat."""
+        """
+        Listen to the heartbeat of ``master_id`` (0: to none).
+
+        Watching starts at its first heartbeat.
+        """
         if self._heartbeat_cob_id is not None:
             self.network.unsubscribe(self._heartbeat_cob_id, self._on_master_heartbeat)
         self._heartbeat_cob_id = 0x700 + master_id if master_id else None

@@ -1,4 +1,5 @@
-"""The simulated rig without ROS: the true needle, the tracker and the target coil.
+"""
+The simulated rig without ROS: the true needle, the tracker and the target coil.
 
 :meth:`SimRig.step` takes the drives' shaft velocities over one runner step
 (the same sub-steps of at most 1 ms for both drives), integrates the true tip
@@ -30,7 +31,8 @@ class TargetCoil:
 class SimRig:
     """True needle + tracker (+ target coil); time in seconds on the caller's clock."""
 
-    def __init__(self, curvature, tracker: TrackerModel, disturbances=NeedleDisturbances(), target=None,
+    def __init__(self, curvature, tracker: TrackerModel, disturbances=NeedleDisturbances(),
+                 target=None,
                  silence=(-1.0, 0.0)):
         """``silence``: (start, length) s after the insertion starts with no samples at all."""
         self.needle = TrueNeedle(curvature, disturbances)
@@ -44,7 +46,8 @@ class SimRig:
     def step(self, t0, h, insertion_velocities, rotation_velocities):
         """Integrate sub-steps of ``h`` s from time ``t0``; queue the samples measured."""
         t = t0
-        starts, carriage = self.needle.advance_substeps(h, insertion_velocities, rotation_velocities)
+        starts, carriage = self.needle.advance_substeps(h, insertion_velocities,
+                                                        rotation_velocities)
         for (r, p), travel in zip(starts, carriage):
             if self.tracker.due(t):
                 sample = self.tracker.measure(r, p)
@@ -59,25 +62,30 @@ class SimRig:
         return 0.0 if self.insertion_start is None else t - self.insertion_start
 
     def silent(self, t):
-        """True inside the configured tracker silence."""
+        """Return True inside the configured tracker silence."""
         start, length = self.silence
-        return start >= 0 and self.insertion_start is not None and start <= self.since_start(t) < start + length
+        return (start >= 0 and self.insertion_start is not None
+                and start <= self.since_start(t) < start + length)
 
     def released(self, now):
-        """Samples whose release time has come, oldest first."""
+        """Return the samples whose release time has come, oldest first."""
         out = []
         while self.queue and self.queue[0].release <= now:
             out.append(self.queue.popleft())
         return out
 
     def target_position(self, t):
-        """True target position [m] at time ``t`` (moves once the insertion started)."""
+        """Return the true target position [m] at time ``t`` (moves once the insertion started)."""
         if self.target is None:
             return None
         return self.target.position + self.target.motion.offset(self.since_start(t))
 
     def target_sample(self, sample: Sample):
-        """The target coil seen in the same tracker frame as ``sample`` (same noise model)."""
+        """
+        Return the target coil seen in the same tracker frame as ``sample``.
+
+        Same noise model.
+        """
         true = self.target_position(sample.stamp)
         noise = self.tracker.model.position_noise
         return true + self.target_rng.normal(scale=noise, size=3)
