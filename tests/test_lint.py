@@ -2,13 +2,14 @@
 Code style of the integration tests: ament's flake8 and pep257 checks on tests/.
 
 Each package checks its own code (src/*/test/test_flake8.py and test_pep257.py); tests/ is the
-only Python outside the packages. The directory is passed explicitly, whatever the working
-directory.
+only Python outside the packages. Each check runs in a child process in the directory it checks:
+flake8 forks its workers, and a fork of a pytest process whose earlier tests ran rclpy (DDS
+threads) can crash with a segmentation fault.
 """
 from pathlib import Path
+import subprocess
+import sys
 
-from ament_flake8.main import main_with_errors
-from ament_pep257.main import main as pep257_main
 import pytest
 
 TESTS = Path(__file__).resolve().parent
@@ -17,14 +18,10 @@ TESTS = Path(__file__).resolve().parent
 @pytest.mark.flake8
 @pytest.mark.linter
 def test_flake8():
-    rc, errors = main_with_errors(argv=[str(TESTS)])
-    assert rc == 0, \
-        'Found %d code style errors / warnings:\n' % len(errors) + \
-        '\n'.join(errors)
+    subprocess.run([sys.executable, '-m', 'ament_flake8.main'], cwd=TESTS, check=True)
 
 
 @pytest.mark.linter
 @pytest.mark.pep257
 def test_pep257():
-    rc = pep257_main(argv=[str(TESTS)])
-    assert rc == 0, 'Found code style errors / warnings'
+    subprocess.run([sys.executable, '-m', 'ament_pep257.main', '.'], cwd=TESTS, check=True)

@@ -1,12 +1,14 @@
-"""Code style of needle_experiments: ament_flake8 over its own directory, from any cwd."""
+"""Code style of needle_experiments: ament_flake8 over its own directory, in a process of its own."""
 from pathlib import Path
+import subprocess
+import sys
 
-from ament_flake8.main import main_with_errors
 import pytest
 
 
 @pytest.mark.flake8
 @pytest.mark.linter
 def test_flake8():
-    rc, errors = main_with_errors(argv=[str(Path(__file__).resolve().parents[1])])
-    assert rc == 0, f'{len(errors)} code style errors / warnings:\n' + '\n'.join(errors)
+    # a child: flake8 forks workers, and a fork of a test process running rclpy can crash
+    subprocess.run([sys.executable, '-m', 'ament_flake8.main'], cwd=Path(__file__).parents[1],
+                   check=True)

@@ -1,12 +1,13 @@
-"""Docstrings of needle_experiments: ament_pep257 over its own directory, from any cwd."""
+"""Docstrings of needle_experiments: ament_pep257 over its own directory, in a process of its own."""
 from pathlib import Path
+import subprocess
+import sys
 
-from ament_pep257.main import main
 import pytest
 
 
 @pytest.mark.linter
 @pytest.mark.pep257
 def test_pep257():
-    package = Path(__file__).resolve().parents[1]
-    assert main(argv=[str(package), str(package / 'test')]) == 0, 'pep257 errors, listed above'
+    subprocess.run([sys.executable, '-m', 'ament_pep257.main', '.', 'test'],
+                   cwd=Path(__file__).parents[1], check=True)
