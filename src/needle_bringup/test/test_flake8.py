@@ -1,4 +1,4 @@
-"""Code style of needle_bringup: ament_flake8 over its own directory, in a process of its own."""
+"""Code style of needle_bringup: ament_flake8 over its own directory, in a child process."""
 from pathlib import Path
 import subprocess
 import sys

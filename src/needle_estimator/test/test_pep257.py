@@ -1,4 +1,4 @@
-"""Docstrings of needle_estimator: ament_pep257 over its own directory, in a process of its own."""
+"""Docstrings of needle_estimator: ament_pep257 over its own directory, in a child process."""
 from pathlib import Path
 import subprocess
 import sys
