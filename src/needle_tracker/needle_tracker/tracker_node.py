@@ -34,6 +34,7 @@ of the delay from reading a reply (in the child) to publishing its sample.
 """
 import collections
 import math
+import sys
 import threading
 import time
 
@@ -72,6 +73,8 @@ SLOW_REPLY = 0.1
 #: No reply, or no new frame while the polls are answered, for longer is reported
 #: (an Aurora frame every 25 ms).
 STUCK_FRAME = 0.2
+#: The process's GIL switch interval [s] (Python's default: 5 ms).
+SWITCH_INTERVAL = 0.0005
 #: Frames whose read-to-publish delays are summarised in diagnostics.
 DELAY_WINDOW = 2000
 
@@ -151,6 +154,9 @@ class TrackerNode(Node):
 
     def read_reports(self):
         """Run the link process and act on its reports; start a new one when it dies."""
+        # a report waits for the GIL behind the executor's threads: hand it over sooner than
+        # Python's 5 ms switch interval, so that a sample is published as it is read
+        sys.setswitchinterval(SWITCH_INTERVAL)
         handlers = {'opening': self.on_opening, 'connected': self.on_connected,
                     'frame': self.on_frame, 'repeated': self.on_repeated,
                     'bad_reply': self.on_bad_reply,
