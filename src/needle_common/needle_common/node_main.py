@@ -36,15 +36,14 @@ def multi_threaded():
     return MultiThreadedExecutor(num_threads=2)
 
 
-#: The executors a node process may spin, fastest first. Measured here (rclpy
-#: 7.1.5, 100 Hz messages): the multi-threaded one delays subscription callbacks
-#: by 20 ms (median) to 200 ms (p99) after the message arrived; the
-#: single-threaded one by 0.2 ms (median), < 1 ms (p99). The EventsExecutor
-#: (C++, rclpy.experimental) spends a third less CPU per callback than the
-#: single-threaded one, but re-runs a pending coroutine at once: a node whose
-#: action execute callback awaits (the controller) would spin a core on it
-#: (84 % CPU measured), so such a node takes SingleThreadedExecutor.
-#: Callbacks of the single-threaded ones must never block.
+#: The executors a node process may spin, fastest first (their callback delays
+#: and CPU: docs/figures.md, "Where the time goes"). The multi-threaded one
+#: delays subscription callbacks by far the most: only for nodes off the
+#: latency path. The EventsExecutor (C++, rclpy.experimental) costs the least
+#: CPU per callback, but re-runs a pending coroutine at once: a node whose
+#: action execute callback awaits (the controller) would spin a core on it, so
+#: such a node takes SingleThreadedExecutor. Callbacks of the single-threaded
+#: ones must never block.
 EVENTS, SINGLE_THREADED, MULTI_THREADED = EventsExecutor, SingleThreadedExecutor, multi_threaded
 
 
@@ -90,9 +89,9 @@ def run(node_factory, name: str, spec, args=None, executor=MULTI_THREADED) -> in
     code = 0
     try:
         node = node_factory()
-        # After start-up the process holds about 90 000 objects (rclpy, numpy, scipy); a
-        # full collection scans them all: 24 ms on a quiet host, several times that on a
-        # busy one, enough to starve a 100 ms watchdog. Frozen, later collections skip them.
+        # After start-up the process holds tens of thousands of objects (rclpy, numpy,
+        # scipy); a full collection scans them all, long enough on a busy host to starve a
+        # 100 ms watchdog. Frozen, later collections skip them.
         gc.collect()
         gc.freeze()
         spinner = executor()

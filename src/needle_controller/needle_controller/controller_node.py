@@ -54,7 +54,7 @@ EventsExecutor (``needle_common.node_main``: the least CPU per callback). The
 Steer action lives on a second node, ``needle_controller_goals``, spun by a
 SingleThreadedExecutor in a thread of its own: its execute callback is a
 coroutine awaiting its goal's end (an rclpy Future, set when the goal ends),
-which the EventsExecutor would re-run without pause (84 % CPU measured) and
+which the EventsExecutor would re-run without pause (a core busy) and
 the single-threaded one resumes only when woken. The lock serialises the two
 threads; no callback blocks on anything but it.
 """

@@ -20,7 +20,7 @@ every node process and of the benchmark's own process over the insertions, as
 a share of one core (a node's with its child processes: the tracker's link),
 the CAN frame rate, and the tracker node's delay from reading a reply to
 publishing its sample (p50 and p99 of its last diagnostics); last, the figures
-against the issues' targets (p99 <= 5 ms, graph under 50 % of one core,
+against the targets (p99 <= 5 ms, graph under 50 % of one core,
 tracker delay p99 <= 1 ms).
 """
 import argparse
@@ -59,11 +59,11 @@ PROBE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                        reliability=ReliabilityPolicy.RELIABLE)
 CLK_TCK = os.sysconf('SC_CLK_TCK')
 #: A rig's graph runs long before an insertion; this one starts for each. Its start-up work
-#: (DDS discovery, the driver's configuration, the nodes' first full garbage collections, seen
-#: up to 0.5 s after the graph was ready) stalled single chains by up to 214 ms when the
-#: insertion began at once, so the insertion waits this long [s].
+#: (DDS discovery, the driver's configuration, the nodes' first full garbage collections)
+#: goes on after the graph is ready and stalls single chains of an insertion that begins at
+#: once, so the insertion waits this long [s].
 SETTLE = 2.0
-TARGET_P99_MS, TARGET_CPU, TARGET_FIRST_MS, TARGET_TRACKER_MS = 5.0, 0.5, 20.0, 1.0  # the issues'
+TARGET_P99_MS, TARGET_CPU, TARGET_FIRST_MS, TARGET_TRACKER_MS = 5.0, 0.5, 20.0, 1.0  # targets
 
 
 class Probe:
@@ -72,8 +72,8 @@ class Probe:
 
     The messages wait, serialized, in the subscriptions' queues (depth 1000) and a thread takes
     them all every ``TAKE_PERIOD``: the probe wakes ten times a second, not once per message (a
-    second probe spun by an executor raised the p99 it measures by 1.0 ms), and decodes them
-    after the insertion.
+    probe spun by an executor raises the p99 it measures), and decodes them after the
+    insertion.
     """
 
     TOPICS = {'samples': (TrackerSample, topics.TRACKER_SAMPLE),

@@ -7,9 +7,9 @@ matrices ``(..., 3, 3)``. Quaternions are ``(x, y, z, w)``, the order of
 
 Each formula is written once on components (:func:`rodrigues`, Shepperd's rows):
 a single vector, matrix or quaternion (the nodes' latency path) evaluates it on
-Python floats, two or three numpy calls instead of twenty to forty, which cost
-3-4x more each after the process slept (its caches cold), as the nodes do
-between messages; a batch evaluates it on arrays (:func:`components`,
+Python floats, two or three numpy calls instead of twenty to forty, each of which
+costs several times more after the process slept (its caches cold), as the
+nodes do between messages; a batch evaluates it on arrays (:func:`components`,
 :func:`stacked`). The tests check both against each other.
 """
 import math
