@@ -119,7 +119,7 @@ class TrackerNode(Node):
         self.joints = None                  # (stamp [s], insertion [m], rotation [rad])
         self.collection = None
         self.lock = threading.Lock()
-        self.awaited = None                 # (deadline [monotonic], what) of the watchdog
+        self.awaited = None                 # (since [monotonic], what, timeout [s]): watchdog
         self.killed_because = None          # why the watchdog killed the link process
         self.reply_time_max = 0.0           # s, since the last diagnostics
         self.new_frame_at = math.nan        # monotonic time of the last new frame
@@ -189,16 +189,17 @@ class TrackerNode(Node):
     def watch_link(self):
         """Timer: kill the link process when the reply it waits for is overdue."""
         awaited = self.awaited
-        if awaited is None or time.monotonic() < awaited[0] or self.killed_because:
+        if awaited is None or time.monotonic() < awaited[0] + awaited[2] or self.killed_because:
             return
         self.counts['timeouts'] += 1
         self.connected = False
-        self.killed_because = self.reason = f'no reply to {awaited[1]}: link silent'
+        self.killed_because = self.reason = \
+            f'no reply to {awaited[1]} within {awaited[2]:g} s: link silent'
         self.worker.kill()
 
     def expect(self, what: str, timeout: float):
         """Arm the watchdog: the next report within ``timeout`` s, or the link is silent."""
-        self.awaited = (time.monotonic() + timeout, f'{what} within {timeout:g} s')
+        self.awaited = (time.monotonic(), what, timeout)     # the text is made only if it fires
 
     def on_repeated(self, number, repeats: int):
         self.expect('a poll', self.params['reply_timeout'])
