@@ -13,6 +13,7 @@ from needle_common.polling import poll
 import pytest
 from robot_driver import cia402
 from robot_driver.cia402 import State
+from robot_driver.command_shaper import stopping_speed
 from robot_driver.remote_drive import DriveError
 
 U1, U2 = 0.005, 2 * math.pi          # 5 mm/s, one turn per second
@@ -188,8 +189,14 @@ def test_soft_limit_stops_the_carriage_at_the_limit(rig_factory):
                  command=(U1, 0.0), what='carriage stopped at the limit')
     print(f'\ncarriage stopped {(carriage.position - 0.003) * 1e6:+.1f} um from the 3 mm limit')
     assert 0.003 - 50e-6 <= carriage.position <= 0.003 + 20e-6
+    # Further into the limit: no faster than can still stop in the room left (zero at the limit).
+    # The fed-back position, read first: the master's, if newer, is nearer and caps lower.
+    position = rig.master.joint_state().position[0]
     result = rig.master.command(U1, 0.0)
-    assert result.soft_limited[0] and result.target[0] == 0.0       # further into the limit: zero
+    room = 0.003 - position
+    cap = stopping_speed(room, rig.cfg.drives[0].limits.max_acceleration, rig.cfg.bus.sync_period)
+    assert result.soft_limited[0] and 0.0 <= result.target[0] <= cap + 1e-12, (room, result)
+    assert result.target[0] < 0.05 * U1
     # away from it: moves
     rig.command_until(-U1, 0.0, lambda r: r.target[0] == pytest.approx(-U1))
     rig.wait_for(lambda: carriage.velocity < -0.99 * U1, command=(-U1, 0.0), what='moving back')
