@@ -118,7 +118,7 @@ class Frame:
     receive_wall: float           # s, time.time()
     system_status: int
     frame_number: Optional[int]   # the highest of the coils'; None when none has one
-    coils: Dict[int, Coil]
+    coils: Dict[int, Coil]        # empty for a repeat not decoded (AuroraLink.poll(seen))
 
     def wall(self, monotonic: float) -> float:
         """Return a time of the monotonic clock on the wall clock, as the two were at receipt."""
@@ -278,8 +278,13 @@ class AuroraLink:
             raise ErrorReply(text, code)
         raise SetupError(text)
 
-    def poll(self) -> Frame:
-        """One TX or BX exchange, decoded; a :class:`LinkError` but a CRC error closes the link."""
+    def poll(self, seen: Optional[int] = None) -> Frame:
+        """
+        One TX or BX exchange, decoded; a :class:`LinkError` but a CRC error closes the link.
+
+        A reply of frame number ``seen`` (the last one decoded) is a repeat: its
+        coils are not decoded (empty), as polls outnumber the frames many times.
+        """
         if self._dev is None:
             raise DeviceGone('link not open')
         try:
@@ -291,9 +296,9 @@ class AuroraLink:
             self.close()
             raise
         mono, wall = time.monotonic(), time.time()
-        return self._decode(mono, wall)
+        return self._decode(mono, wall, seen)
 
-    def _decode(self, mono: float, wall: float) -> Frame:
+    def _decode(self, mono: float, wall: float, seen: Optional[int] = None) -> Frame:
         api, dev = self.api, self._dev
         if self.binary:
             get_transform, get_port, get_frame = (
@@ -303,19 +308,23 @@ class AuroraLink:
             get_transform, get_port, get_frame = (
                 api.ndiGetTXTransform, api.ndiGetTXPortStatus, api.ndiGetTXFrame)
             system = int(api.ndiGetTXSystemStatus(dev)) & 0xFFFF
-        coils = {}
+        raw = {}
         for handle in self.config.handles:
             key = bytes([handle])
             transform = get_transform(dev, key)
             if transform == 'DISABLED':         # a BX reply carries no status for it
-                port, number = 0, None
+                raw[handle] = (transform, 0, None)
             else:
-                raw = int(get_port(dev, key))
-                port = unextend(raw, 4) if self.binary else raw & 0xFFFFFFFF
-                number = int(get_frame(dev, key))
-            coils[handle] = decode_coil(handle, transform, port, number, system, self.axis)
-        numbers = [c.frame_number for c in coils.values() if c.frame_number is not None]
-        return Frame(mono, wall, system, max(numbers) if numbers else None, coils)
+                port = int(get_port(dev, key))
+                raw[handle] = (transform, unextend(port, 4) if self.binary else port & 0xFFFFFFFF,
+                               int(get_frame(dev, key)))
+        numbers = [number for _, _, number in raw.values() if number is not None]
+        number = max(numbers) if numbers else None
+        if number is not None and number == seen:
+            return Frame(mono, wall, system, number, {})
+        coils = {handle: decode_coil(handle, transform, port, n, system, self.axis)
+                 for handle, (transform, port, n) in raw.items()}
+        return Frame(mono, wall, system, number, coils)
 
     def close(self) -> None:
         """Stop tracking if the link is healthy, and close the device; idempotent."""

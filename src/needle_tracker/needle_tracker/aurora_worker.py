@@ -80,7 +80,7 @@ def serve(config: WorkerConfig, report, stopped: threading.Event, link=None) -> 
             continue
         start = time.monotonic()
         try:
-            frame = link.poll()
+            frame = link.poll(seen=last)
         except CrcError as exc:
             if start - good < config.crc_errors_for:
                 report(('bad_reply', f'{exc}'))

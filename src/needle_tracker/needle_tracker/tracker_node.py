@@ -42,14 +42,14 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Quaternion, Transform
 from needle_common import topics
 from needle_common.conversions import point, sec_to_stamp, stamp_to_sec, vector3
-from needle_common.node_main import main_for, MULTI_THREADED
+from needle_common.node_main import EVENTS, main_for
 from needle_common.param_spec import ConfigError
 from needle_common.qos import LATCHED, STREAM
 from needle_common.ros_params import declare
 from needle_model.so3 import quat_from_matrix
 from needle_steering_msgs.msg import Registration, TrackerSample
 import numpy as np
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -75,8 +75,9 @@ SLOW_REPLY = 0.1
 STUCK_FRAME = 0.2
 #: The process's GIL switch interval [s] (Python's default: 5 ms).
 SWITCH_INTERVAL = 0.0005
-#: Frames whose read-to-publish delays are summarised in diagnostics.
-DELAY_WINDOW = 2000
+#: Frames whose read-to-publish delays are summarised in diagnostics: the last 10 s at 40 Hz,
+#: so that a figure taken at the end of an insertion covers it and not the node's start-up.
+DELAY_WINDOW = 400
 
 
 class Refusal(Exception):
@@ -136,15 +137,24 @@ class TrackerNode(Node):
                                                       LATCHED)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STREAM)
         self.create_subscription(JointState, topics.JOINT_STATES, self.on_joints, STREAM)
-        # the service waits for samples: a group of its own keeps joint states coming meanwhile
-        self.create_service(Trigger, '~/register', self.on_register,
-                            callback_group=MutuallyExclusiveCallbackGroup())
         self.create_timer(1.0, self.publish_diagnostics)
-        self.create_timer(0.05, self.watch_link, callback_group=MutuallyExclusiveCallbackGroup())
+        self.create_timer(0.05, self.watch_link)
+        # A registration waits seconds for its samples, while the joint states, the link's
+        # watchdog and diagnostics must go on: ~/register (this node's name) and the
+        # registration on start are served by a node and an executor of their own. This
+        # node then runs on the EventsExecutor, which costs a quarter of the CPU of
+        # rclpy's multi-threaded one (docs/figures.md, "Where the time goes").
+        self.registrar = Node(f'{NODE_NAME}_registrar', namespace=self.get_namespace(),
+                              context=self.context, start_parameter_services=False)
+        self.registrar.create_service(Trigger, f'{self.get_fully_qualified_name()}/register',
+                                      self.on_register)
         self.on_start_timer = None
         if p['registration.on_start']:
-            self.on_start_timer = self.create_timer(
-                0.5, self.register_on_start, callback_group=MutuallyExclusiveCallbackGroup())
+            self.on_start_timer = self.registrar.create_timer(0.5, self.register_on_start)
+        self.registrar_executor = SingleThreadedExecutor(context=self.context)
+        self.registrar_executor.add_node(self.registrar)
+        threading.Thread(target=self.registrar_executor.spin, name='registrar',
+                         daemon=True).start()
         self.stop = threading.Event()
         self.worker_lock = threading.Lock()     # a worker is started only while not stopping
         self.reader = threading.Thread(target=self.read_reports, name='aurora_link', daemon=True)
@@ -367,6 +377,8 @@ class TrackerNode(Node):
         finally:
             with self.lock:
                 self.collection = None
+        if self.stop.is_set():
+            raise Refusal('the node is shutting down')
         if not done:
             tip = self.last_frame.coils[self.tip].state if self.last_frame else 'no frame'
             raise Refusal(f'{len(c.positions)} of {c.wanted} visible tip samples within '
@@ -452,9 +464,14 @@ class TrackerNode(Node):
 
     def on_shutdown(self):
         self.stop.set()
+        with self.lock:
+            if self.collection is not None:
+                self.collection.done.set()      # a registration being taken ends now
+        self.registrar_executor.shutdown(timeout_sec=1.0)
+        self.registrar.destroy_node()
         with self.worker_lock:
             self.worker.stop()
         self.reader.join(timeout=2.0)
 
 
-main = main_for(TrackerNode, NODE_NAME, SPEC, executor=MULTI_THREADED)
+main = main_for(TrackerNode, NODE_NAME, SPEC, executor=EVENTS)

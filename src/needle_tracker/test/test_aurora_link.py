@@ -159,6 +159,11 @@ def test_connect_sequence_and_a_poll():
     assert api.sent[-1] == 'TX:0801' and frame.frame_number == 9
     assert frame.coils[TIP].visible and np.allclose(frame.coils[TIP].position, [1e-3, 2e-3, 3e-3])
     assert frame.coils[TARGET].state == al.MISSING and frame.coils[TARGET].frame_number == 8
+    repeat = link.poll(seen=9)                          # the frame decoded last: not again
+    assert repeat.frame_number == 9 and repeat.coils == {}
+    api.frames = {TIP: 10, TARGET: 10}
+    new = link.poll(seen=9)
+    assert new.frame_number == 10 and new.coils[TIP].visible
     link.close()
     assert api.sent[-1] == 'TSTOP:' and api.closed == 1 and not link.is_open
     link.close()

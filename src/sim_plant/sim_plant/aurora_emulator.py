@@ -132,6 +132,9 @@ class AuroraEmulator:
         self._frame: Optional[_Frame] = None
         self._frame_base = 0
         self._faults = []
+        # ((build, records, system status), reply) of the last TX or BX: polls outnumber the
+        # frames many times, and each new reply costs a CRC in Python
+        self._last_reply = (None, b'')
         self._commands = {'RESET': self._reset, 'INIT': self._init, 'COMM': self._comm,
                           'PHSR': self._phsr, 'PINIT': self._pinit, 'PENA': self._pena,
                           'TSTART': self._tstart, 'TSTOP': self._tstop,
@@ -347,7 +350,14 @@ class AuroraEmulator:
         return option
 
     def _tx(self, params, now):
-        return w.tx_reply(*self._records(self._reply_option(params), now))
+        return self._tracking_reply(w.tx_reply, params, now)
 
     def _bx(self, params, now):
-        return w.bx_reply(*self._records(self._reply_option(params), now))
+        return self._tracking_reply(w.bx_reply, params, now)
+
+    def _tracking_reply(self, build, params, now) -> bytes:
+        """Build a TX or BX reply; the last one again while its contents are the same."""
+        key = (build, *self._records(self._reply_option(params), now))
+        if key != self._last_reply[0]:
+            self._last_reply = (key, build(*key[1:]))
+        return self._last_reply[1]
