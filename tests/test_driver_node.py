@@ -33,6 +33,7 @@ from lifecycle_msgs.srv import ChangeState, GetState
 from needle_bringup import profiles
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp, stamp_to_sec
+from needle_common.param_files import merge
 from needle_common.polling import poll
 from needle_common.qos import STREAM
 from needle_experiments.node_processes import NodeProcess, ros_env, wait_for
@@ -92,13 +93,6 @@ while True:
 """
 
 
-def _merge(base: dict, extra: dict) -> dict:
-    out = dict(base)
-    for key, value in extra.items():
-        out[key] = _merge(out.get(key, {}), value) if isinstance(value, dict) else value
-    return out
-
-
 def near(values, goals, rel=0.01):
     return all(abs(v - g) <= rel * abs(g) for v, g in zip(values, goals))
 
@@ -124,7 +118,7 @@ class Rig:
     def __init__(self, test_node, domain_id, tmp_path, url, drive_bus=None, **overrides):
         """``drive_bus``: (interface, channel) the drives open instead of the remote ``url``."""
         raw = profiles.load('sim', DRIVER)
-        self.params = _merge(raw, _merge({'bus': {'channel': url}}, overrides))
+        self.params = merge(raw, merge({'bus': {'channel': url}}, overrides))
         self.cfg = bus_config.load({k: v for k, v in self.params.items() if k != 'autostart'})
         self.domain_id, self.tmp_path = domain_id, tmp_path
         b = self.cfg.bus
@@ -733,7 +727,7 @@ def test_sigint_mid_motion_stops_and_disables_the_drives(rig):
 def test_invalid_configuration_is_refused_by_name(overrides, name, domain_id, tmp_path):
     raw = profiles.load('sim', DRIVER)
     path = tmp_path / 'bad.yaml'
-    path.write_text(yaml.safe_dump({DRIVER: {'ros__parameters': _merge(raw, overrides)}}))
+    path.write_text(yaml.safe_dump({DRIVER: {'ros__parameters': merge(raw, overrides)}}))
     node = NodeProcess(DRIVER, 'driver_node', domain_id, params=path)
     code = node.proc.wait(30)
     out = node.output()

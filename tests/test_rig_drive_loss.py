@@ -15,6 +15,7 @@ drives during their set-up.
 import can
 from needle_bringup import description, profiles, rig_bounds, scheduling
 from needle_bringup.readiness import Readiness
+from needle_common.param_files import merge
 from needle_experiments.node_processes import NodeProcess, wait_for
 import pytest
 from sim_plant.can_server import free_port, url
@@ -56,7 +57,7 @@ def test_the_rig_driver_quick_stops_within_200_ms_of_a_drive_falling_silent(
     tmp_path, test_node, domain_id
 ):
     port, trace = free_port(), tmp_path / 'can.log'
-    plant = profiles.merge(
+    plant = merge(
         profiles.load('sim', 'sim_plant'),
         profiles.nest(
             {
@@ -67,7 +68,7 @@ def test_the_rig_driver_quick_stops_within_200_ms_of_a_drive_falling_silent(
             }
         ),
     )
-    driver = profiles.merge(
+    driver = merge(
         profiles.load('rig', 'robot_driver'),
         {'bus': {'interface': 'remote', 'channel': url(port)}},
     )

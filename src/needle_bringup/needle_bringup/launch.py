@@ -8,9 +8,11 @@ order, with its readiness checks.
 
 from typing import Callable, Dict, Iterable, List, Optional
 
+from needle_common.param_files import merge
+
 from . import description
 from .processes import INHERIT, NodeProcess
-from .profiles import file_params, merge
+from .profiles import file_params
 from .readiness import Readiness
 
 

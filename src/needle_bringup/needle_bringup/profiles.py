@@ -10,11 +10,11 @@ are installed from the repository's top-level ``config/`` into
 ``share/needle_bringup/config/`` (setup.py).
 """
 
-import copy
 import os
 from pathlib import Path
 from typing import List
 
+from needle_common.param_files import merge
 import yaml
 
 PACKAGE = 'needle_bringup'
@@ -83,17 +83,6 @@ def nest(flat: dict) -> dict:
         for part in parents:
             node = node.setdefault(part, {})
         node[leaf] = nest(value) if isinstance(value, dict) else value
-    return out
-
-
-def merge(base: dict, extra: dict) -> dict:
-    """``extra`` over ``base``, mapping by mapping, as ROS merges parameter files."""
-    out = copy.deepcopy(base)
-    for key, value in extra.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = merge(out[key], value)
-        else:
-            out[key] = value
     return out
 
 

@@ -29,6 +29,7 @@ several nodes; the keys of a wildcard section are checked like the others,
 as this node receives them all. Values are left to ROS and to
 :func:`param_spec.validate`.
 """
+import copy
 import difflib
 import re
 from typing import Iterable, List, NamedTuple, Optional
@@ -267,3 +268,14 @@ def check_arguments(argv: Iterable[str], node_name: str, names: Iterable[str],
     problems += rule_problems(args.param_rules, node_name, fqn, names)
     if problems:
         raise ConfigError('\n'.join(problems))
+
+
+def merge(base: dict, extra: dict) -> dict:
+    """``extra`` over ``base``, mapping by mapping, as ROS merges parameter files."""
+    out = copy.deepcopy(base)
+    for key, value in extra.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out

@@ -14,6 +14,7 @@ CONTROLLER_TARGET = '/controller/target'
 STEER_ACTION = '/controller/steer'
 ESTIMATOR_RESET = '/needle_estimator/reset'
 GROUND_TRUTH = '/sim_plant/ground_truth'
+TARGET_TRUTH = '/sim_plant/target_truth'
 DIAGNOSTICS = '/diagnostics'
 
 BASE_FRAME = 'needle_base'

@@ -1,6 +1,6 @@
 """Parameter files and -p rules are checked whole; each problem names the file and line or rule."""
 from needle_common.param_files import (
-    check_arguments, file_problems, fully_qualified_name, ros_arguments, section_matches)
+    check_arguments, file_problems, fully_qualified_name, merge, ros_arguments, section_matches)
 from needle_common.param_spec import ConfigError
 import pytest
 
@@ -206,3 +206,14 @@ def test_a_remapped_node_needs_a_section_for_its_new_name(tmp_path):
                                           "'robot_driver'"):
         check_arguments(['exe', '--ros-args', '-r', '__node:=driver', '--params-file', str(path)],
                         NODE, NAMES)
+
+
+def test_merge_overrides_leaf_by_leaf_and_leaves_its_inputs_alone():
+    base = {'bus': {'channel': 'can0', 'sync_period': 0.01}, 'drives': [1, 2], 'name': 'a'}
+    extra = {'bus': {'channel': 'vcan0'}, 'drives': [3], 'name': {'first': 'b'}}
+    merged = merge(base, extra)
+    assert merged == {'bus': {'channel': 'vcan0', 'sync_period': 0.01}, 'drives': [3],
+                      'name': {'first': 'b'}}
+    merged['bus']['sync_period'] = 1.0
+    merged['name']['first'] = 'c'
+    assert base['bus']['sync_period'] == 0.01 and extra['name'] == {'first': 'b'}

@@ -14,6 +14,7 @@ import time
 
 from needle_bringup import description, profiles, scheduling
 from needle_bringup.launch import GraphProcesses
+from needle_common.param_files import merge
 import yaml
 
 from .node_processes import NodeProcess
@@ -44,8 +45,8 @@ def write_params(folder: Path, overrides: dict, profile: str = 'sim') -> Path:
     links = aurora_link(folder) if profile == 'sim' else {}
     for spec in description.nodes(profile):
         pkg = spec.package
-        params = profiles.merge(profiles.load(profile, pkg), profiles.nest(links.get(pkg, {})))
-        params = profiles.merge(params, profiles.nest(overrides.get(pkg, {})))
+        params = merge(profiles.load(profile, pkg), profiles.nest(links.get(pkg, {})))
+        params = merge(params, profiles.nest(overrides.get(pkg, {})))
         (folder / f'{pkg}.yaml').write_text(yaml.safe_dump({pkg: {'ros__parameters': params}},
                                                            sort_keys=False))
     return folder

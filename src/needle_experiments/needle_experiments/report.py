@@ -15,7 +15,7 @@ from needle_common.conversions import xyz
 import numpy as np
 
 from .paths import trajectory_from
-from .trial_analysis import read_bag, series, TARGET_TRUTH, tracking_errors, trajectory_start
+from .trial_analysis import read_bag, series, tracking_errors, trajectory_start
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402, I100  (after the backend is chosen)
@@ -98,7 +98,7 @@ def plots(out: Path, records) -> list:
                 label='true tip, a colour per trial' if r is records[0] else None)
         ax.plot(s[:, 0], s[:, 1], s[:, 2], 'k:', lw=0.8,
                 label='sensed (filtered)' if r is records[0] else None)
-        target = (xyz(bag[TARGET_TRUTH][-1].point) * MM if bag[TARGET_TRUTH]
+        target = (xyz(bag[topics.TARGET_TRUTH][-1].point) * MM if bag[topics.TARGET_TRUTH]
                   else np.asarray(r['goal'].get('target') or p[-1] / MM) * MM)
         ax.scatter(*target, s=60, facecolors='none', edgecolors='r')
     ax.set(xlabel='x (mm)', ylabel='y (mm)', zlabel='z (mm)',
@@ -147,7 +147,7 @@ def plots(out: Path, records) -> list:
         fig, ax = plt.subplots(figsize=(7, 4))
         for r in moving:
             bag = bags[r['trial']]
-            t, p = series(bag[TARGET_TRUTH], lambda m: xyz(m.point))
+            t, p = series(bag[topics.TARGET_TRUTH], lambda m: xyz(m.point))
             ax.plot(t - t[0], np.linalg.norm(p - p[0], axis=1) * MM, label=f"trial {r['trial']}")
         ax.set(xlabel='time (s)', ylabel='target displacement (mm)',
                title='Target motion (cf. Fig. 8)')

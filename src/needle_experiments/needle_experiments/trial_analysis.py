@@ -21,9 +21,8 @@ from rosbags.rosbag2 import Reader
 
 from .interface_types import import_message_class
 
-TARGET_TRUTH = '/sim_plant/target_truth'
 TOPICS = (topics.GROUND_TRUTH, topics.TIP_STATE, topics.NEEDLE_COMMAND, topics.CONTROLLER_STATUS,
-          topics.CONTROLLER_TARGET, TARGET_TRUTH, topics.TRACKER_SAMPLE)
+          topics.CONTROLLER_TARGET, topics.TARGET_TRUTH, topics.TRACKER_SAMPLE)
 STEERING = 1   # ControllerStatus.STATE_STEERING
 
 
@@ -74,11 +73,11 @@ def point_metrics(bag, target) -> TrialMetrics:
     truth, est = bag[topics.GROUND_TRUTH], [m for m in bag[topics.TIP_STATE] if m.valid]
     if not truth or not est:
         raise ValueError('the bag has no ground truth or no valid tip state')
-    true_target = xyz(bag[TARGET_TRUTH][-1].point) if bag[TARGET_TRUTH] else np.asarray(target)
+    targets = bag[topics.TARGET_TRUTH]
+    true_target = xyz(targets[-1].point) if targets else np.asarray(target)
     used_target = xyz(bag[topics.CONTROLLER_TARGET][-1].point) if bag[topics.CONTROLLER_TARGET] \
         else np.asarray(target)
-    moved = (np.linalg.norm(true_target - xyz(bag[TARGET_TRUTH][0].point)) if bag[TARGET_TRUTH]
-             else 0.0)
+    moved = np.linalg.norm(true_target - xyz(targets[0].point)) if targets else 0.0
     return TrialMetrics(
         true_error=float(np.linalg.norm(xyz(truth[-1].pose.position) - true_target)),
         sensed_error=float(np.linalg.norm(xyz(est[-1].pose.position) - used_target)),

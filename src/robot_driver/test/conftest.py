@@ -12,6 +12,7 @@ import sys
 import time
 import uuid
 
+from needle_common.param_files import merge
 import pytest
 from robot_driver import bus_config
 from robot_driver.can_bus import open_bus
@@ -21,16 +22,9 @@ from sim_plant.drive_runner import DriveRunner
 from sim_plant.sim_drive import SimDrive
 
 
-def _merge(base: dict, overrides: dict) -> dict:
-    out = dict(base)
-    for key, value in overrides.items():
-        out[key] = _merge(out.get(key, {}), value) if isinstance(value, dict) else value
-    return out
-
-
 def _make_config(interface: str, channel: str, **overrides) -> bus_config.DriverConfig:
-    return bus_config.load(_merge({'bus': {'interface': interface, 'channel': channel}},
-                                  overrides))
+    return bus_config.load(merge({'bus': {'interface': interface, 'channel': channel}},
+                                 overrides))
 
 
 class SimDrives:
@@ -91,7 +85,7 @@ class Rig:
 
     def __init__(self, lag: float = 0.002, **overrides):
         self.cfg = _make_config('virtual', 'rig-' + uuid.uuid4().hex,
-                                **_merge(TOLERANT, overrides))
+                                **merge(TOLERANT, overrides))
         self.lag = lag
         self.sim = SimDrives(self.cfg, lag)
         self.drives = self.sim.drives

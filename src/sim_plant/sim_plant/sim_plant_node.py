@@ -46,7 +46,6 @@ from .sim_rig import SimRig, TargetCoil
 from .tissue_motion import TargetMotion
 
 NODE_NAME = 'sim_plant'
-TARGET_TRUTH = '/sim_plant/target_truth'
 
 
 class SimPlantNode(Node):
@@ -75,7 +74,7 @@ class SimPlantNode(Node):
         self.aurora = AuroraPty(aurora_setup.emulator(p), link_path=p['aurora.device'])
         self.aurora_fault_done = False
         self.truth_pub = self.create_publisher(TipState, topics.GROUND_TRUTH, STREAM)
-        self.target_truth_pub = self.create_publisher(PointStamped, TARGET_TRUTH, STREAM)
+        self.target_truth_pub = self.create_publisher(PointStamped, topics.TARGET_TRUTH, STREAM)
         self.lock = threading.Lock()
         self.fault_done = False
 
