@@ -21,7 +21,8 @@ measurement time (not the host time after the read):
 - once registered, the same in needle_base on ``/tracker/tip_sample`` and
   ``/tracker/target``.
 
-``~/register`` (std_srvs/Trigger) averages the next ``registration.samples``
+``~/register`` (std_srvs/Trigger; served by the node ``needle_tracker_registrar``
+on an executor of its own, as it waits for samples) averages the next ``registration.samples``
 visible tip samples (Sec. IX-B), with the latest joints of
 ``/robot/joint_states``, and publishes the Registration on
 ``/tracker/registration`` (transient local); it answers with the figures, or
