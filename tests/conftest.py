@@ -80,10 +80,18 @@ class Trial:
         self.ended = time.time()
 
     def wait_depth(self, depth, timeout=30.0):
-        """Until the estimator reports ``depth`` [m] inserted since the start."""
-        wait_for(lambda: self.client.state is not None
-                 and self.client.state.insertion_depth - self.depth0 > depth, timeout,
-                 what=f'{depth * 1e3:.0f} mm of insertion')
+        """
+        Until the estimator reports ``depth`` [m] inserted since the start.
+
+        A goal that ended before fails the wait at once, with its result (a refusal names why).
+        """
+        def inserted():
+            if self.results:
+                raise AssertionError(f'the goal ended before {depth * 1e3:.0f} mm of insertion: '
+                                     f'{self.results[0]}')
+            return (self.client.state is not None
+                    and self.client.state.insertion_depth - self.depth0 > depth)
+        wait_for(inserted, timeout, what=f'{depth * 1e3:.0f} mm of insertion')
 
     def result(self, timeout=130.0):
         """Return the goal's result; raise what the goal raised."""
