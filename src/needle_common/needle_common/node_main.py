@@ -20,8 +20,7 @@ import sys
 import threading
 
 import rclpy
-from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
-                             SingleThreadedExecutor)
+from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.lifecycle import LifecycleNodeMixin
@@ -31,20 +30,13 @@ from .param_files import ALLOW_EMPTY_ENV, check_arguments
 from .param_spec import ConfigError
 
 
-def multi_threaded():
-    """Return rclpy's MultiThreadedExecutor with 2 threads: for nodes off the latency path."""
-    return MultiThreadedExecutor(num_threads=2)
-
-
-#: The executors a node process may spin, fastest first (their callback delays
-#: and CPU: docs/figures.md, "Where the time goes"). The multi-threaded one
-#: delays subscription callbacks by far the most: only for nodes off the
-#: latency path. The EventsExecutor (C++, rclpy.experimental) costs the least
-#: CPU per callback, but re-runs a pending coroutine at once: a node whose
-#: action execute callback awaits (the controller) would spin a core on it, so
-#: such a node takes SingleThreadedExecutor. Callbacks of the single-threaded
-#: ones must never block.
-EVENTS, SINGLE_THREADED, MULTI_THREADED = EventsExecutor, SingleThreadedExecutor, multi_threaded
+#: The executor every node process spins: rclpy's EventsExecutor (C++,
+#: rclpy.experimental), the least CPU per callback of rclpy's executors (their
+#: callback delays and CPU: docs/figures.md, "Where the time goes"). It re-runs a
+#: pending coroutine at once and has one thread, so a callback that awaits or
+#: waits (the controller's Steer execute, the tracker's ~/register) is served by
+#: a second node on a SingleThreadedExecutor of its own. Callbacks must never block.
+EVENTS = EventsExecutor
 
 
 def _report(name: str, error) -> None:
@@ -73,7 +65,7 @@ def start_ros(name: str, spec, args=None) -> bool:
     return True
 
 
-def run(node_factory, name: str, spec, args=None, executor=MULTI_THREADED) -> int:
+def run(node_factory, name: str, spec, args=None, executor=EVENTS) -> int:
     """
     Run node ``name`` with parameter list ``spec``; return the exit code.
 
@@ -131,7 +123,7 @@ def _shut_down(node) -> None:
         shutdown()
 
 
-def main_for(node_factory, name: str, spec, executor=MULTI_THREADED):
+def main_for(node_factory, name: str, spec, executor=EVENTS):
     """
     Return a console_scripts entry point running ``node_factory`` (see :func:`run`).
 
