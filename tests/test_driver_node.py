@@ -34,7 +34,7 @@ from needle_bringup import profiles
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp, stamp_to_sec
 from needle_common.param_files import merge
-from needle_common.polling import poll
+from needle_testing.polling import poll
 from needle_common.qos import STREAM
 from needle_experiments.node_processes import NodeProcess, ros_env, wait_for
 from needle_steering_msgs.msg import DriverStatus, NeedleCommand

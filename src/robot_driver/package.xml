@@ -18,6 +18,7 @@
   <exec_depend>python3-canopen</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
+  <test_depend>needle_testing</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

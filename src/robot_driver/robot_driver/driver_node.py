@@ -83,6 +83,7 @@ from std_srvs.srv import Trigger
 
 from . import bus_config
 from .cia402 import State
+from .command_stats import CommandStats
 from .drive_master import DriveMaster
 from .joint_feed import JointFeed
 from .parameters import NODE_SPEC, SPEC
@@ -123,65 +124,6 @@ class _RosLogHandler(logging.Handler):
                 self._log.info(msg)
         except Exception:       # never let logging break the master's threads
             self.handleError(record)
-
-
-class _CommandStats:
-    """
-    Counters of the command path.
-
-    The totals go to diagnostics, the per-report ones set its level.
-    """
-
-    FIELDS = ('received', 'clamped', 'soft_limited', 'refused_non_finite', 'refused_stale',
-              'ignored_inactive', 'watchdog_stops')
-
-    def __init__(self):
-        self._lock = threading.Lock()
-        self.total = dict.fromkeys(self.FIELDS, 0)
-        self._reported = dict(self.total)
-        # monotonic time of the last command passed to the master
-        self.last_command = -math.inf
-        self._moving = False                # the last command asked for motion
-        self._watchdog_counted = True
-
-    def count(self, field: str) -> None:
-        with self._lock:
-            self.total[field] += 1
-
-    def zeroed(self) -> None:
-        """
-        Record that the master's request was zeroed: halt, deactivate, enable, recover.
-
-        No watchdog stop follows.
-        """
-        with self._lock:
-            self._moving = False
-
-    def commanded(self, now: float, moving: bool) -> None:
-        with self._lock:
-            self.last_command = now
-            self._moving = moving
-            self._watchdog_counted = not moving
-
-    def check_watchdog(self, now: float, timeout: float) -> bool:
-        """
-        Return True once per watchdog stop.
-
-        The last command asked for motion and is ``timeout`` old.
-        """
-        with self._lock:
-            if self._moving and not self._watchdog_counted and now - self.last_command >= timeout:
-                self._watchdog_counted = True
-                self.total['watchdog_stops'] += 1
-                return True
-        return False
-
-    def since_report(self) -> dict:
-        """Return the counts since the previous call."""
-        with self._lock:
-            out = {k: self.total[k] - self._reported[k] for k in self.FIELDS}
-            self._reported = dict(self.total)
-        return out
 
 
 def _transition(fn):
@@ -252,7 +194,7 @@ class DriverNode(LifecycleNode):
         self._joints = None
         self._status_pub = None
         self._lifecycle = 'unconfigured'
-        self._stats = _CommandStats()
+        self._stats = CommandStats()
         self._fault_logged = ''
 
         self._joint_pub = self.create_publisher(JointState, topics.JOINT_STATES, STREAM)

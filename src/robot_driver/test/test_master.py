@@ -9,7 +9,7 @@ import math
 import time
 
 import can
-from needle_common.polling import poll
+from needle_testing.polling import poll
 import pytest
 from robot_driver import cia402
 from robot_driver.cia402 import State
