@@ -69,6 +69,7 @@ class Plant:
         self.h, self.dt, self.k = harness, 1.0 / rate, curvature
         self.r, self.p = np.eye(3), np.zeros(3)
         self.depth = self.theta = 0.0
+        self.theta_peak = 0.0                   # largest abs(theta) so far [rad]
         self.running = threading.Event()
         self.corrupt = None                     # None | 'nan' | 'invalid'
         self.real_time = False
@@ -109,6 +110,7 @@ class Plant:
             self.r, self.p = propagate(self.r, self.p, u1, u2, self.k, dt)
             self.depth += u1 * dt
             self.theta += u2 * dt
+            self.theta_peak = max(self.theta_peak, abs(self.theta))
             self.publish()
 
     def publish(self):
@@ -332,6 +334,29 @@ def test_table_i_target_reached_in_closed_loop(controller):
     after = h.commands_between(t_done)
     # zero commands at the timer rate afterwards
     assert len(after) >= 20 and not nonzero(after)
+
+
+def test_law_21_keeps_the_rotation_within_theta_max_and_reaches_the_target(controller):
+    """
+    Law (21) through the node: abs(theta) at most theta_max plus one period's turn.
+
+    The same goal under law (19) turns the needle further than theta_max.
+    """
+    theta_max = math.radians(90)
+    h = controller(law='rotation_limited', theta_max=theta_max, alpha=math.radians(30), **FAST)
+    h.plant.start()
+    time.sleep(0.2)
+    handle = h.send(target=TABLE_I_TARGET)
+    st = h.wait_status(lambda s: s.state == ControllerStatus.STATE_STEERING, what='STEERING')
+    assert st.law == 'rotation_limited'
+    res = h.result(handle)
+    r, true_error = res.result, np.linalg.norm(h.plant.error(TABLE_I_TARGET))
+    print(f'\nlaw (21), theta_max 90 deg: {r.reason}; true final error {true_error * 1e3:.3f} mm, '
+          f'peak abs(theta) {math.degrees(h.plant.theta_peak):.1f} deg')
+    assert res.status == GoalStatus.STATUS_SUCCEEDED, r.reason
+    assert true_error < 1e-3
+    assert h.plant.theta_peak <= theta_max + FAST['lambda2'] * PERIOD
+    assert h.plant.theta_peak > theta_max / 2, 'the goal needed no rotation: no test of (21)'
 
 
 REFUSALS = [

@@ -183,9 +183,13 @@ class Rig:
         return code
 
     # --- commands, services, waiting --------------------------------------------
-    def command(self, u1, u2):
-        """Publish (u1, u2) at 100 Hz from now on (None: stop publishing)."""
-        self._command = None if u1 is None else (u1, u2)
+    def command(self, u1, u2, stamp_offset=0.0):
+        """
+        Publish (u1, u2) at 100 Hz from now on (None: stop publishing).
+
+        Each is stamped ``stamp_offset`` s after the time it is sent.
+        """
+        self._command = None if u1 is None else (u1, u2, stamp_offset)
 
     def _command_loop(self):
         due = time.monotonic()
@@ -193,7 +197,7 @@ class Rig:
             cmd = self._command
             if cmd is not None:
                 msg = NeedleCommand(u1=float(cmd[0]), u2=float(cmd[1]))
-                msg.header.stamp = sec_to_stamp(time.time())
+                msg.header.stamp = sec_to_stamp(time.time() + cmd[2])
                 self.cmd_pub.publish(msg)
                 self.sent.append((time.monotonic(), stamp_to_sec(msg.header.stamp)))
             due += 0.01
@@ -621,7 +625,7 @@ def test_emcy_fault_stops_both_axes_is_reported_and_recovered(rig):
     assert values(ok)['emcy'] == '' and values(ok)['fault'] == ''
 
 
-def test_speed_limit_clamped_non_finite_refused_halt_and_enable(rig):
+def test_speed_limit_clamped_non_finite_and_stale_refused_halt_and_enable(rig):
     r = rig(**TOLERANT).start()
     limits = (r.cfg.insertion.limits.max_velocity, -r.cfg.rotation.limits.max_velocity)
     t0 = time.monotonic()
@@ -645,6 +649,20 @@ def test_speed_limit_clamped_non_finite_refused_halt_and_enable(rig):
           'ms')
     warn = r.wait_status('command path', lambda s: 'refused non finite' in s.message, since=t_nan)
     assert int(values(warn)['refused_non_finite_total']) > 0
+
+    # a command stamped more than command_timeout from the driver's clock, either way, is refused
+    for offset in (-3 * r.cfg.command_timeout, 3 * r.cfg.command_timeout):
+        r.move()
+        t_stale = time.monotonic()
+        r.command(U1, U2, stamp_offset=offset)
+        r.wait(lambda: stopped(r.velocities()), 1.0, f'stop on commands stamped {offset:+.2f} s')
+        time.sleep(0.2)
+        assert stopped(r.velocities()), r.drive_view()
+        warn = r.wait_status('command path', lambda s: 'refused stale' in s.message,
+                             since=t_stale)
+        print(f'commands stamped {offset:+.2f} s: stopped, {warn.message}')
+    assert int(values(warn)['refused_stale_total']) > 0
+    assert 'refused (limit' in r.log_text()
 
     r.move()
     res = r.trigger('halt')

@@ -11,6 +11,7 @@ from geometry_msgs.msg import PointStamped
 from needle_common import topics
 from needle_common.conversions import frame, point, sec_to_stamp, stamp_to_sec, vector3, xyz
 from needle_experiments.node_processes import NodeProcess, wait_for
+from needle_model.so3 import log_so3
 from needle_model.unicycle import propagate
 from needle_steering_msgs.msg import TipState, TrackerSample
 import numpy as np
@@ -99,6 +100,13 @@ def test_estimator_tracks_and_marks_silence(test_node, domain_id, tmp_path):
         print(f'estimate RMS error over the last 0.5 s: {rms * 1e3:.3f} mm (samples: 0.433 mm 3-D '
               'RMS)')
         assert rms < 0.2e-3
+        # the whole frame, roll included: the filter started with the needle at rest in its
+        # initial frame, so its roll is known and the joint motion carries it on
+        angles = [np.linalg.norm(log_so3(frame(s.pose)[0].T
+                                         @ rig.pose(stamp_to_sec(s.header.stamp))[0]))
+                  for s in recent]
+        print(f'orientation error over the last 0.5 s: worst {np.degrees(max(angles)):.2f} deg')
+        assert max(angles) < np.radians(3.0)
         last = recent[-1]
         assert abs(last.insertion_depth - U1 * 4.0) < 2e-3 and abs(last.theta - U2 * 4.0) < 0.3
         assert np.trace(np.reshape(last.covariance, (6, 6))) > 0
@@ -133,6 +141,22 @@ def test_estimator_tracks_and_marks_silence(test_node, domain_id, tmp_path):
         future = client.call_async(Trigger.Request())
         wait_for(future.done, 5.0, what='reset response')
         assert future.result().success
+        # the reset forgets the state and its counters; fresh samples initialise it again
+        fused_before = int(values['fused'])
+        t_reset, n_diag = time.time(), len(diags)
+        wait_for(lambda: len(diags) > n_diag, 3.0, what='diagnostics after the reset')
+        values = {kv.key: kv.value for kv in diags[-1].status[0].values}
+        assert int(values['fused']) < fused_before, (values['fused'], fused_before)
+        n_states = len(states)
+        wait_for(lambda: any(s.valid and stamp_to_sec(s.header.stamp) > t_reset + 0.1
+                             for s in states[n_states:]), 2.0, what='a valid state after the reset')
+        after = [s for s in states[n_states:] if s.valid][-10:]
+        errs = [np.linalg.norm(frame(s.pose)[1] - rig.pose(stamp_to_sec(s.header.stamp))[1])
+                for s in after]
+        print(f'after the reset: worst position error of the last valid states {max(errs) * 1e3:.3f}'
+              ' mm')
+        assert max(errs) < 1e-3
     finally:
         rig.stop.set()
         assert est.stop() == 0
+

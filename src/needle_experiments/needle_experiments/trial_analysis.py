@@ -15,6 +15,7 @@ from typing import Optional
 
 from needle_common import topics
 from needle_common.conversions import stamp_to_sec, xyz
+from needle_steering_msgs.msg import ControllerStatus
 import numpy as np
 from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import Reader
@@ -23,7 +24,6 @@ from .interface_types import import_message_class
 
 TOPICS = (topics.GROUND_TRUTH, topics.TIP_STATE, topics.NEEDLE_COMMAND, topics.CONTROLLER_STATUS,
           topics.CONTROLLER_TARGET, topics.TARGET_TRUTH, topics.TRACKER_SAMPLE)
-STEERING = 1   # ControllerStatus.STATE_STEERING
 
 
 def read_bag(path, wanted=TOPICS) -> dict:
@@ -88,7 +88,7 @@ def point_metrics(bag, target) -> TrialMetrics:
 def trajectory_start(bag) -> float:
     """Time [s] of the first STEERING status: t = 0 of p_d(t)."""
     for m in bag[topics.CONTROLLER_STATUS]:
-        if m.state == STEERING:
+        if m.state == ControllerStatus.STATE_STEERING:
             return stamp_to_sec(m.header.stamp)
     raise ValueError('the controller never reported STEERING')
 

@@ -378,7 +378,7 @@ class DriverNode(LifecycleNode):
                       throttle_duration_sec=LOG_THROTTLE)
             u1 = u2 = 0.0
         else:
-            age = time.time() - stamp_to_sec(msg.header.stamp)
+            age = self.get_clock().now().nanoseconds * 1e-9 - stamp_to_sec(msg.header.stamp)
             if abs(age) > self.cfg.command_timeout:
                 self._stats.count('refused_stale')
                 log.warning(f'command stamped {age:.3f} s ago refused (limit '
