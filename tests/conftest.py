@@ -9,7 +9,7 @@ import threading
 import time
 
 from needle_experiments.background_node import BackgroundNode
-from needle_experiments.experiment_config import load
+from needle_experiments.experiment_config import Goal, load
 from needle_experiments.graph import Graph, write_params
 from needle_experiments.node_processes import wait_for
 from needle_experiments.run_experiment import experiment_path, trial_overrides
@@ -45,23 +45,23 @@ def test_node(domain_id):
 
 class Trial:
     """
-    The graph of one Table I trial (trial 3, seed 11) recording to ``tmp/bag``.
+    The graph of Table I (seed 11) with one point goal (trial 3's), recording to ``tmp/bag``.
 
     Its goal runs in a thread from the start. ``overrides``: extra parameters per package (dotted
-    keys).
+    keys); ``namespace``: the graph's.
     """
 
-    def __init__(self, tmp, domain_id, overrides, target=(0.02, -0.02, 0.085)):
+    def __init__(self, tmp, domain_id, overrides, target=(0.02, -0.02, 0.085), namespace='/'):
         exp = load(experiment_path('table1'))
-        self.goal = next(g for g in exp.goals if tuple(g.target) == target)
+        self.goal = Goal(target=tuple(target))
         port = free_port()
         values = trial_overrides(exp, self.goal, 11, port)
         for pkg, extra in overrides.items():
             values.setdefault(pkg, {}).update(extra)
-        self.params = write_params(tmp / 'params', values)
+        self.params = write_params(tmp / 'params', values, namespace=namespace)
         self.domain_id, self.logs = domain_id, tmp / 'logs'
-        self.graph = Graph(self.params, domain_id, self.logs, bag=tmp / 'bag')
-        self.client = TrialClient(domain_id)
+        self.graph = Graph(self.params, domain_id, self.logs, bag=tmp / 'bag', namespace=namespace)
+        self.client = TrialClient(domain_id, namespace=namespace)
         self.client.wait_ready(60.0, alive=lambda: not self.graph.dead(),
                                recorded=TrialClient.RECORDED)
         self.depth0 = self.client.state.insertion_depth

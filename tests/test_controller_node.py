@@ -675,7 +675,7 @@ def test_a_goal_needs_a_registration_taken_since_the_previous_goal(controller):
     print(f'\n{r.reason}')
     assert res.status == GoalStatus.STATUS_ABORTED and r.reason_code == R.REASON_NOT_REGISTERED
     assert r.reason.startswith('refused: not registered: no registration')
-    assert '/needle_tracker/register' in r.reason
+    assert topics.TRACKER_REGISTER in r.reason
     st = h.wait_status(lambda s: s.reason == r.reason, what='refusal')
     assert st.state == ControllerStatus.STATE_REFUSED
     assert not nonzero(h.commands_between(t0)) and h.plant.depth == 0.0

@@ -21,11 +21,16 @@ class FakeProcess:
     """Records the start of a node instead of starting it; exits at once."""
 
     started = []
+    #: package: (namespace, the parameters its files give it there)
+    namespaced = {}
 
     def __init__(
-        self, package, executable, domain_id, params=None, args=(), log_path=None, env=None
+        self, package, executable, domain_id, params=None, args=(), log_path=None, env=None,
+        namespace='/',
     ):
         FakeProcess.started.append((package, executable, [str(p) for p in params or []]))
+        FakeProcess.namespaced[package] = (namespace, [profiles.file_params(p, package, namespace)
+                                                       for p in params or []])
         self.proc = type('P', (), {'pid': 0})()
 
     def alive(self):
@@ -40,7 +45,7 @@ class FakeReadiness:
 
     asked = []
 
-    def __init__(self, domain_id):
+    def __init__(self, domain_id, namespace='/'):
         pass
 
     def wait(self, name, params, timeout, alive):
@@ -53,7 +58,7 @@ class FakeReadiness:
 @pytest.fixture
 def fakes(monkeypatch):
     """Node starts and readiness checks recorded, not run."""
-    FakeProcess.started, FakeReadiness.asked = [], []
+    FakeProcess.started, FakeProcess.namespaced, FakeReadiness.asked = [], {}, []
     monkeypatch.setattr(launch, 'NodeProcess', FakeProcess)
     monkeypatch.setattr(launch, 'Readiness', FakeReadiness)
     monkeypatch.setattr(launch, 'INHERIT', None)
@@ -124,6 +129,35 @@ def test_bringup_gives_a_node_the_profile_then_the_user_overrides_in_that_order(
     sim = profiles.params_files('sim', 'robot_driver')
     assert files['robot_driver'] == [str(p) for p in sim]  # no section for it: not given
     assert [Path(p).parent.name for p in sim] == ['config', 'sim']  # shared base, then the profile
+
+
+def test_bringup_in_a_namespace_gives_each_node_its_values_in_a_section_for_it_there(fakes,
+                                                                                   tmp_path):
+    user = tmp_path / 'mine.yaml'
+    user.write_text(yaml.safe_dump({'needle_estimator': {'ros__parameters': {'curvature': 7.0}}}))
+    bringup.main(['sim', str(user), '--namespace', 'rig1'])
+    assert [(p, e) for p, e, _ in fakes] == described('sim')
+    for spec in description.nodes('sim'):
+        namespace, given = FakeProcess.namespaced[spec.package]
+        expected = profiles.load('sim', spec.package,
+                                 [user] if spec.package == 'needle_estimator' else [])
+        assert namespace == '/rig1' and given == [expected], spec.package
+    assert FakeProcess.namespaced['needle_estimator'][1][0]['curvature'] == 7.0
+
+
+def test_a_node_in_a_namespace_is_started_there_and_its_files_written_for_it(tmp_path):
+    from needle_bringup.processes import command
+    assert command('pkg', 'exe', ['a.yaml'], namespace='/rig1')[-5:] == [
+        '--ros-args', '--params-file', 'a.yaml', '-r', '__ns:=/rig1']
+    assert '-r' not in command('pkg', 'exe', ['a.yaml'])
+    link = {'sim_plant': {'aurora.device': 'aurora'}, 'needle_tracker': {'device': 'aurora'}}
+    root = graph.write_params(tmp_path / 'root', link)
+    rig = graph.write_params(tmp_path / 'rig', link, namespace='/rig1')
+    for spec in description.nodes('sim'):
+        name = f'{spec.package}.yaml'
+        assert profiles.file_params(rig / name, spec.package, '/rig1') == \
+            profiles.file_params(root / name, spec.package) != {}
+        assert profiles.file_params(rig / name, spec.package) == {}   # not for the root's node
 
 
 def test_a_rig_override_that_leaves_the_safety_bounds_is_refused(fakes, tmp_path):

@@ -1,14 +1,18 @@
 """
 bringup: start the whole graph of a profile, node by node, and keep it up.
 
-    bringup sim|rig [OVERRIDES.yaml ...] [--nodes PKG,...] [--domain N] [--ready-timeout S]
+    bringup sim|rig [OVERRIDES.yaml ...] [--nodes PKG,...] [--domain N] [--namespace NS]
+                    [--ready-timeout S]
 
 Starts the nodes of the graph description (``needle_bringup.description``)
 for the profile, each a separate process (``ros2 run`` where it exists, else
 the installed executable), in the description's order. Node PKG reads the
 profile's files (installed ``config/PKG.yaml`` then ``config/PROFILE/PKG.yaml``)
 then every override file that has a section for it, in the order given: later
-values win. Waits until every node is ready (observed: CAN server listening,
+values win. With ``--namespace NS`` every node starts in NS (``-r __ns:=NS``:
+its topics, services and action under NS, so that two rigs share a domain),
+reading those values merged into one file with a section for it there.
+Waits until every node is ready (observed: CAN server listening,
 drives enabled, estimator valid, controller matched) and says so; Ctrl-C or
 SIGTERM stops every node (controller first); the nodes on the latency path run
 with SCHED_FIFO where the system allows it (``scheduling``; the log says when
@@ -20,10 +24,14 @@ values leave the rig's safety bounds (``rig_bounds``) is refused (exit 2).
 import argparse
 import os
 from pathlib import Path
+import shutil
 import signal
 import sys
+import tempfile
 import time
 
+from needle_common import topics
+from needle_common.param_files import section_matches
 import yaml
 
 from . import description, profiles, rig_bounds, scheduling
@@ -32,15 +40,21 @@ from . import description, profiles, rig_bounds, scheduling
 def has_section(path: Path, package: str) -> bool:
     """Tell whether the file ``path`` has a section for node ``package`` (or every node)."""
     raw = yaml.safe_load(Path(path).read_text()) or {}
-    return any(key in raw for key in (package, '/' + package, '/**'))
+    return any(isinstance(key, str) and section_matches(key, '/' + package) for key in raw)
 
 
-def node_files(profile: str, package: str, overrides) -> list:
-    """List the files node ``package`` reads in ``profile`` with the user's ``overrides``."""
-    return [
-        *profiles.params_files(profile, package),
-        *[o for o in overrides if has_section(o, package)],
-    ]
+def node_files(profile: str, package: str, overrides, namespace: str = '/', folder=None) -> list:
+    """
+    List the files node ``package`` reads in ``profile`` with the user's ``overrides``.
+
+    In a ``namespace`` other than the root: one file in ``folder``, their values merged in a
+    section for the node there (the files' sections name it in the root).
+    """
+    mine = [o for o in overrides if has_section(o, package)]
+    if namespace.strip('/'):
+        return [profiles.node_file(folder, package, profiles.load(profile, package, mine),
+                                   namespace)]
+    return [*profiles.params_files(profile, package), *mine]
 
 
 def say(line: str):
@@ -61,6 +75,8 @@ def main(argv=None):
         '--nodes', help='only these packages, comma-separated (default: all of the profile)'
     )
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0))
+    ap.add_argument('--namespace', default='/',
+                    help='start every node in this namespace (default the root)')
     ap.add_argument(
         '--ready-timeout',
         type=float,
@@ -68,6 +84,7 @@ def main(argv=None):
         help='seconds each node may take to become ready (default %(default)s)',
     )
     args = ap.parse_args(argv)
+    args.namespace = topics.namespace(args.namespace)
     for path in args.overrides:
         if not path.is_file():
             sys.exit(f'bringup: no override file {path}')
@@ -93,17 +110,21 @@ def main(argv=None):
     signal.signal(signal.SIGTERM, signal.default_int_handler)
     graph = None
     code = 0
+    folder = tempfile.mkdtemp(prefix='bringup_') if args.namespace.strip('/') else None
     try:
         graph = GraphProcesses(
             args.profile,
             args.domain,
             only=only,
             ready_timeout=args.ready_timeout,
-            params=lambda spec: node_files(args.profile, spec.package, args.overrides),
+            params=lambda spec: node_files(args.profile, spec.package, args.overrides,
+                                           args.namespace, folder),
             schedule=scheduling.apply,
             say=say,
+            namespace=args.namespace,
         )
-        say(f'graph ready ({args.profile} profile, ROS_DOMAIN_ID={args.domain}); Ctrl-C stops it')
+        say(f'graph ready ({args.profile} profile, ROS_DOMAIN_ID={args.domain}, namespace '
+            f'{args.namespace}); Ctrl-C stops it')
         while not graph.dead():
             time.sleep(0.2)
         say(f'{", ".join(graph.dead())} exited; stopping the graph')
@@ -117,4 +138,6 @@ def main(argv=None):
         if graph is not None:
             codes = graph.stop()
             say('exit codes ' + ', '.join(f'{k} {v}' for k, v in codes.items()))
+        if folder is not None:
+            shutil.rmtree(folder, ignore_errors=True)
     return code

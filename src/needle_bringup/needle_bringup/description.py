@@ -18,13 +18,13 @@ from .profiles import PROFILES
 #: Readiness checks by name, as ``needle_bringup.readiness.Readiness`` evaluates them.
 READY_CHECKS = {
     'can_server': "the sim plant's CAN server listens on 127.0.0.1:can.port",
-    'motion_enabled': '/robot/driver_status says motion_enabled (node active, every drive '
+    'motion_enabled': 'robot/driver_status says motion_enabled (node active, every drive '
     'OPERATION_ENABLED)',
-    'tracker_sampling': 'the tracker publishes raw samples on /tracker/raw_sample (its link to '
+    'tracker_sampling': 'the tracker publishes raw samples on tracker/raw_sample (its link to '
     'the Aurora is up)',
-    'tip_state_valid': '/estimator/tip_state says valid (the tracker delivers samples the '
+    'tip_state_valid': 'estimator/tip_state says valid (the tracker delivers samples the '
     'filter fuses)',
-    'estimator_listening': 'the estimator subscribes to /tracker/tip_sample and the joints, '
+    'estimator_listening': 'the estimator subscribes to tracker/tip_sample and the joints, '
     'each with a publisher (its samples come once the tracker is registered)',
     'controller_matched': "the controller's Steer action server is up and it subscribes to the "
     'tip state, the joints and the driver status, each with a publisher',

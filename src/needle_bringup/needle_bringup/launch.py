@@ -8,6 +8,7 @@ order, with its readiness checks.
 
 from typing import Callable, Dict, Iterable, List, Optional
 
+from needle_common import topics
 from needle_common.param_files import merge
 
 from . import description
@@ -23,7 +24,9 @@ class GraphProcesses:
     ``params(spec)`` gives the parameter files of a node in the order it reads
     them; ``log(spec)`` its log file (default INHERIT: this process's output);
     ``schedule(spec, pid)`` may set the process's CPU scheduling and returns a
-    line for the log.
+    line for the log. Every node starts in ``namespace`` (its topics, services
+    and action under it); its parameter files need sections for it there
+    (``profiles.node_file``).
     Construction returns once every node is ready, unless ``ready_timeout`` is
     None (only the gates are waited for); it raises TimeoutError or
     RuntimeError (a node died) after stopping the nodes it started.
@@ -39,12 +42,14 @@ class GraphProcesses:
         ready_timeout: Optional[float] = 60.0,
         schedule: Callable = lambda spec, pid: '',
         say: Callable = lambda line: None,
+        namespace: str = '/',
     ):
         self.profile = profile
+        self.namespace = topics.namespace(namespace)
         self.specs = [s for s in description.nodes(profile) if only is None or s.package in only]
         self.procs: Dict[str, NodeProcess] = {}
         self.files: Dict[str, List] = {}
-        readiness = Readiness(domain_id)
+        readiness = Readiness(domain_id, self.namespace)
         try:
             self._start(params, log, ready_timeout, schedule, say, domain_id, readiness)
         except BaseException:
@@ -63,6 +68,7 @@ class GraphProcesses:
                 domain_id,
                 params=self.files[spec.package],
                 log_path=log(spec),
+                namespace=self.namespace,
             )
             self.procs[spec.package] = proc
             say(f'started {spec.package}/{spec.executable} (pid {proc.proc.pid})')
@@ -79,7 +85,7 @@ class GraphProcesses:
         """Return the merged nested parameters the node of ``package`` was started with."""
         out = {}
         for path in self.files[package]:
-            out = merge(out, file_params(path, package))
+            out = merge(out, file_params(path, package, self.namespace))
         return out
 
     def _wait(self, readiness, spec, timeout, say):

@@ -5,8 +5,9 @@ Each node runs as ``ros2 run PKG EXE`` where ros2cli exists (a real Jazzy
 install), else as the installed executable ``lib/PKG/EXE`` that the ament
 index names (where ``ros2 run`` looks), with loopback DDS discovery and the
 caller's ``ROS_DOMAIN_ID``; parameter files are passed in the order given, as
-ROS merges them. Nothing is found through the checkout. No rclpy import: tests
-and the experiment runner share it.
+ROS merges them, and a namespace other than the root as ``-r __ns:=NS``, as
+ROS starts a node in a namespace. Nothing is found through the checkout. No
+rclpy import: tests and the experiment runner share it.
 """
 
 import os
@@ -27,16 +28,17 @@ def ros_env(domain_id: int, base=None) -> dict:
     return env
 
 
-def command(package, name, params=None, args=()) -> list:
-    """Build the command line of node ``package``/``name`` with the parameter files ``params``."""
+def command(package, name, params=None, args=(), namespace='/') -> list:
+    """Build the command line of node ``package``/``name``: files ``params``, ``namespace``."""
     files = (
         []
         if params is None
         else [params] if isinstance(params, (str, os.PathLike)) else list(params)
     )
-    ros_args = (
-        ['--ros-args', *[a for f in files for a in ('--params-file', str(f))]] if files else []
-    )
+    rules = [a for f in files for a in ('--params-file', str(f))]
+    if namespace.strip('/'):
+        rules += ['-r', f"__ns:=/{namespace.strip('/')}"]
+    ros_args = ['--ros-args', *rules] if rules else []
     if shutil.which('ros2'):
         return ['ros2', 'run', package, name, *args, *ros_args]
     return [str(executable(package, name)), *args, *ros_args]
@@ -50,11 +52,12 @@ class NodeProcess:
     """One node process; output goes to ``log_path`` (or is captured, or inherited: INHERIT)."""
 
     def __init__(
-        self, package, executable, domain_id, params=None, args=(), log_path=None, env=None
+        self, package, executable, domain_id, params=None, args=(), log_path=None, env=None,
+        namespace='/',
     ):
         """Start ``package``/``executable`` with ``params`` (a file, a list of files, or None)."""
         self.name = f'{package}/{executable}'
-        cmd = command(package, executable, params, args)
+        cmd = command(package, executable, params, args, namespace)
         inherit = log_path == INHERIT
         self._log = open(log_path, 'wb') if log_path and not inherit else None
         self.proc = subprocess.Popen(

@@ -14,7 +14,8 @@ import os
 from pathlib import Path
 from typing import List
 
-from needle_common.param_files import merge
+from needle_common.param_files import merge, section_matches
+from needle_common.topics import qualified
 import yaml
 
 PACKAGE = 'needle_bringup'
@@ -86,10 +87,20 @@ def nest(flat: dict) -> dict:
     return out
 
 
-def file_params(path: Path, package: str) -> dict:
-    """Return the nested ``ros__parameters`` of node ``package`` in one file ({} if none)."""
+def file_params(path: Path, package: str, namespace: str = '/') -> dict:
+    """
+    Return the nested ``ros__parameters`` node ``package`` in ``namespace`` takes from a file.
+
+    Those of every top-level section that applies to it (its name, a wildcard), merged in
+    file order as rclpy takes them; {} if none.
+    """
     raw = yaml.safe_load(Path(path).read_text()) or {}
-    return (raw.get(package) or {}).get(PARAMS_KEY) or {}
+    fqn = qualified(package, namespace)
+    params = {}
+    for section, body in raw.items():
+        if isinstance(section, str) and section_matches(section, fqn):
+            params = merge(params, (body or {}).get(PARAMS_KEY) or {})
+    return params
 
 
 def load(profile: str, package: str, overrides=(), root: Path = None) -> dict:
@@ -98,6 +109,19 @@ def load(profile: str, package: str, overrides=(), root: Path = None) -> dict:
     for path in [*params_files(profile, package, root), *overrides]:
         params = merge(params, file_params(path, package))
     return params
+
+
+def node_file(folder: Path, package: str, params: dict, namespace: str = '/') -> Path:
+    """
+    Write the nested ``params`` of node ``package`` to folder/PACKAGE.yaml; return its path.
+
+    Its section is the node's name in the root namespace, else its fully qualified name, as
+    a node there takes only a section that names it so (or a wildcard).
+    """
+    section = package if namespace.strip('/') == '' else qualified(package, namespace)
+    path = Path(folder) / f'{package}.yaml'
+    path.write_text(yaml.safe_dump({section: {PARAMS_KEY: params}}, sort_keys=False))
+    return path
 
 
 def flatten(params: dict, prefix: str = '') -> dict:

@@ -4,7 +4,8 @@ The readiness checks of the graph description, observed on the graph itself.
 :class:`Readiness` is an rclpy node in its own context, spun by a background
 thread, that keeps the latest DriverStatus and TipState and asks the ROS graph
 who publishes and subscribes; :meth:`Readiness.check` evaluates one check of
-``description.READY_CHECKS`` and says what it still waits for.
+``description.READY_CHECKS`` and says what it still waits for. It observes the
+graph of one namespace: its names resolve there, as the nodes' do.
 """
 
 import threading
@@ -30,12 +31,12 @@ def can_server_listening(port: int) -> bool:
 
 
 class Readiness:
-    """Observes the graph on ``domain_id`` for the description's readiness checks."""
+    """Observes the graph in ``namespace`` on ``domain_id`` for the description's checks."""
 
-    def __init__(self, domain_id: int, name: str = 'graph_readiness'):
+    def __init__(self, domain_id: int, namespace: str = '/', name: str = 'graph_readiness'):
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node(name, context=self.context)
+        self.node = rclpy.create_node(name, context=self.context, namespace=namespace)
         self.driver = None
         self.tip = None
         self.node.create_subscription(DriverStatus, topics.DRIVER_STATUS, self._on_driver, STREAM)

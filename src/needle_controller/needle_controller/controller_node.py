@@ -21,7 +21,7 @@ Data flow (docs/architecture.md):
   without a registration (NOT_REGISTERED, below): the client gets the reason
   and nothing moves.
 - ``/controller/target`` (PointStamped): new target of a MODE_MOVING_POINT goal.
-- ``/robot/driver_status`` (DriverStatus) and ``/robot/joint_states``: whether
+- ``/robot/driver_status`` (DriverStatus) and ``/joint_states``: whether
   the drives follow the commands (driver_watch.py).
 - ``/tracker/registration`` (Registration, transient local): with
   ``require_registration`` a goal is refused NOT_REGISTERED before any motion

@@ -2,7 +2,8 @@
 An rclpy node in its own context and DDS domain, spun by a background thread.
 
 For programs that are not nodes of the graph but talk to it: the experiment
-runner and the tests.
+runner and the tests. In the graph's namespace, the relative names resolve as
+the graph's nodes resolve them.
 """
 import threading
 
@@ -13,10 +14,10 @@ from rclpy.executors import SingleThreadedExecutor
 class BackgroundNode:
     """``self.node`` spins in a daemon thread until :meth:`close`."""
 
-    def __init__(self, name, domain_id):
+    def __init__(self, name, domain_id, namespace='/'):
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node(name, context=self.context)
+        self.node = rclpy.create_node(name, context=self.context, namespace=namespace)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, daemon=True)

@@ -13,7 +13,7 @@ once the tip has moved. Prints the radius, k and the RMS residual.
 The same insertion gives the bevel offset (the registration's phi0, Sec. IX-B):
 in the tracker's own frame (``/tracker/raw_sample``) the needle at rest
 before the insertion gives the tangent, the fitted circle's centre the
-direction the needle bends, and the rotation joint (``/robot/joint_states``)
+direction the needle bends, and the rotation joint (``/joint_states``)
 the angle it bent at; ``needle_tracker.registration.bevel_offset`` turns
 those into phi0. Without raw samples in the bag no bevel offset is fitted.
 

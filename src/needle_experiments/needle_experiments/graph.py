@@ -15,7 +15,7 @@ import time
 from needle_bringup import description, profiles, scheduling
 from needle_bringup.launch import GraphProcesses
 from needle_common.param_files import merge
-import yaml
+from needle_common.topics import qualified
 
 from .node_processes import NodeProcess
 
@@ -32,23 +32,23 @@ def aurora_link(folder: Path) -> dict:
     return {'sim_plant': {'aurora.device': link}, 'needle_tracker': {'device': link}}
 
 
-def write_params(folder: Path, overrides: dict, profile: str = 'sim') -> Path:
+def write_params(folder: Path, overrides: dict, profile: str = 'sim',
+                 namespace: str = '/') -> Path:
     """
     Write the installed ``profile`` + ``overrides[PKG]`` to folder/PKG.yaml per node.
 
     Return folder.
 
     In the sim profile the Aurora link is ``folder/aurora`` (:func:`aurora_link`) unless
-    ``overrides`` name one.
+    ``overrides`` name one. The sections are for the nodes in ``namespace``.
     """
     folder.mkdir(parents=True, exist_ok=True)
     links = aurora_link(folder) if profile == 'sim' else {}
     for spec in description.nodes(profile):
         pkg = spec.package
         params = merge(profiles.load(profile, pkg), profiles.nest(links.get(pkg, {})))
-        params = merge(params, profiles.nest(overrides.get(pkg, {})))
-        (folder / f'{pkg}.yaml').write_text(yaml.safe_dump({pkg: {'ros__parameters': params}},
-                                                           sort_keys=False))
+        profiles.node_file(folder, pkg, merge(params, profiles.nest(overrides.get(pkg, {}))),
+                           namespace)
     return folder
 
 
@@ -60,23 +60,25 @@ class Graph(GraphProcesses):
     :class:`needle_bringup.launch.GraphProcesses` for the start order and the
     readiness, ``needle_bringup.scheduling`` for the CPU priorities; the start log
     (starts, scheduling, readiness) is kept in :attr:`log_lines`. ``nodes``: only these
-    packages (default all of the profile).
+    packages (default all of the profile). In a ``namespace`` other than the root (files
+    written for it) the recorder is there too and records that namespace's topics only.
     """
 
     def __init__(self, params: Path, domain_id: int, logs: Path, bag: Path = None, nodes=None,
-                 profile: str = 'sim', ready_timeout: float = 60.0):
+                 profile: str = 'sim', ready_timeout: float = 60.0, namespace: str = '/'):
         logs.mkdir(parents=True, exist_ok=True)
         self.recorder = None
         self.log_lines = []
         if bag is not None:
-            self.recorder = NodeProcess(*RECORDER, domain_id, args=['-o', str(bag)],
-                                        log_path=logs / 'record.log')
+            only = ['-e', '^' + qualified('', namespace)] if namespace.strip('/') else []
+            self.recorder = NodeProcess(*RECORDER, domain_id, args=['-o', str(bag), *only],
+                                        log_path=logs / 'record.log', namespace=namespace)
         try:
             super().__init__(profile, domain_id,
                              params=lambda spec: [params / f'{spec.package}.yaml'],
                              log=lambda spec: logs / f'{spec.package}.log', only=nodes,
                              ready_timeout=ready_timeout, say=self.log_lines.append,
-                             schedule=scheduling.apply)
+                             schedule=scheduling.apply, namespace=namespace)
         except BaseException:
             if self.recorder is not None:
                 self.recorder.stop()

@@ -7,7 +7,7 @@ DEPTH [m]: the insertion joint position to stop at; default the one at which
 the latest registration (/tracker/registration) was taken, else 0. Publishes
 NeedleCommand on /needle/command as the controller does (STREAM QoS, stamped
 now) every 20 ms: u1 = -speed (default 2 mm/s, at most 5 mm/s), u2 = 0,
-watching the insertion joint on /robot/joint_states; commands zero at the
+watching the insertion joint on /joint_states; commands zero at the
 depth (``retraction.Retraction``). The controller stands aside while another
 node publishes commands (no idle zeros, goals refused NOT_READY): retract
 needs the controller running, hears its command publisher and waits until

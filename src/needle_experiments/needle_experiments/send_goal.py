@@ -5,15 +5,16 @@ send_goal: send one Steer goal to a running graph and follow it to its end.
     send_goal --file FILE [--goal N] [--tolerance M] [--max-depth M] [--register]
 
 What ``ros2 action send_goal /controller/steer`` would do, with the result
-spelled out. X Y Z: the target in needle_base, the initial tip frame [m];
---moving: MODE_MOVING_POINT (the target then follows /controller/target).
+spelled out; --namespace NS: to the graph in NS (``bringup --namespace``).
+X Y Z: the target in needle_base, the initial tip frame [m];
+--moving: MODE_MOVING_POINT (the target then follows controller/target).
 FILE: an experiment (a name of config/experiments/ or a YAML file of that
 form: its goal N, default 1); a YAML file holding one goal as an experiment
 lists them (``target: [x, y, z]`` or ``trajectory: {form: eq24, A, B, w,
 duration, step}``); or a CSV trajectory, header ``t,x,y,z`` and optionally
 ``vx,vy,vz`` (s, m, m/s in needle_base). --tolerance and --max-depth [m]: 0,
 the default, leaves them to the controller's parameters. --register: first
-have the tracker take a registration (``/needle_tracker/register``) and reset the
+have the tracker take a registration (``needle_tracker/register``) and reset the
 estimator, as the experiment runner does before each trial (the needle at
 rest where the goal starts). A goal refused
 NOT_READY is sent again twice (the graph may be coming up). Prints the
@@ -112,7 +113,7 @@ def parse_args(argv):
     ap.add_argument('--max-depth', type=_length, default=0.0,
                     help="insertion depth limit of the goal [m] (0: the controller's)")
     ap.add_argument('--register', action='store_true',
-                    help='first register the tracker (/needle_tracker/register), reset the '
+                    help='first register the tracker (needle_tracker/register), reset the '
                          'estimator')
     ap.add_argument('--rate', type=float, default=2.0, help='progress lines per second (0: none)')
     ap.add_argument('--wait', type=float, default=10.0,
@@ -121,6 +122,7 @@ def parse_args(argv):
                     help='seconds to wait for the result before canceling the goal')
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0),
                     help="the graph's ROS domain (default $ROS_DOMAIN_ID, else 0)")
+    ap.add_argument('--namespace', default='/', help="the graph's namespace (default the root)")
     args = ap.parse_args(argv)
     if (args.file is None) == (len(args.target) == 0):
         ap.error('give a target X Y Z or --file FILE')
@@ -189,7 +191,7 @@ def main(argv=None):
         print(f'send_goal: {exc}', file=sys.stderr)
         return BAD_ARGUMENTS
     signal.signal(signal.SIGTERM, signal.default_int_handler)    # SIGTERM cancels as Ctrl-C does
-    client = TrialClient(args.domain, name='send_goal')
+    client = TrialClient(args.domain, name='send_goal', namespace=args.namespace)
     try:
         if not client.client.wait_for_server(timeout_sec=args.wait):
             print(f'send_goal: no action server {topics.STEER_ACTION} within {args.wait:g} s '

@@ -2,9 +2,9 @@
 What a trial achieved, computed from its bag alone (so any bag gives the same report).
 
 Point goals (Tables I-III): the true final error is the distance from the
-true tip (/sim_plant/ground_truth) to the true target (/sim_plant/target_truth
+true tip (sim_plant/ground_truth) to the true target (sim_plant/target_truth
 when it moves) once the needle has stopped; the sensed error is what the
-estimator believed (/estimator/tip_state) against the target the controller
+estimator believed (estimator/tip_state) against the target the controller
 used. The insertion time runs from the first to the last command with
 u1 > 0. Trajectory goals (eq. 24): RMS of the true and sensed tracking errors
 after the first ``settle`` seconds, p_d(t) counted from the first STEERING
@@ -26,14 +26,19 @@ TOPICS = (topics.GROUND_TRUTH, topics.TIP_STATE, topics.NEEDLE_COMMAND, topics.C
           topics.CONTROLLER_TARGET, topics.TARGET_TRUTH, topics.TRACKER_SAMPLE)
 
 
-def read_bag(path, wanted=TOPICS) -> dict:
-    """{topic: [msg, ...]} in recording order, deserialised into the ROS message classes."""
+def read_bag(path, wanted=TOPICS, namespace='/') -> dict:
+    """
+    {topic: [msg, ...]} in recording order, deserialised into the ROS message classes.
+
+    ``wanted``: relative names (``topics``), recorded in the graph's ``namespace``.
+    """
     out = {t: [] for t in wanted}
+    names = {topics.qualified(t, namespace): t for t in wanted}
     with Reader(path) as reader:
-        conns = [c for c in reader.connections if c.topic in out]
+        conns = [c for c in reader.connections if c.topic in names]
         classes = {c.id: import_message_class(c.msgtype) for c in conns}
         for conn, _, raw in reader.messages(connections=conns):
-            out[conn.topic].append(deserialize_message(bytes(raw), classes[conn.id]))
+            out[names[conn.topic]].append(deserialize_message(bytes(raw), classes[conn.id]))
     return out
 
 

@@ -37,7 +37,7 @@ def goal_message(goal) -> Steer.Goal:
 
 
 class TrialClient(BackgroundNode):
-    """The runner's node on the experiment's domain: latest tip state, the Steer client."""
+    """The runner's node on the experiment's domain and namespace: tip state, Steer client."""
 
     #: what a trial's bag must hold from the goal's start on (the recorder subscribes as topics
     #: appear)
@@ -45,8 +45,8 @@ class TrialClient(BackgroundNode):
                 topics.NEEDLE_COMMAND,
                 topics.CONTROLLER_STATUS)
 
-    def __init__(self, domain_id, name='experiment_runner'):
-        super().__init__(name, domain_id)
+    def __init__(self, domain_id, name='experiment_runner', namespace='/'):
+        super().__init__(name, domain_id, namespace)
         self.state = None
         self.controller = None      # (receive time, ControllerStatus)
         self._sent = None               # the send-goal future of the latest goal
@@ -172,7 +172,7 @@ class TrialClient(BackgroundNode):
         """
         Have the tracker take a registration, reset the estimator, wait for its first state.
 
-        Calls ``/needle_tracker/register`` (without that service no registration is taken; said),
+        Calls ``needle_tracker/register`` (without that service no registration is taken; said),
         then the estimator's ``~/reset`` (its filter starts again from the needle at rest),
         and waits for a valid tip state stamped after the reset. Returns False when the
         tracker refused (its message said); raises RuntimeError when the reset fails and

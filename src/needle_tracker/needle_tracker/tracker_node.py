@@ -24,7 +24,7 @@ measurement time (not the host time after the read):
 ``~/register`` (std_srvs/Trigger; served by the node ``needle_tracker_registrar``
 on an executor of its own, as it waits for samples) averages the next ``registration.samples``
 visible tip samples (Sec. IX-B), with the latest joints of
-``/robot/joint_states``, and publishes the Registration on
+``/joint_states``, and publishes the Registration on
 ``/tracker/registration`` (transient local); it answers with the figures, or
 refuses naming the cause (not connected, no fresh joint state, joints moved,
 too few samples in ``registration.duration``, a spread above its limit).

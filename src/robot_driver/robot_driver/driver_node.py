@@ -36,7 +36,7 @@ Topics:
   ``command_timeout`` (or as far in the future), is refused and commands zero.
   The node never repeats a command: with none for ``command_timeout`` the
   master's own cycle zeroes both axes (watchdog).
-- ``/robot/joint_states`` (JointState, joints ``insertion`` [m] and ``rotation``
+- ``/joint_states`` (JointState, joints ``insertion`` [m] and ``rotation``
   [rad]) out once the feedback TPDOs of every set-up drive for a SYNC are in
   (the SYNC rate), stamped with the feedback's bus time; a drive that is not
   set up is left out.
@@ -301,8 +301,8 @@ class DriverNode(LifecycleNode):
         self._setup_wanted = bool(self._node_params['autostart'])
         self._setup_started = time.monotonic()
         self._lifecycle = 'active'
-        self.get_logger().info('active: drives being set up (outcome on /robot/driver_status and '
-                               '/diagnostics); commands accepted once they are enabled')
+        self.get_logger().info('active: drives being set up (outcome on robot/driver_status and '
+                               'diagnostics); commands accepted once they are enabled')
         return SUCCESS
 
     @_transition
@@ -425,7 +425,7 @@ class DriverNode(LifecycleNode):
         refused = self.master.start_setup()
         response.success = refused is None
         response.message = f'enable refused: {refused}' if refused else \
-            'enable accepted: set-up running; outcome on /robot/driver_status and /diagnostics'
+            'enable accepted: set-up running; outcome on robot/driver_status and diagnostics'
         return response
 
     @_service
@@ -465,7 +465,7 @@ class DriverNode(LifecycleNode):
             response.message = ('recover accepted: set-up and fault reset running, then ' +
                                 ('OPERATION_ENABLED' if active else
                                  f'disabled while the node is {self._lifecycle}') +
-                                '; outcome on /robot/driver_status and /diagnostics')
+                                '; outcome on robot/driver_status and diagnostics')
         return response
 
     # --- publishing ------------------------------------------------------------
