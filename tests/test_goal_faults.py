@@ -12,6 +12,7 @@ import time
 
 from needle_common import topics
 from needle_common.conversions import point, sec_to_stamp, stamp_to_sec, vector3, xyz
+from needle_common.qos import sensor_log
 from needle_experiments.node_processes import NodeProcess, wait_for
 from needle_experiments.trial_analysis import read_bag, TOPICS
 from needle_steering_msgs.action import Steer
@@ -111,7 +112,8 @@ def test_a_burst_of_offset_samples_reinitialises_nothing_and_the_goal_ends_on_ta
     trial = table1_trial(sim_plant={'tracker.silent_from': 4.0, 'tracker.silent_for': 0.5})
     received = []
     trial.client.node.create_subscription(TrackerSample, topics.TRACKER_SAMPLE,
-                                          lambda m: received.append(time.time()), 100)
+                                          lambda m: received.append(time.time()),
+                                          sensor_log(100))
     trial.wait_depth(0.015)
     wait_for(lambda: received and time.time() - received[-1] > 0.1, 10, what='the tracker silent')
     publish_samples(trial, [[10.0, 0.0, 0.05]] * 30, gap=0.002)

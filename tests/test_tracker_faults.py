@@ -15,6 +15,7 @@ import time
 
 from needle_common import topics
 from needle_common.conversions import stamp_to_sec, xyz
+from needle_common.qos import sensor_log
 from needle_experiments.node_processes import wait_for
 from needle_experiments.trial_analysis import read_bag, TOPICS
 from needle_steering_msgs.msg import TipState, TrackerSample
@@ -59,7 +60,8 @@ class Campaign:
         node = trial.client.node
         self.visible = []                           # receive times of visible tip samples
         node.create_subscription(TrackerSample, topics.TRACKER_SAMPLE,
-                                 lambda m: m.visible and self.visible.append(time.time()), 100)
+                                 lambda m: m.visible and self.visible.append(time.time()),
+                                 sensor_log(100))
         self.depth = []
         node.create_subscription(TipState, topics.GROUND_TRUTH,
                                  lambda m: self.depth.append(m.insertion_depth), 100)

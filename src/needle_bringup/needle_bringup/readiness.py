@@ -12,7 +12,7 @@ import threading
 import time
 
 from needle_common import topics
-from needle_common.qos import STREAM
+from needle_common.qos import SENSOR, STREAM
 from needle_steering_msgs.action import Steer
 from needle_steering_msgs.msg import DriverStatus, TipState, TrackerSample
 import rclpy
@@ -43,7 +43,7 @@ class Readiness:
         self.node.create_subscription(TipState, topics.TIP_STATE, self._on_tip, STREAM)
         self.raw_sample = None
         self.node.create_subscription(TrackerSample, topics.TRACKER_RAW_SAMPLE, self._on_raw,
-                                      STREAM)
+                                      SENSOR)
         self.steer = ActionClient(self.node, Steer, topics.STEER_ACTION)
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self.node)

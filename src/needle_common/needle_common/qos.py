@@ -1,17 +1,38 @@
 """
-QoS profiles of the graph.
+QoS profiles of the graph (docs/architecture.md, "QoS").
 
-Streams (samples, states, commands) are reliable, keep-last, volatile: a late
-joiner must not act on old data. Status and diagnostics likewise. A state
-published once when it changes (the tracker registration) is LATCHED: reliable,
-transient local, the latest kept, so a late joiner gets it.
+Streams (states, joint states, status, diagnostics) are reliable, keep-last
+10, volatile: a late joiner must not act on old data. Tracker samples are
+SENSOR data (rclpy's ``qos_profile_sensor_data``: best effort, keep last 5):
+the estimator predicts over a lost sample, and a sample delayed by a
+retransmission is worth less than the next one. A best-effort publisher
+matches only best-effort subscriptions, so every reader of the samples takes
+SENSOR (a deeper queue where it must keep every one, as a recorder does).
+Commands are reliable, keep last 1 (COMMAND): a driver that stalled acts on
+the newest command only, never on a queue of old ones. A state published once
+when it changes (the tracker registration) is LATCHED: reliable, transient
+local, the latest kept, so a late joiner gets it.
 """
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (
+    DurabilityPolicy, HistoryPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy)
 
 STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                     reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
 
+SENSOR = qos_profile_sensor_data
+
+COMMAND = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE)
+
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def sensor_log(depth: int) -> QoSProfile:
+    """Return SENSOR with a queue of ``depth``: for a reader that must keep every sample."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.VOLATILE)

@@ -67,7 +67,7 @@ from geometry_msgs.msg import PointStamped
 from needle_common import topics
 from needle_common.conversions import frame, stamp_to_sec, vector3, xyz
 from needle_common.node_main import EVENTS, main_for
-from needle_common.qos import LATCHED, STREAM
+from needle_common.qos import COMMAND, LATCHED, STREAM
 from needle_common.ros_params import declare
 from needle_model.unicycle import tip_error
 from needle_steering_msgs.action import Steer
@@ -202,7 +202,7 @@ class ControllerNode(Node):
         self._driver = DriverWatch(p['driver_timeout'], p['driver_timeout'])
         self._registration = RegistrationWatch(topics.BASE_FRAME)
 
-        self._cmd_pub = self.create_publisher(NeedleCommand, topics.NEEDLE_COMMAND, STREAM)
+        self._cmd_pub = self.create_publisher(NeedleCommand, topics.NEEDLE_COMMAND, COMMAND)
         self._status_pub = self.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS,
                                                  STREAM)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STREAM)

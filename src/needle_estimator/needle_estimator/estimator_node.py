@@ -24,7 +24,7 @@ from geometry_msgs.msg import PointStamped
 from needle_common import topics
 from needle_common.conversions import point, pose, sec_to_stamp, stamp_to_sec, xyz
 from needle_common.node_main import EVENTS, main_for
-from needle_common.qos import STREAM
+from needle_common.qos import COMMAND, SENSOR, STREAM
 from needle_common.ros_params import declare
 from needle_model.so3 import rot_z
 from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
@@ -67,10 +67,10 @@ class EstimatorNode(Node):
         self.pub = self.create_publisher(TipState, topics.TIP_STATE, STREAM)
         self.target_pub = self.create_publisher(PointStamped, topics.CONTROLLER_TARGET, STREAM)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STREAM)
-        self.create_subscription(TrackerSample, topics.TRACKER_SAMPLE, self.on_sample, STREAM)
+        self.create_subscription(TrackerSample, topics.TRACKER_SAMPLE, self.on_sample, SENSOR)
         self.create_subscription(JointState, topics.JOINT_STATES, self.on_joints, STREAM)
-        self.create_subscription(NeedleCommand, topics.NEEDLE_COMMAND, self.on_command, STREAM)
-        self.create_subscription(PointStamped, topics.TRACKER_TARGET, self.on_target, STREAM)
+        self.create_subscription(NeedleCommand, topics.NEEDLE_COMMAND, self.on_command, COMMAND)
+        self.create_subscription(PointStamped, topics.TRACKER_TARGET, self.on_target, SENSOR)
         self.create_service(Trigger, '~/reset', self.on_reset)
         self.create_timer(1.0 / p['rate'], self.publish_prediction)
         self.create_timer(1.0, self.publish_diagnostics)

@@ -36,6 +36,7 @@ import time
 from needle_bringup import description, profiles
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp, xyz
+from needle_common.qos import COMMAND
 from needle_estimator.curvature_calibration import calibrate_curvature
 from needle_steering_msgs.msg import NeedleCommand
 from needle_tracker.registration import bevel_offset
@@ -119,7 +120,7 @@ def record_straight_insertion(out: Path, plant: dict, depth, speed, domain_id) -
     nodes = [s.package for s in description.nodes('sim') if s.package != 'needle_controller']
     graph = Graph(params, domain_id, out / 'logs', bag=out / 'bag', nodes=nodes)
     probe = BackgroundNode('curvature_calibration', domain_id)
-    pub = probe.node.create_publisher(NeedleCommand, topics.NEEDLE_COMMAND, 10)
+    pub = probe.node.create_publisher(NeedleCommand, topics.NEEDLE_COMMAND, COMMAND)
 
     def command(u1):
         msg = NeedleCommand(u1=u1, u2=0.0)

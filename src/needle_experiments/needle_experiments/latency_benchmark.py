@@ -37,10 +37,10 @@ from diagnostic_msgs.msg import DiagnosticArray
 from needle_bringup.scheduling import run_when_idle
 from needle_common import topics
 from needle_common.conversions import stamp_to_sec
+from needle_common.qos import sensor_log
 from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
 import numpy as np
 import rclpy
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sim_plant.can_server import free_port
 import yaml
@@ -54,9 +54,9 @@ RPDO1 = 0x200
 #: The benchmark's own threads (probe, trial client) run only on CPU time nothing else wants
 #: (SCHED_IDLE): they timestamp nothing themselves (DDS source times, the CAN trace), so their
 #: delays cost no accuracy, and they must not take the CPU from the path they measure. Deep
-#: queues keep every message.
-PROBE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                       reliability=ReliabilityPolicy.RELIABLE)
+#: queues keep every message; best effort matches the tracker's samples (and every other
+#: publisher).
+PROBE_QOS = sensor_log(1000)
 CLK_TCK = os.sysconf('SC_CLK_TCK')
 #: A rig's graph runs long before an insertion; this one starts for each. Its start-up work
 #: (DDS discovery, the driver's configuration, the nodes' first full garbage collections)

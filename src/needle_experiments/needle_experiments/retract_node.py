@@ -5,7 +5,7 @@ retract: back the needle out along its path, no rotation, to an insertion depth.
 
 DEPTH [m]: the insertion joint position to stop at; default the one at which
 the latest registration (/tracker/registration) was taken, else 0. Publishes
-NeedleCommand on /needle/command as the controller does (STREAM QoS, stamped
+NeedleCommand on /needle/command as the controller does (COMMAND QoS, stamped
 now) every 20 ms: u1 = -speed (default 2 mm/s, at most 5 mm/s), u2 = 0,
 watching the insertion joint on /joint_states; commands zero at the
 depth (``retraction.Retraction``). The controller stands aside while another
@@ -28,7 +28,7 @@ import sys
 import time
 
 from needle_common import topics
-from needle_common.qos import LATCHED, STREAM
+from needle_common.qos import COMMAND, LATCHED, STREAM
 from needle_steering_msgs.msg import ControllerStatus, DriverStatus, NeedleCommand, Registration
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -93,7 +93,7 @@ class Retract(Node):
         self._start = self._last_print = self._limit = 0.0
         self._text = None               # what to say at the end of the settling
         self._quiet_from = 0.0          # when the silence on the command topic may count from
-        self._pub = self.create_publisher(NeedleCommand, topics.NEEDLE_COMMAND, STREAM)
+        self._pub = self.create_publisher(NeedleCommand, topics.NEEDLE_COMMAND, COMMAND)
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, STREAM)
         self.create_subscription(ControllerStatus, topics.CONTROLLER_STATUS,
                                  lambda m: setattr(self, '_status', (time.monotonic(), m)), STREAM)
@@ -102,7 +102,7 @@ class Retract(Node):
         self.create_subscription(Registration, topics.TRACKER_REGISTRATION,
                                  lambda m: setattr(self, '_registration', m), LATCHED)
         self._commands = self.create_subscription(NeedleCommand, topics.NEEDLE_COMMAND,
-                                                  self._on_command, STREAM)
+                                                  self._on_command, COMMAND)
         self.create_timer(PERIOD, lambda: self._phase(time.monotonic()))
 
     # ------------------------------------------------------------------ inputs

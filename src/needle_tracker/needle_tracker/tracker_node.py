@@ -45,7 +45,7 @@ from needle_common import topics
 from needle_common.conversions import point, sec_to_stamp, stamp_to_sec, vector3
 from needle_common.node_main import EVENTS, main_for
 from needle_common.param_spec import ConfigError
-from needle_common.qos import LATCHED, STREAM
+from needle_common.qos import LATCHED, SENSOR, STREAM
 from needle_common.ros_params import declare
 from needle_model.so3 import quat_from_matrix
 from needle_steering_msgs.msg import Registration, TrackerSample
@@ -129,11 +129,11 @@ class TrackerNode(Node):
         self.bad_replies = 0                # with a bad CRC, since the last diagnostics
         self.publish_delays = collections.deque(maxlen=DELAY_WINDOW)   # s
 
-        self.raw_pub = self.create_publisher(TrackerSample, topics.TRACKER_RAW_SAMPLE, STREAM)
+        self.raw_pub = self.create_publisher(TrackerSample, topics.TRACKER_RAW_SAMPLE, SENSOR)
         self.raw_target_pub = self.create_publisher(PointStamped, topics.TRACKER_RAW_TARGET,
-                                                    STREAM)
-        self.sample_pub = self.create_publisher(TrackerSample, topics.TRACKER_SAMPLE, STREAM)
-        self.target_pub = self.create_publisher(PointStamped, topics.TRACKER_TARGET, STREAM)
+                                                    SENSOR)
+        self.sample_pub = self.create_publisher(TrackerSample, topics.TRACKER_SAMPLE, SENSOR)
+        self.target_pub = self.create_publisher(PointStamped, topics.TRACKER_TARGET, SENSOR)
         self.registration_pub = self.create_publisher(Registration, topics.TRACKER_REGISTRATION,
                                                       LATCHED)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STREAM)

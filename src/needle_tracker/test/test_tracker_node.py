@@ -17,7 +17,7 @@ from needle_bringup.processes import NodeProcess, wait_for
 from needle_bringup.profiles import config_dir
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp, stamp_to_sec, xyz
-from needle_common.qos import LATCHED, STREAM
+from needle_common.qos import LATCHED, sensor_log, STREAM
 from needle_model.so3 import matrix_from_quat
 from needle_steering_msgs.msg import Registration, TrackerSample
 from needle_tracker.registration import bevel_offset
@@ -70,15 +70,17 @@ def test_tracker_node(fed_aurora, test_node, domain_id, tmp_path):
         'registration': {'samples': 20}}}}))
     node = test_node.node
     got = {name: [] for name in ('raw', 'raw_target', 'tip', 'target', 'registration', 'diag')}
-    for name, kind, topic in (('raw', TrackerSample, topics.TRACKER_RAW_SAMPLE),
-                              ('raw_target', PointStamped, topics.TRACKER_RAW_TARGET),
-                              ('tip', TrackerSample, topics.TRACKER_SAMPLE),
-                              ('target', PointStamped, topics.TRACKER_TARGET),
-                              ('diag', DiagnosticArray, topics.DIAGNOSTICS)):
-        node.create_subscription(kind, topic, got[name].append, STREAM)
+    samples = sensor_log(100)                           # the tracker's are best effort
+    for name, kind, topic, qos in (('raw', TrackerSample, topics.TRACKER_RAW_SAMPLE, samples),
+                                   ('raw_target', PointStamped, topics.TRACKER_RAW_TARGET,
+                                    samples),
+                                   ('tip', TrackerSample, topics.TRACKER_SAMPLE, samples),
+                                   ('target', PointStamped, topics.TRACKER_TARGET, samples),
+                                   ('diag', DiagnosticArray, topics.DIAGNOSTICS, STREAM)):
+        node.create_subscription(kind, topic, got[name].append, qos)
     arrivals = []                                       # of raw samples, time.monotonic()
     node.create_subscription(TrackerSample, topics.TRACKER_RAW_SAMPLE,
-                             lambda _: arrivals.append(time.monotonic()), STREAM)
+                             lambda _: arrivals.append(time.monotonic()), samples)
     joints = Joints(node)
     log = tmp_path / 'tracker.log'
     tracker = NodeProcess('needle_tracker', 'tracker_node', domain_id,

@@ -29,7 +29,8 @@ lifecycle manager.
 
 Topics:
 
-- ``/needle/command`` (NeedleCommand) in: passed to ``DriveMaster.command`` at
+- ``/needle/command`` (NeedleCommand, COMMAND QoS: after a stall only the newest
+  is taken) in: passed to ``DriveMaster.command`` at
   once in the callback (a changed target goes on the bus there; the master
   sends it again on every cycle). The master clamps to the limits (reported:
   throttled log, diagnostics); a non-finite value, or a stamp older than
@@ -74,7 +75,7 @@ from needle_common import topics
 from needle_common.conversions import sec_to_stamp, stamp_to_sec
 from needle_common.node_main import EVENTS, main_for
 from needle_common.param_spec import ConfigError
-from needle_common.qos import STREAM
+from needle_common.qos import COMMAND, STREAM
 from needle_common.ros_params import declare
 from needle_steering_msgs.msg import DriverStatus, NeedleCommand
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
@@ -201,7 +202,7 @@ class DriverNode(LifecycleNode):
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STREAM)
         self._status_pub = self.create_publisher(DriverStatus, topics.DRIVER_STATUS, STREAM)
         self._publish_status()
-        self.create_subscription(NeedleCommand, topics.NEEDLE_COMMAND, self._on_command, STREAM)
+        self.create_subscription(NeedleCommand, topics.NEEDLE_COMMAND, self._on_command, COMMAND)
         self.create_service(Trigger, '~/enable', self._on_enable)
         self.create_service(Trigger, '~/halt', self._on_halt)
         self.create_service(Trigger, '~/recover', self._on_recover)
