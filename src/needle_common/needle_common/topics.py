@@ -25,6 +25,7 @@ TARGET_TRUTH = 'sim_plant/target_truth'
 DIAGNOSTICS = 'diagnostics'
 
 BASE_FRAME = 'needle_base'
+TIP_FRAME = 'needle_tip'
 TRACKER_FRAME = 'aurora'
 INSERTION_JOINT = 'insertion'
 ROTATION_JOINT = 'rotation'

@@ -277,6 +277,7 @@ class ControllerNode(Node):
     def _publish_command(self, u1, u2, now):
         msg = NeedleCommand(u1=float(u1), u2=float(u2))
         msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = topics.TIP_FRAME
         self._cmd_pub.publish(msg)
         self._last_cmd, self._last_cmd_time = msg, now
 
@@ -687,6 +688,7 @@ class ControllerNode(Node):
     def _status(self):
         s = ControllerStatus()
         s.header.stamp = self.get_clock().now().to_msg()
+        s.header.frame_id = topics.TIP_FRAME
         g = self._goal
         e = np.full(3, np.nan)
         if g is None:

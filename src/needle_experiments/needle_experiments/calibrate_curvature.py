@@ -125,6 +125,7 @@ def record_straight_insertion(out: Path, plant: dict, depth, speed, domain_id) -
     def command(u1):
         msg = NeedleCommand(u1=u1, u2=0.0)
         msg.header.stamp = sec_to_stamp(time.time())
+        msg.header.frame_id = topics.TIP_FRAME
         pub.publish(msg)
     try:
         end = time.monotonic() + 30

@@ -249,6 +249,7 @@ class Retract(Node):
     def _command(self, u1):
         msg = NeedleCommand(u1=float(u1), u2=0.0)
         msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = topics.TIP_FRAME
         self._own.append((msg.header.stamp.sec, msg.header.stamp.nanosec))
         self._pub.publish(msg)
 

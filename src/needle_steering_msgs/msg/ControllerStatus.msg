@@ -1,4 +1,5 @@
 # State of the sliding-mode controller, published at its command rate.
+# header.frame_id needle_tip, the frame of the error e.
 std_msgs/Header header
 
 uint8 STATE_IDLE = 0       # no goal; commands zero

@@ -1,7 +1,8 @@
 # Velocity command for the two needle axes (the inputs of model (1)).
 #
-# header.stamp  time the command was computed; the driver treats a command older
-#               than its watchdog timeout as zero
+# header.stamp     time the command was computed; the driver treats a command older
+#                  than its watchdog timeout as zero
+# header.frame_id  needle_tip: u1 is along, u2 about its z axis (the needle axis)
 std_msgs/Header header
 
 # Insertion velocity u1 along the needle axis [m/s] (positive = deeper).
