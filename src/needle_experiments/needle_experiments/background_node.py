@@ -9,15 +9,22 @@ import threading
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
 
 
 class BackgroundNode:
-    """``self.node`` spins in a daemon thread until :meth:`close`."""
+    """
+    ``self.node`` spins in a daemon thread until :meth:`close`.
 
-    def __init__(self, name, domain_id, namespace='/'):
+    With ``use_sim_time`` its clock follows /clock.
+    """
+
+    def __init__(self, name, domain_id, namespace='/', use_sim_time=False):
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node(name, context=self.context, namespace=namespace)
+        self.node = rclpy.create_node(
+            name, context=self.context, namespace=namespace,
+            parameter_overrides=[Parameter('use_sim_time', value=use_sim_time)])
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, daemon=True)

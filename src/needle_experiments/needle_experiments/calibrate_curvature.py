@@ -35,7 +35,7 @@ import time
 
 from needle_bringup import description, profiles
 from needle_common import topics
-from needle_common.conversions import sec_to_stamp, xyz
+from needle_common.conversions import xyz
 from needle_common.qos import COMMAND
 from needle_estimator.curvature_calibration import calibrate_curvature
 from needle_steering_msgs.msg import NeedleCommand
@@ -124,7 +124,7 @@ def record_straight_insertion(out: Path, plant: dict, depth, speed, domain_id) -
 
     def command(u1):
         msg = NeedleCommand(u1=u1, u2=0.0)
-        msg.header.stamp = sec_to_stamp(time.time())
+        msg.header.stamp = probe.node.get_clock().now().to_msg()
         msg.header.frame_id = topics.TIP_FRAME
         pub.publish(msg)
     try:

@@ -45,8 +45,8 @@ class TrialClient(BackgroundNode):
                 topics.NEEDLE_COMMAND,
                 topics.CONTROLLER_STATUS)
 
-    def __init__(self, domain_id, name='experiment_runner', namespace='/'):
-        super().__init__(name, domain_id, namespace)
+    def __init__(self, domain_id, name='experiment_runner', namespace='/', use_sim_time=False):
+        super().__init__(name, domain_id, namespace, use_sim_time)
         self.state = None
         self.controller = None      # (receive time, ControllerStatus)
         self._sent = None               # the send-goal future of the latest goal
@@ -174,7 +174,8 @@ class TrialClient(BackgroundNode):
 
         Calls ``needle_tracker/register`` (without that service no registration is taken; said),
         then the estimator's ``~/reset`` (its filter starts again from the needle at rest),
-        and waits for a valid tip state stamped after the reset. Returns False when the
+        and waits for a valid tip state stamped after the reset (on this node's clock, as the
+        graph's; ``use_sim_time`` with a graph on /clock). Returns False when the
         tracker refused (its message said); raises RuntimeError when the reset fails and
         TimeoutError when no valid state comes.
         """
@@ -191,7 +192,7 @@ class TrialClient(BackgroundNode):
         if reset is None or not reset.success:
             raise RuntimeError(f'estimator reset ({topics.ESTIMATOR_RESET}) failed: '
                                f"{'no such service' if reset is None else reset.message}")
-        self.wait_ready(60.0, after=time.time())
+        self.wait_ready(60.0, after=self.node.get_clock().now().nanoseconds * 1e-9)
         return True
 
     def _result(self, handle, timeout, what):

@@ -11,7 +11,9 @@ longer than ``connect_timeout`` (a silent link: ndicapi would wait 5 s per
 command, and again for each command sent into the silence) and starts a new
 one at once, so that tracking resumes soon after the link answers again. Each new frame (its frame
 number changed; a repeat is not one) gives, stamped with the frame clock's
-measurement time (not the host time after the read):
+measurement time (not the host time after the read) on the node clock
+(``needle_common.node_clock``; the watchdog of the link's replies stays on
+the steady clock):
 
 - ``/tracker/raw_sample`` (TrackerSample, frame aurora): the tip coil;
   ``visible`` false (position and tangent NaN) when the coil is missing, out
@@ -43,6 +45,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Quaternion, Transform
 from needle_common import topics
 from needle_common.conversions import point, sec_to_stamp, stamp_to_sec, vector3
+from needle_common.node_clock import on_node_clock
 from needle_common.node_main import EVENTS, main_for
 from needle_common.param_spec import ConfigError
 from needle_common.qos import LATCHED, SENSOR, STREAM
@@ -257,7 +260,10 @@ class TrackerNode(Node):
         self.counts['repeated_frames'] += repeats
         measured = self.clock.stamp(number, frame.receive_monotonic) \
             - self.params['frame_clock.latency']
-        stamp = sec_to_stamp(frame.wall(measured))
+        measured = on_node_clock(self.get_clock(), frame.wall(measured))
+        if measured is None:                # use_sim_time before the first /clock: no stamp
+            return
+        stamp = sec_to_stamp(measured)
         tip = frame.coils[self.tip]
         target = frame.coils.get(self.target)
         target = target if target is not None and target.visible else None

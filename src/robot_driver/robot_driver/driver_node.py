@@ -34,13 +34,15 @@ Topics:
   once in the callback (a changed target goes on the bus there; the master
   sends it again on every cycle). The master clamps to the limits (reported:
   throttled log, diagnostics); a non-finite value, or a stamp older than
-  ``command_timeout`` (or as far in the future), is refused and commands zero.
-  The node never repeats a command: with none for ``command_timeout`` the
-  master's own cycle zeroes both axes (watchdog).
+  ``command_timeout`` (or as far in the future) on the node clock, is refused
+  and commands zero. The node never repeats a command: with none for
+  ``command_timeout`` the master's own cycle zeroes both axes (watchdog, on
+  the steady clock: it watches this process's input, and a paused ``/clock``
+  must not keep the drives moving).
 - ``/joint_states`` (JointState, joints ``insertion`` [m] and ``rotation``
   [rad]) out once the feedback TPDOs of every set-up drive for a SYNC are in
-  (the SYNC rate), stamped with the feedback's bus time; a drive that is not
-  set up is left out.
+  (the SYNC rate), stamped with the feedback's bus time on the node clock
+  (``needle_common.node_clock``); a drive that is not set up is left out.
 - ``/robot/driver_status`` (DriverStatus) out at 10 Hz, on every lifecycle
   transition and at once on every event of the master (fault, set-up step or
   outcome, bus lost or back): ``motion_enabled`` only while commands move the
@@ -73,6 +75,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp, stamp_to_sec
+from needle_common.node_clock import on_node_clock
 from needle_common.node_main import EVENTS, main_for
 from needle_common.param_spec import ConfigError
 from needle_common.qos import COMMAND, STREAM
@@ -538,7 +541,8 @@ class DriverNode(LifecycleNode):
         return ('; '.join(states) if states else 'halted') + ' (~/enable or ~/recover)'
 
     def _publish_joint_state(self, stamp: float, names, position, velocity) -> None:
-        if math.isnan(stamp):
+        stamp = on_node_clock(self.get_clock(), stamp)      # the bus time is wall-clock time
+        if stamp is None or math.isnan(stamp):
             return
         msg = JointState()
         msg.header.stamp = sec_to_stamp(stamp)

@@ -11,7 +11,10 @@ served on a pty (``aurora.device`` links to it): the tip coil, and the target
 coil of the same frame when it is enabled, as the Aurora reports them in its
 field generator's frame. The tracker node reads that device as it reads a
 real Aurora's serial port. Ground truth goes to /sim_plant/ground_truth
-(evaluation only: no node of the graph subscribes). With ``can.trace`` set,
+(evaluation only: no node of the graph subscribes). The plant runs in real
+time on the wall clock, as the hardware it stands for does; its ground truth
+is stamped on the node clock (``needle_common.node_clock``), as the graph's
+stamps are. With ``can.trace`` set,
 every frame on the bus goes to that file with the time it was sent
 (python-can's Logger; ``.log`` is candump's format), as ``candump -l``
 records a rig's bus; the file is complete once the node stops.
@@ -23,6 +26,7 @@ import can
 from geometry_msgs.msg import PointStamped
 from needle_common import topics
 from needle_common.conversions import point, pose, sec_to_stamp
+from needle_common.node_clock import on_node_clock
 from needle_common.node_main import EVENTS, main_for
 from needle_common.qos import STREAM
 from needle_common.ros_params import declare
@@ -137,13 +141,16 @@ class SimPlantNode(Node):
 
     def publish_truth(self):
         now = time.time()
+        stamp = on_node_clock(self.get_clock(), now)
+        if stamp is None:
+            return
         with self.lock:
             n = self.rig.needle
             msg = TipState(pose=pose(n.rotation, n.position), insertion_depth=n.depth,
                            theta=n.base_angle,
                            curvature=n.curvature(), valid=True)
             target = self.rig.target_position(now)
-        msg.header.stamp = sec_to_stamp(now)
+        msg.header.stamp = sec_to_stamp(stamp)
         msg.header.frame_id = topics.BASE_FRAME
         self.truth_pub.publish(msg)
         if target is not None:
