@@ -18,6 +18,7 @@ before a trial is recovered with ~/recover.
 """
 import contextlib
 import math
+from pathlib import Path
 import signal
 import socket
 import subprocess
@@ -34,12 +35,12 @@ from needle_bringup import profiles
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp, stamp_to_sec
 from needle_common.param_files import merge
-from needle_testing.polling import poll
 from needle_common.qos import STREAM
 from needle_experiments.node_processes import NodeProcess, ros_env, wait_for
 from needle_steering_msgs.msg import DriverStatus, NeedleCommand
+from needle_testing.polling import poll
 import pytest
-from robot_driver import bus_config
+from robot_driver import bus_config, cob_id
 from robot_driver.can_bus import open_bus
 from robot_driver.cia402 import State
 from sensor_msgs.msg import JointState
@@ -68,29 +69,7 @@ TOLERANT = {'bus': {'heartbeat_multiplier': 10.0},
             'rotation': {'consumer_heartbeat_timeout': 0.5, 'following_time': 0.3}}
 DRIVER = 'robot_driver'
 
-COMMANDER = r"""
-import sys, time, rclpy
-from needle_common import topics
-from needle_common.conversions import sec_to_stamp
-from needle_common.qos import STREAM
-from needle_steering_msgs.msg import DriverStatus, NeedleCommand
-u1, u2 = float(sys.argv[1]), float(sys.argv[2])
-rclpy.init()
-node = rclpy.create_node('command_source')
-pub = node.create_publisher(NeedleCommand, topics.NEEDLE_COMMAND, STREAM)
-while pub.get_subscription_count() == 0:
-    time.sleep(0.01)
-print('ready', flush=True)
-due = time.monotonic()
-while True:
-    msg = NeedleCommand(u1=u1, u2=u2)
-    msg.header.stamp = sec_to_stamp(time.time())
-    pub.publish(msg)
-    # after the publish: the last line is a sent command
-    print(repr(time.time()), flush=True)
-    due += 0.01
-    time.sleep(max(0.0, due - time.monotonic()))
-"""
+COMMANDER = Path(__file__).with_name('command_source.py')
 
 
 def near(values, goals, rel=0.01):
@@ -380,17 +359,39 @@ def timed(rig, trial):
 
 
 # --- tests ---------------------------------------------------------------------
-def test_starts_active_publishes_joint_states_and_reaches_the_commanded_speed(rig):
+def insertion_targets(r):
+    """Return a list that gets (bus time, target counts) of every insertion RPDO1 on the bus."""
+    rpdos = []
+    r.drives[0].network.subscribe(
+        cob_id.rpdo(1, r.cfg.insertion.node_id),
+        lambda can_id, data, stamp: rpdos.append(
+            (stamp, int.from_bytes(bytes(data[2:6]), 'little', signed=True))))
+    return rpdos
+
+
+def test_starts_active_with_both_drives_enabled_and_reports_it(rig):
     r = rig(**TOLERANT).start()
     assert r.lifecycle_state() == 'active'
     assert all(d.state is State.OPERATION_ENABLED for d in r.drives)
-    # per SYNC one rotation feedback TPDO2 (0x283) and one joint state stamped with the newest
-    # position
-    # feedback: both counted by bus time, which a stall of this process does not shift
-    tpdos, rpdos = [], []
-    r.drives[0].network.subscribe(0x283, lambda can_id, data, stamp: tpdos.append(stamp))
-    r.drives[0].network.subscribe(0x202, lambda can_id, data, stamp: rpdos.append(
-        (stamp, int.from_bytes(bytes(data[2:6]), 'little', signed=True))))
+    ok = r.wait_status('command path', lambda s: s.level == DiagnosticStatus.OK,
+                       since=time.monotonic())
+    assert values(ok)['lifecycle'] == 'active' and values(ok)['motion_enabled'] == 'True'
+    for name in ('insertion drive', 'rotation drive'):
+        drive = r.status(name)
+        assert drive.level == DiagnosticStatus.OK and values(drive)['state'] == 'OPERATION_ENABLED'
+        assert values(drive)['nmt'] == 'OPERATIONAL' and values(drive)['heartbeat_ok'] == 'True'
+
+
+def test_one_joint_state_per_sync_at_the_sync_rate_in_order(rig):
+    """
+    Joint states and the rotation drive's feedback TPDO2s, both counted by bus time.
+
+    A stall of this process does not shift bus time.
+    """
+    r = rig(**TOLERANT).start()
+    tpdos = []
+    r.drives[0].network.subscribe(cob_id.tpdo(2, r.cfg.rotation.node_id),
+                                  lambda can_id, data, stamp: tpdos.append(stamp))
 
     def window():
         t0 = time.time() + 0.05
@@ -418,8 +419,12 @@ def test_starts_active_publishes_joint_states_and_reaches_the_commanded_speed(ri
           'receipt')
     assert 90 <= rate <= 105
     stamps = [stamp_to_sec(m.header.stamp) for _, m in received]
-    assert all(b > a for a, b in zip(stamps, stamps[1:]))           # one per SYNC, in order
+    assert all(b > a for a, b in zip(stamps, stamps[1:]))
 
+
+def test_reaches_the_commanded_speed_within_the_acceleration_bound(rig):
+    r = rig(**TOLERANT).start()
+    rpdos = insertion_targets(r)
     bounds = [u / d.limits.max_acceleration + 5 * LAG + 2 * r.cfg.bus.sync_period + DDS_SLACK
               for u, d in zip((U1, U2), r.cfg.drives)]
 
@@ -440,7 +445,7 @@ def test_starts_active_publishes_joint_states_and_reaches_the_commanded_speed(ri
         end, gap = poll(there, begin, 2.0)
         start, wall_start = r.sent[n_sent]          # the first command of (U1, U2)
         first_rpdo = next((f for f, c in list(rpdos) if f >= wall_start - 0.0005 and c), math.inf)
-        # the command path stalled (figure measured below)
+        # the command path stalled (figure measured by the RPDO latency test)
         if first_rpdo - wall_start > STALL:
             gap = math.inf
         return [t - start for t in reached], gap, (begin, end)
@@ -452,7 +457,13 @@ def test_starts_active_publishes_joint_states_and_reaches_the_commanded_speed(ri
     assert reached[0] <= bounds[0] and reached[1] <= bounds[1]
     time.sleep(0.1)
     assert near(r.reported(), (U1, U2)) and near(r.velocities(), (U1, U2))
-    # latency: command published -> its RPDO on the bus (the frame's bus time, as the drive got it)
+
+
+def test_a_command_reaches_the_bus_as_an_rpdo_within_5_ms_at_the_median(rig):
+    """Command published -> its RPDO on the bus (the frame's bus time, as the drive got it)."""
+    r = rig(**TOLERANT).start()
+    rpdos = insertion_targets(r)
+    r.move()
     r.command(None, None)
     sent = []
     for i in range(150):
@@ -474,12 +485,6 @@ def test_starts_active_publishes_joint_states_and_reaches_the_commanded_speed(ri
     print(f'command -> RPDO on the bus over {len(latency)} commands: p50 {p50 * 1000:.2f} ms, '
           f'p99 {p99 * 1000:.2f} ms, max {latency[-1] * 1000:.2f} ms')
     assert len(latency) >= 0.95 * len(sent) and p50 < 0.005
-    ok = r.wait_status('command path', lambda s: s.level == DiagnosticStatus.OK,
-                       since=time.monotonic())
-    assert values(ok)['lifecycle'] == 'active' and values(ok)['motion_enabled'] == 'True'
-    ins = r.status('insertion drive')
-    assert ins.level == DiagnosticStatus.OK and values(ins)['state'] == 'OPERATION_ENABLED'
-    assert values(ins)['nmt'] == 'OPERATIONAL' and values(ins)['heartbeat_ok'] == 'True'
 
 
 def test_killed_commander_both_axes_stop_within_150_ms_of_its_last_command(rig):
@@ -496,13 +501,13 @@ def test_killed_commander_both_axes_stop_within_150_ms_of_its_last_command(rig):
     zeros, syncs = {0: [], 1: []}, []
     for i, d in enumerate(r.drives):
         d.network.subscribe(
-            0x200 + r.cfg.drives[i].node_id,
+            cob_id.rpdo(1, r.cfg.drives[i].node_id),
             lambda can_id, data, stamp, i=i, d=d: zeros[i].append((stamp, d.time))
             if not int.from_bytes(bytes(data[2:6]), 'little', signed=True) else None)
-    r.drives[0].network.subscribe(0x80, lambda can_id, data, stamp: syncs.append(stamp))
+    r.drives[0].network.subscribe(cob_id.SYNC, lambda can_id, data, stamp: syncs.append(stamp))
 
     def trial():
-        child = subprocess.Popen([sys.executable, '-c', COMMANDER, str(U1), str(U2)],
+        child = subprocess.Popen([sys.executable, str(COMMANDER), str(U1), str(U2)],
                                  env=ros_env(r.domain_id),
                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         last = []
@@ -568,7 +573,7 @@ def test_killed_driver_drives_stop_on_the_lost_heartbeat(rig):
     r = rig(bus={'heartbeat_multiplier': 10.0}).start()      # the drives' 0.2 s consumer timeout
     # drive time of each master heartbeat received
     heartbeats = []
-    r.drives[0].network.subscribe(0x700 + r.cfg.bus.master_node_id,
+    r.drives[0].network.subscribe(cob_id.heartbeat(r.cfg.bus.master_node_id),
                                   lambda *_: heartbeats.append(r.drives[0].time))
     r.move()
     time.sleep(0.2)
@@ -824,8 +829,8 @@ def test_a_foreign_rpdo_is_overwritten_within_two_sync_periods(rig, can_url):
         lags = []
         for _ in range(5):
             t0 = time.monotonic()
-            rogue.send(can.Message(arbitration_id=0x202, is_extended_id=False,
-                                   data=(0x0F).to_bytes(2, 'little') +
+            rogue.send(can.Message(arbitration_id=cob_id.rpdo(1, r.cfg.insertion.node_id),
+                                   is_extended_id=False, data=(0x0F).to_bytes(2, 'little') +
                                    foreign_counts.to_bytes(4, 'little', signed=True)))
             r.wait(lambda: first_applied(insertion, t0, lambda v: v[TARGET] == foreign_counts)[0],
                    1.0, 'the foreign RPDO applied')
@@ -855,7 +860,8 @@ def test_a_rogue_sender_of_rpdos_trips_the_following_monitor_and_is_reported(rig
     try:
         while time.monotonic() - t0 < 1.5 and not (
                 latest_status(r, t0) and 'following error' in latest_status(r, t0).reason):
-            rogue.send(can.Message(arbitration_id=0x202, is_extended_id=False, data=foreign))
+            rogue.send(can.Message(arbitration_id=cob_id.rpdo(1, r.cfg.insertion.node_id),
+                                   is_extended_id=False, data=foreign))
             time.sleep(0.001)
     finally:
         rogue.shutdown()
@@ -1041,7 +1047,8 @@ def test_a_feedback_frame_too_short_to_decode_is_logged_by_the_node(rig, can_url
     r = rig(**TOLERANT).start()
     rogue = can.Bus(interface='remote', channel=can_url)
     try:
-        rogue.send(can.Message(arbitration_id=0x282, is_extended_id=False, data=b'\x01\x02'))
+        rogue.send(can.Message(arbitration_id=cob_id.tpdo(2, r.cfg.insertion.node_id),
+                               is_extended_id=False, data=b'\x01\x02'))
     finally:
         rogue.shutdown()
 

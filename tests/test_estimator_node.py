@@ -149,14 +149,14 @@ def test_estimator_tracks_and_marks_silence(test_node, domain_id, tmp_path):
         assert int(values['fused']) < fused_before, (values['fused'], fused_before)
         n_states = len(states)
         wait_for(lambda: any(s.valid and stamp_to_sec(s.header.stamp) > t_reset + 0.1
-                             for s in states[n_states:]), 2.0, what='a valid state after the reset')
+                             for s in states[n_states:]),
+                 2.0, what='a valid state after the reset')
         after = [s for s in states[n_states:] if s.valid][-10:]
         errs = [np.linalg.norm(frame(s.pose)[1] - rig.pose(stamp_to_sec(s.header.stamp))[1])
                 for s in after]
-        print(f'after the reset: worst position error of the last valid states {max(errs) * 1e3:.3f}'
-              ' mm')
+        print('after the reset: worst position error of the last valid states '
+              f'{max(errs) * 1e3:.3f} mm')
         assert max(errs) < 1e-3
     finally:
         rig.stop.set()
         assert est.stop() == 0
-

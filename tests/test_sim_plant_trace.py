@@ -7,12 +7,12 @@ import time
 
 import can
 from needle_experiments.node_processes import NodeProcess, wait_for
+from robot_driver import cob_id
 from sim_plant.can_server import free_port, listening, url
 import yaml
 
 # no CANopen object
 FRAME = can.Message(arbitration_id=0x123, data=b'\x01\x02\x03', is_extended_id=False)
-BOOT_UP = 0x700       # + node id, data 00: sent as each simulated drive starts
 
 
 def _start(tmp_path, domain_id, trace):
@@ -45,8 +45,9 @@ def test_the_trace_holds_a_frame_a_client_sent_with_its_time_and_the_drives_boot
     assert len(sent) == 1 and bytes(sent[0].data) == bytes(FRAME.data)
     # the time the bus took it, not when it was written
     assert before <= sent[0].timestamp <= after + 0.5
-    boot_ups = {m.arbitration_id - BOOT_UP for m in frames if m.arbitration_id > BOOT_UP
-                and bytes(m.data) == b'\x00'}
+    # heartbeat frames with data 00 (boot-up), sent as each simulated drive starts
+    boot_ups = {n for n in range(1, 128) for m in frames
+                if m.arbitration_id == cob_id.heartbeat(n) and bytes(m.data) == b'\x00'}
     assert boot_ups == {2, 3}        # traced from before the drives started
 
 

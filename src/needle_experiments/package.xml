@@ -18,6 +18,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>rosbags</exec_depend>
+  <exec_depend>robot_driver</exec_depend>
   <exec_depend>sim_plant</exec_depend>
   <exec_depend>needle_estimator</exec_depend>
   <exec_depend>needle_bringup</exec_depend>

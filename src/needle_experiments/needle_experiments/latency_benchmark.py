@@ -8,7 +8,7 @@ for each, and follows each tracker sample along the event path of
 docs/architecture.md: its publication (the DDS source timestamp), the tip
 state the estimator publishes after fusing it (the state whose header stamp minus
 measurement_age is the sample's stamp), the command the controller publishes
-on that state, and the first RPDO1 frame (0x200 + node id) on the CAN bus
+on that state, and the first RPDO1 frame (CiA 301: 0x200 + node id) on the CAN bus
 after that command, with the time the sim plant's bus took it, from the plant's
 CAN trace (``can.trace``, read back after the insertion: no listener on the bus
 adds work while the path runs). ``--load N`` runs N CPU hogs (busy loops at
@@ -42,6 +42,7 @@ import numpy as np
 import rclpy
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+from robot_driver import cob_id
 from sim_plant.can_server import free_port
 import yaml
 
@@ -50,7 +51,6 @@ from .graph import Graph, write_params
 from .run_experiment import experiment_path, trial_overrides
 from .trial_client import goal_message, TrialClient
 
-RPDO1 = 0x200
 #: The benchmark's own threads (probe, trial client) run only on CPU time nothing else wants
 #: (SCHED_IDLE): they timestamp nothing themselves (DDS source times, the CAN trace), so their
 #: delays cost no accuracy, and they must not take the CPU from the path they measure. Deep
@@ -147,7 +147,8 @@ def traced_frames(path, node_ids, start, end):
     """
     frames = [(m.timestamp, m.arbitration_id) for m in can.LogReader(path)
               if start <= m.timestamp <= end]
-    return [t for t, cob_id in frames if cob_id - RPDO1 in node_ids], len(frames)
+    rpdo1 = {cob_id.rpdo(1, n) for n in node_ids}
+    return [t for t, frame_id in frames if frame_id in rpdo1], len(frames)
 
 
 def chains(samples, states, commands, frames):

@@ -35,6 +35,7 @@ from typing import Callable, Dict, List, Optional
 import can
 import canopen
 
+from . import cob_id
 from .bus_config import DriverConfig
 from .can_bus import NOTIFIER_CYCLE, open_bus
 from .cia402 import Command, State
@@ -519,7 +520,7 @@ class DriveMaster:
                 else:
                     self._check_receiver()
                     if now >= next_heartbeat:
-                        self.network.send_message(0x700 + b.master_node_id,
+                        self.network.send_message(cob_id.heartbeat(b.master_node_id),
                                                   bytes([NMT_OPERATIONAL]))
                         self._heartbeat_sent.set()
                         next_heartbeat = _next_due(next_heartbeat, b.master_heartbeat_period, now)

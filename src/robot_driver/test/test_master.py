@@ -11,7 +11,7 @@ import time
 import can
 from needle_testing.polling import poll
 import pytest
-from robot_driver import cia402
+from robot_driver import cia402, cob_id
 from robot_driver.cia402 import State
 from robot_driver.command_shaper import stopping_speed
 from robot_driver.remote_drive import DriveError
@@ -77,26 +77,28 @@ def test_nmt_sdo_pdo_mapping_sync_and_state_machine_there_and_back(rig_factory):
         # the set-up on the bus: NMT pre-operational and start, SDO to and from each drive
         setup = received(spy, 0.0)
         for node_id in (2, 3):
-            assert (0x000, bytes([0x80, node_id])) in setup and (0x000,
-                                                                 bytes([0x01, node_id])) in setup
-            assert {0x600 + node_id, 0x580 + node_id} <= {cob_id for cob_id, _ in setup}
+            assert (cob_id.NMT, bytes([0x80, node_id])) in setup
+            assert (cob_id.NMT, bytes([0x01, node_id])) in setup
+            assert {cob_id.sdo_request(node_id), cob_id.sdo_response(node_id)} <= \
+                {frame_id for frame_id, _ in setup}
         # SYNC -> TPDO2 (feedback) of both drives, every cycle; TPDO1 (statusword) only on a change
 
         def trial():
-            start, ids = time.monotonic(), [cob_id for cob_id, _ in received(spy, 0.3)]
+            start, ids = time.monotonic(), [frame_id for frame_id, _ in received(spy, 0.3)]
             return ids, time.monotonic() - start - 0.3
         spy_ids = timed(rig, trial)
-        syncs = spy_ids.count(0x80)
+        syncs = spy_ids.count(cob_id.SYNC)
         assert syncs >= 20
-        for cob_id in (0x282, 0x283):
-            assert abs(spy_ids.count(cob_id) - syncs) <= 2, hex(cob_id)
+        for frame_id in (cob_id.tpdo(2, 2), cob_id.tpdo(2, 3)):
+            assert abs(spy_ids.count(frame_id) - syncs) <= 2, hex(frame_id)
         # enabled all along: no change
-        assert spy_ids.count(0x182) == spy_ids.count(0x183) == 0
+        assert spy_ids.count(cob_id.tpdo(1, 2)) == spy_ids.count(cob_id.tpdo(1, 3)) == 0
         received(spy, 0.0)                                              # drop what is queued
         rig.master.disable()
-        changes = [cob_id for cob_id, _ in received(spy, 0.1)]
+        changes = [frame_id for frame_id, _ in received(spy, 0.1)]
         # enabled -> disabled
-        assert 1 <= changes.count(0x182) <= 3 and 1 <= changes.count(0x183) <= 3
+        assert 1 <= changes.count(cob_id.tpdo(1, 2)) <= 3
+        assert 1 <= changes.count(cob_id.tpdo(1, 3)) <= 3
         assert {s.state
                 for s in rig.master.joint_state().drives.values()} == {'SWITCH_ON_DISABLED'}
         assert all(d.state is State.SWITCH_ON_DISABLED for d in rig.drives)
@@ -313,12 +315,13 @@ def test_rpdo1_goes_to_each_drive_on_every_cycle_while_the_target_stands(rig):
 
         def trial():
             received(spy, 0.0)
-            start, ids = time.monotonic(), [cob_id for cob_id, _ in received(spy, 0.3)]
+            start, ids = time.monotonic(), [frame_id for frame_id, _ in received(spy, 0.3)]
             return ids, time.monotonic() - start - 0.3
         ids = timed(rig, trial)
-        syncs = ids.count(0x80)
+        syncs = ids.count(cob_id.SYNC)
         assert syncs >= 20
-        assert ids.count(0x202) >= syncs - 1 and ids.count(0x203) >= syncs - 1
+        assert ids.count(cob_id.rpdo(1, 2)) >= syncs - 1
+        assert ids.count(cob_id.rpdo(1, 3)) >= syncs - 1
     finally:
         spy.shutdown()
 
@@ -342,7 +345,8 @@ def test_fault_reset_edge_is_sent_at_most_every_half_second(rig):
     insertion.inject_fault(0x2310)
     rig.wait_for(lambda: insertion.state is State.FAULT, what='fault')
     edges = []
-    insertion.network.subscribe(0x202, lambda can_id, data, stamp: edges.append(data[0] & 0x80))
+    insertion.network.subscribe(cob_id.rpdo(1, 2),
+                                lambda can_id, data, stamp: edges.append(data[0] & 0x80))
     with pytest.raises(DriveError):
         rig.master.recover()                    # the drive stays in FAULT
     rises = sum(1 for a, b in zip(edges, edges[1:]) if b and not a) + bool(edges and edges[0])

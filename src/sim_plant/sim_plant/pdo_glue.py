@@ -23,9 +23,8 @@ import threading
 import time
 
 import canopen
+from robot_driver import cob_id
 
-SYNC_COB_ID = 0x80
-NMT_COB_ID = 0
 EVENT_DRIVEN = (254, 255)
 
 
@@ -43,8 +42,8 @@ class PdoGlue:
         #: (bus timestamp, monotonic time) of the RPDOs ignored by :meth:`drop_rpdos`
         self.dropped = collections.deque(maxlen=1000)
         # Subscribed after the node's own NMT handler, so the new state is set when this runs.
-        node.network.subscribe(NMT_COB_ID, self._on_nmt)
-        node.network.subscribe(SYNC_COB_ID, self._on_sync)
+        node.network.subscribe(cob_id.NMT, self._on_nmt)
+        node.network.subscribe(cob_id.SYNC, self._on_sync)
         for pdo_map in node.rpdo.map.values():
             pdo_map.add_callback(self._on_rpdo)
 

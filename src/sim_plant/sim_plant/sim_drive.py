@@ -30,7 +30,7 @@ from typing import Tuple
 import can
 import canopen
 import numpy as np
-from robot_driver import cia402
+from robot_driver import cia402, cob_id
 from robot_driver.can_bus import NOTIFIER_CYCLE
 from robot_driver.cia402 import State
 from robot_driver.scaling import AxisScaling
@@ -336,7 +336,7 @@ class SimDrive:
         """
         if self._heartbeat_cob_id is not None:
             self.network.unsubscribe(self._heartbeat_cob_id, self._on_master_heartbeat)
-        self._heartbeat_cob_id = 0x700 + master_id if master_id else None
+        self._heartbeat_cob_id = cob_id.heartbeat(master_id) if master_id else None
         self._master_heartbeat = None
         if self._heartbeat_cob_id is not None:
             self.network.subscribe(self._heartbeat_cob_id, self._on_master_heartbeat)
