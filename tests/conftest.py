@@ -8,6 +8,7 @@ import os
 import threading
 import time
 
+from needle_bringup import description
 from needle_experiments.background_node import BackgroundNode
 from needle_experiments.experiment_config import Goal, load
 from needle_experiments.graph import Graph, write_params
@@ -18,6 +19,8 @@ import pytest
 from sim_plant.can_server import free_port
 
 _domains = itertools.count()
+#: The target of Table I's trial 3 [m], in needle_base
+TRIAL3 = (0.02, -0.02, 0.085)
 
 
 def _domain_id():
@@ -47,28 +50,46 @@ class Trial:
     """
     The graph of Table I (seed 11) with one point goal (trial 3's), recording to ``tmp/bag``.
 
-    Its goal runs in a thread from the start. ``overrides``: extra parameters per package (dotted
-    keys); ``namespace``: the graph's.
+    Its goal runs in a thread from the start (``go=False``: from :meth:`go`). ``overrides``:
+    extra parameters per package (dotted keys); ``namespace``: the graph's; ``use_sim_time``:
+    every node and the client on /clock (which the test publishes); ``record=False``: no
+    recorder.
     """
 
-    def __init__(self, tmp, domain_id, overrides, target=(0.02, -0.02, 0.085), namespace='/'):
+    OPTIONS = ('target', 'namespace', 'use_sim_time', 'go', 'record')
+
+    def __init__(self, tmp, domain_id, overrides, target=TRIAL3, namespace='/',
+                 use_sim_time=False, go=True, record=True):
         exp = load(experiment_path('table1'))
         self.goal = Goal(target=tuple(target))
         port = free_port()
         values = trial_overrides(exp, self.goal, 11, port)
         for pkg, extra in overrides.items():
             values.setdefault(pkg, {}).update(extra)
+        if use_sim_time:
+            for spec in description.nodes('sim'):
+                values.setdefault(spec.package, {})['use_sim_time'] = True
         self.params = write_params(tmp / 'params', values, namespace=namespace)
         self.domain_id, self.logs = domain_id, tmp / 'logs'
-        self.graph = Graph(self.params, domain_id, self.logs, bag=tmp / 'bag', namespace=namespace)
-        self.client = TrialClient(domain_id, namespace=namespace)
-        self.client.wait_ready(60.0, alive=lambda: not self.graph.dead(),
-                               recorded=TrialClient.RECORDED)
+        self.graph = Graph(self.params, domain_id, self.logs, bag=tmp / 'bag' if record else None,
+                           namespace=namespace)
+        self.client = TrialClient(domain_id, namespace=namespace, use_sim_time=use_sim_time)
+        self.codes = None
+        try:
+            self.client.wait_ready(60.0, alive=lambda: not self.graph.dead(),
+                                   recorded=TrialClient.RECORDED if record else ())
+        except BaseException:
+            self.close()                    # no graph left behind
+            raise
         self.depth0 = self.client.state.insertion_depth
         self.results = []
         self.ended = None                   # time.time() when the result came
-        self.codes = None
         self.thread = threading.Thread(target=self._run, daemon=True)
+        if go:
+            self.go()
+
+    def go(self):
+        """Send the goal, in a thread of its own (once)."""
         self.thread.start()
 
     def _run(self):
@@ -114,13 +135,14 @@ def table1_trial(tmp_path, domain_id):
     """
     Provide a factory that starts a :class:`Trial`.
 
-    ``table1_trial(sim_plant={...}, needle_controller={...})``. Whatever it started is stopped
-    at teardown.
+    ``table1_trial(sim_plant={...}, needle_controller={...})``; ``folder`` (under tmp_path) and
+    :attr:`Trial.OPTIONS` go to the :class:`Trial`. Whatever it started is stopped at teardown.
     """
     made = []
 
-    def start(**overrides):
-        made.append(Trial(tmp_path, domain_id, overrides))
+    def start(folder='', **overrides):
+        options = {k: overrides.pop(k) for k in Trial.OPTIONS if k in overrides}
+        made.append(Trial(tmp_path / folder, domain_id, overrides, **options))
         return made[-1]
     yield start
     for trial in made:

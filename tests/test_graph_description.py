@@ -9,7 +9,7 @@ parameter files each start path would start.
 import ast
 from pathlib import Path
 
-from needle_bringup import bringup, description, launch, profiles
+from needle_bringup import bringup, description, launch, processes, profiles
 from needle_experiments import graph
 import pytest
 import yaml
@@ -131,8 +131,7 @@ def test_bringup_gives_a_node_the_profile_then_the_user_overrides_in_that_order(
     assert [Path(p).parent.name for p in sim] == ['config', 'sim']  # shared base, then the profile
 
 
-def test_bringup_in_a_namespace_gives_each_node_its_values_in_a_section_for_it_there(fakes,
-                                                                                   tmp_path):
+def test_bringup_in_a_namespace_gives_each_node_its_values_in_a_section_there(fakes, tmp_path):
     user = tmp_path / 'mine.yaml'
     user.write_text(yaml.safe_dump({'needle_estimator': {'ros__parameters': {'curvature': 7.0}}}))
     bringup.main(['sim', str(user), '--namespace', 'rig1'])
@@ -146,10 +145,10 @@ def test_bringup_in_a_namespace_gives_each_node_its_values_in_a_section_for_it_t
 
 
 def test_a_node_in_a_namespace_is_started_there_and_its_files_written_for_it(tmp_path):
-    from needle_bringup.processes import command
-    assert command('pkg', 'exe', ['a.yaml'], namespace='/rig1')[-5:] == [
+    node = ('needle_estimator', 'estimator_node')
+    assert processes.command(*node, ['a.yaml'], namespace='rig1')[-5:] == [
         '--ros-args', '--params-file', 'a.yaml', '-r', '__ns:=/rig1']
-    assert '-r' not in command('pkg', 'exe', ['a.yaml'])
+    assert '-r' not in processes.command(*node, ['a.yaml'])
     link = {'sim_plant': {'aurora.device': 'aurora'}, 'needle_tracker': {'device': 'aurora'}}
     root = graph.write_params(tmp_path / 'root', link)
     rig = graph.write_params(tmp_path / 'rig', link, namespace='/rig1')

@@ -1,0 +1,55 @@
+"""
+Two sim graphs in two namespaces on one ROS domain, side by side, each with its own plant.
+
+Each graph (its own CAN server port and emulated Aurora) steers to its own target; the
+commands of one never reach the other's topics. No recorders: two graphs take most of a
+2-core host already.
+"""
+import time
+
+from needle_common import topics
+from needle_common.conversions import stamp_to_sec, xyz
+from needle_steering_msgs.action import Steer
+from needle_steering_msgs.msg import NeedleCommand, TipState
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.slow
+#: [m] in needle_base: short insertions, mirrored, so that the commands differ
+TARGETS = {'/rig_a': (0.005, -0.005, 0.06), '/rig_b': (-0.005, 0.005, 0.06)}
+SUCCEEDED = (Steer.Result.REASON_PASSED_TARGET, Steer.Result.REASON_WITHIN_TOLERANCE)
+
+
+def test_two_namespaced_graphs_on_one_domain_steer_apart(table1_trial, test_node):
+    seen = {ns: [] for ns in TARGETS}
+    truth = {}
+    for ns in TARGETS:
+        test_node.node.create_subscription(NeedleCommand,
+                                           topics.qualified(topics.NEEDLE_COMMAND, ns),
+                                           seen[ns].append, 1000)
+        test_node.node.create_subscription(TipState, topics.qualified(topics.GROUND_TRUTH, ns),
+                                           lambda m, ns=ns: truth.__setitem__(ns, m), 10)
+    trials = {ns: table1_trial(ns.strip('/'), target=target, namespace=ns, go=False,
+                               record=False)
+              for ns, target in TARGETS.items()}
+    for trial in trials.values():                   # both graphs up: the goals side by side
+        trial.go()
+    results = {ns: trial.result(130.0) for ns, trial in trials.items()}
+    time.sleep(0.5)                                 # the needles stopped, their truth in
+    commanders = {ns: {(i.node_namespace, i.node_name) for i in
+                       test_node.node.get_publishers_info_by_topic(
+                           topics.qualified(topics.NEEDLE_COMMAND, ns))}
+                  for ns in TARGETS}
+    errors = {ns: np.linalg.norm(xyz(truth[ns].pose.position) - TARGETS[ns]) for ns in TARGETS}
+    for ns, result in results.items():
+        print(f'{ns}: {result.reason}, true error {errors[ns] * 1e3:.3f} mm; {len(seen[ns])} '
+              f'commands seen, {len([m for m in seen[ns] if m.u1 > 0])} inserting; commanders '
+              f'{sorted(commanders[ns])}')
+    for ns, result in results.items():
+        assert result.reason_code in SUCCEEDED
+        assert errors[ns] < 1e-3                    # at its own target, 14 mm from the other
+        assert commanders[ns] == {(ns, 'needle_controller')}
+        # keep-last-1 commands: an observer the host starves sees some of them, not all
+        assert any(m.u1 > 0 for m in seen[ns])
+    a, b = ({(stamp_to_sec(m.header.stamp), m.u1, m.u2) for m in seen[ns]} for ns in TARGETS)
+    assert not a & b                            # no command on both graphs' topics
