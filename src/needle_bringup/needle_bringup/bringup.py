@@ -101,6 +101,7 @@ def main(argv=None):
             ready_timeout=args.ready_timeout,
             params=lambda spec: node_files(args.profile, spec.package, args.overrides),
             schedule=scheduling.apply,
+            schedule_ready=scheduling.apply_ready,
             say=say,
         )
         say(f'graph ready ({args.profile} profile, ROS_DOMAIN_ID={args.domain}); Ctrl-C stops it')

@@ -23,7 +23,8 @@ class GraphProcesses:
     ``params(spec)`` gives the parameter files of a node in the order it reads
     them; ``log(spec)`` its log file (default INHERIT: this process's output);
     ``schedule(spec, pid)`` may set the process's CPU scheduling and returns a
-    line for the log.
+    line for the log; ``schedule_ready(spec, pid)`` likewise, once every node is
+    ready (not called when ``ready_timeout`` is None).
     Construction returns once every node is ready, unless ``ready_timeout`` is
     None (only the gates are waited for); it raises TimeoutError or
     RuntimeError (a node died) after stopping the nodes it started.
@@ -38,6 +39,7 @@ class GraphProcesses:
         only: Optional[Iterable[str]] = None,
         ready_timeout: Optional[float] = 60.0,
         schedule: Callable = lambda spec, pid: '',
+        schedule_ready: Callable = lambda spec, pid: '',
         say: Callable = lambda line: None,
     ):
         self.profile = profile
@@ -47,6 +49,8 @@ class GraphProcesses:
         readiness = Readiness(domain_id)
         try:
             self._start(params, log, ready_timeout, schedule, say, domain_id, readiness)
+            if ready_timeout is not None:
+                self._schedule_ready(schedule_ready, say)
         except BaseException:
             self.stop()  # no half graph left behind
             raise
@@ -74,6 +78,12 @@ class GraphProcesses:
         if ready_timeout is not None:
             for spec in self.specs:
                 self._wait(readiness, spec, ready_timeout, say)
+
+    def _schedule_ready(self, schedule_ready, say):
+        for spec in self.specs:
+            line = schedule_ready(spec, self.procs[spec.package].proc.pid)
+            if line:
+                say(line)
 
     def node_params(self, package: str) -> dict:
         """Return the merged nested parameters the node of ``package`` was started with."""

@@ -3,7 +3,8 @@ CPU scheduling of the graph's processes, as bring-up and the experiment graph ap
 
 The driver gets SCHED_FIFO (a rig PC also runs viewers and recorders, which
 must not delay its heartbeat or a command), the rest of the latency path a
-raised nice level (see :func:`apply`); processes that stand for hardware
+raised nice level while it starts and SCHED_FIFO below the driver once the
+graph is ready (see :func:`apply` and :func:`apply_ready`); processes that stand for hardware
 (the sim plant's drives and bus) get SCHED_FIFO above them, as real drives keep
 their timing whatever the PC does (starved, they miss heartbeats and the graph
 measures the simulator, not itself). Where the system refuses (no
@@ -18,19 +19,41 @@ import os
 MOTION_GUARD_RT_PRIORITY = 25
 #: SCHED_FIFO priority of the processes that stand for hardware: above the latency path.
 HARDWARE_RT_PRIORITY = 30
+#: SCHED_FIFO priority of the rest of the latency path (tracker, estimator, controller) once
+#: the graph is ready: below the driver, so that none of them can delay its heartbeat.
+LATENCY_RT_PRIORITY = 20
 #: Nice level where SCHED_FIFO is refused.
 RAISED_NICE = -10
 
 
-def threads(pid: int):
-    """Thread ids of ``pid``."""
-    return [int(tid) for tid in os.listdir(f'/proc/{pid}/task')]
+def processes(pid: int):
+    """``pid`` and its descendants (a node's worker processes among them)."""
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        for tid in os.listdir(f'/proc/{p}/task'):
+            with open(f'/proc/{p}/task/{tid}/children') as f:
+                todo.extend(int(c) for c in f.read().split())
+    return out
+
+
+def threads(pid: int, descendants: bool = True):
+    """Thread ids of ``pid`` and (with ``descendants``) of the processes it started."""
+    return [int(tid) for p in (processes(pid) if descendants else [pid])
+            for tid in os.listdir(f'/proc/{p}/task')]
 
 
 def renice(pid: int, niceness: int) -> str:
-    """Set the nice level of every thread of ``pid``; '' or why not."""
+    """
+    SCHED_OTHER at nice ``niceness`` for every thread of ``pid``; '' or why not.
+
+    The policy is set as well: a process inherits its parent's (a benchmark that
+    idles itself at SCHED_IDLE would otherwise pass that on to the graph it starts).
+    """
     try:
         for tid in threads(pid):
+            os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
             os.setpriority(os.PRIO_PROCESS, tid, niceness)
     except (PermissionError, FileNotFoundError, ProcessLookupError) as exc:
         return f'nice {niceness} refused ({exc.__class__.__name__})'
@@ -55,13 +78,15 @@ def apply(spec, pid: int) -> str:
     """
     Schedule the process ``pid`` of node ``spec`` (a description.NodeSpec); a log line.
 
-    The rest of the latency path (estimator, controller) gets the raised nice level, not
-    SCHED_FIFO: their CPU-bound start-up (imports, about a second) at SCHED_FIFO keeps every
-    SCHED_OTHER thread, the kernel's among them, off both cores; the simulated bus then
-    stalled and the drives missed the master's heartbeat.
+    The rest of the latency path (tracker, estimator, controller) starts at the raised nice
+    level, not SCHED_FIFO: their CPU-bound start-up (imports, about a second) at SCHED_FIFO
+    keeps every SCHED_OTHER thread, the kernel's among them, off both cores; the simulated bus
+    then stalls and the drives miss the master's heartbeat. :func:`apply_ready` raises them
+    once the graph is ready.
     """
     if not (spec.latency_path or spec.stands_for_hardware):
-        return f'{spec.package}: default scheduling'
+        why = renice(pid, 0)
+        return f'{spec.package}: default scheduling' + (f' ({why})' if why else '')
     if not (spec.stands_for_hardware or spec.guards_motion):
         why = renice(pid, RAISED_NICE)
         return f'{spec.package}: nice {RAISED_NICE}' if not why else \
@@ -76,11 +101,29 @@ def apply(spec, pid: int) -> str:
     return f'{spec.package}: {why}; {fallback}; default scheduling'
 
 
+def apply_ready(spec, pid: int) -> str:
+    """
+    Raise the rest of the latency path to SCHED_FIFO once the graph is ready; a log line or ''.
+
+    Ready, these nodes only react to samples (a few per cent of a core each), so real
+    time no longer starves the rest, and a viewer or recorder cannot delay a sample on
+    its way to the drives. Where the system refuses, they keep the nice level of
+    :func:`apply`, and the line says so.
+    """
+    if not spec.latency_path or spec.stands_for_hardware or spec.guards_motion:
+        return ''
+    why = realtime(pid, LATENCY_RT_PRIORITY)
+    if why:
+        return f'{spec.package}: {why}; keeps nice {RAISED_NICE}'
+    return f'{spec.package}: SCHED_FIFO priority {LATENCY_RT_PRIORITY} (graph ready)'
+
+
 def run_when_idle(pid: int):
     """
     Put every thread of ``pid`` (and those it starts later) on SCHED_IDLE.
 
-    It then gets only CPU time nothing else wants.
+    It then gets only CPU time nothing else wants. The processes it started
+    before keep their scheduling.
     """
-    for tid in threads(pid):
+    for tid in threads(pid, descendants=False):
         os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))

@@ -2,6 +2,7 @@
 
 import os
 import subprocess
+import time
 
 from needle_bringup import description, scheduling
 import pytest
@@ -25,7 +26,7 @@ def test_the_latency_path_is_the_tracker_the_driver_the_estimator_and_the_contro
     }
 
 
-def test_the_estimator_and_controller_get_a_raised_nice_level_not_real_time(child):
+def test_the_estimator_and_controller_start_at_a_raised_nice_level_not_real_time(child):
     """At SCHED_FIFO their CPU-bound start-up starves the kernel's SCHED_OTHER threads."""
     line = scheduling.apply(description.node('needle_estimator'), child)
     assert os.sched_getscheduler(child) == os.SCHED_OTHER
@@ -48,8 +49,12 @@ def test_the_driver_runs_real_time_where_allowed(child):
 def test_a_refused_real_time_policy_falls_back_to_a_raised_nice_level_and_says_so(
     child, monkeypatch
 ):
-    def refuse(*args):
-        raise PermissionError(1, 'Operation not permitted')
+    allowed = os.sched_setscheduler
+
+    def refuse(tid, policy, param):
+        if policy == os.SCHED_FIFO:
+            raise PermissionError(1, 'Operation not permitted')
+        allowed(tid, policy, param)
 
     monkeypatch.setattr(os, 'sched_setscheduler', refuse)
     monkeypatch.setattr(os, 'setpriority', lambda *args: None)
@@ -70,3 +75,69 @@ def test_a_node_neither_on_the_latency_path_nor_hardware_keeps_the_default_polic
     spec = description.NodeSpec('viewer', 'viewer_node', ('sim',), 'tip_state_valid')
     assert scheduling.apply(spec, child) == 'viewer: default scheduling'
     assert os.sched_getscheduler(child) == os.SCHED_OTHER
+
+
+@pytest.mark.parametrize('package', ['needle_tracker', 'needle_estimator', 'needle_controller'])
+def test_once_ready_the_rest_of_the_latency_path_runs_real_time_below_the_driver(package, child):
+    line = scheduling.apply_ready(description.node(package), child)
+    if os.sched_getscheduler(child) == os.SCHED_FIFO:
+        assert os.sched_getparam(child).sched_priority == scheduling.LATENCY_RT_PRIORITY
+        assert scheduling.LATENCY_RT_PRIORITY < scheduling.MOTION_GUARD_RT_PRIORITY
+        assert line == f'{package}: SCHED_FIFO priority {scheduling.LATENCY_RT_PRIORITY} ' \
+            '(graph ready)'
+    else:
+        assert 'refused' in line and f'keeps nice {scheduling.RAISED_NICE}' in line
+
+
+@pytest.mark.parametrize('package', ['robot_driver', 'sim_plant'])
+def test_once_ready_the_driver_and_the_hardware_keep_their_priority(package, child):
+    assert scheduling.apply_ready(description.node(package), child) == ''
+    assert os.sched_getscheduler(child) == os.SCHED_OTHER
+
+
+def test_a_process_is_scheduled_with_its_worker_processes():
+    """The tracker node's link runs in a child process: it is on the path too."""
+    parent = subprocess.Popen(['sh', '-c', 'sleep 30 & sleep 30 & wait'])
+    try:
+        deadline = time.monotonic() + 5
+        while len(scheduling.processes(parent.pid)) < 3:
+            assert time.monotonic() < deadline, scheduling.processes(parent.pid)
+            time.sleep(0.01)
+        tree = scheduling.processes(parent.pid)
+        assert tree[0] == parent.pid and len(tree) == 3
+        assert set(scheduling.threads(parent.pid)) >= set(tree)
+    finally:
+        parent.kill()
+        parent.wait()
+
+
+def test_run_when_idle_leaves_the_processes_started_before_as_they_were():
+    """The benchmark idles itself, not the graph it started."""
+    parent = subprocess.Popen(['sh', '-c', 'sleep 30 & wait'])
+    try:
+        deadline = time.monotonic() + 5
+        while len(scheduling.processes(parent.pid)) < 2:
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+        started = scheduling.processes(parent.pid)[1]
+        scheduling.run_when_idle(parent.pid)
+        assert os.sched_getscheduler(parent.pid) == os.SCHED_IDLE
+        assert os.sched_getscheduler(started) == os.SCHED_OTHER
+    finally:
+        parent.kill()
+        parent.wait()
+
+
+@pytest.mark.parametrize('package, niceness', [('needle_estimator', scheduling.RAISED_NICE),
+                                               ('viewer', 0)])
+def test_a_node_started_by_an_idle_process_gets_the_policy_of_its_description(
+        package, niceness, child):
+    """Children inherit SCHED_IDLE from a benchmark that idles itself; apply() sets it back."""
+    os.sched_setscheduler(child, os.SCHED_IDLE, os.sched_param(0))
+    spec = description.node(package) if package != 'viewer' else \
+        description.NodeSpec('viewer', 'viewer_node', ('sim',), 'tip_state_valid')
+    line = scheduling.apply(spec, child)
+    if 'refused' in line:
+        pytest.skip(line)
+    assert os.sched_getscheduler(child) == os.SCHED_OTHER
+    assert os.getpriority(os.PRIO_PROCESS, child) == niceness

@@ -76,7 +76,8 @@ class Graph(GraphProcesses):
                              params=lambda spec: [params / f'{spec.package}.yaml'],
                              log=lambda spec: logs / f'{spec.package}.log', only=nodes,
                              ready_timeout=ready_timeout, say=self.log_lines.append,
-                             schedule=scheduling.apply)
+                             schedule=scheduling.apply,
+                             schedule_ready=scheduling.apply_ready)
         except BaseException:
             if self.recorder is not None:
                 self.recorder.stop()
