@@ -216,7 +216,7 @@ def test_a_killed_sim_plant_ends_the_goal_within_the_hold_timeout(table1_trial, 
 def test_drives_faulted_by_a_driver_stall_end_the_goal_and_recover_moves_nothing(
         table1_trial, tmp_path):
     """
-    The driver stopped 0.8 s.
+    The driver stopped 1.6 s, longer than the sim profile's consumer heartbeat timeout (1 s).
 
     The drives' consumer heartbeat faults them; the goal ends at once on the driver's report, and
     ~/recover then re-enables drives that stay still.
@@ -225,7 +225,7 @@ def test_drives_faulted_by_a_driver_stall_end_the_goal_and_recover_moves_nothing
     trial.wait_depth(0.02)
     pid = trial.graph.procs['robot_driver'].proc.pid
     os.kill(pid, signal.SIGSTOP)
-    time.sleep(0.8)
+    time.sleep(1.6)
     os.kill(pid, signal.SIGCONT)
     t_cont = time.time()
     result = trial.result(HOLD_TIMEOUT + 5.0)
