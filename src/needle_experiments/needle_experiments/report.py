@@ -11,14 +11,16 @@ from pathlib import Path
 
 import matplotlib
 from needle_common import topics
-from needle_common.conversions import xyz
+from needle_common.conversions import stamp_to_sec, xyz
 import numpy as np
 
 from .paths import trajectory_from
-from .trial_analysis import read_bag, series, tracking_errors, trajectory_start
+from .trial_analysis import (moving_commands, point_errors, read_bag, series, tracking_errors,
+                             trajectory_start)
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402, I100  (after the backend is chosen)
+from matplotlib.lines import Line2D  # noqa: E402, I100  (after the backend is chosen)
+import matplotlib.pyplot as plt  # noqa: E402, I100
 
 MM = 1e3
 
@@ -83,64 +85,117 @@ def markdown(exp, records) -> str:
     return '\n'.join(lines) + '\n'
 
 
-def plots(out: Path, records) -> list:
-    """Plot the paper's figures for these trials; return the PNG paths."""
-    bags = {r['trial']: read_bag(out / f"trial_{r['trial']:02d}" / 'bag') for r in records}
+#: Saved figure formats: a 300 dpi PNG for viewing, a PDF (vector) for a paper.
+DPI = 300
+FORMATS = ('png', 'pdf')
+
+
+def _colours(records):
+    """One colour per trial, the same in every figure."""
+    cmap = plt.get_cmap('tab10')
+    return {r['trial']: cmap(i % 10) for i, r in enumerate(records)}
+
+
+def _to_scale(ax, points):
+    """3-D axes with one scale on all three: the box has the data's proportions."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    pad = 0.05 * max(hi - lo)
+    lo, hi = lo - pad, hi + pad
+    ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), zlim=(lo[2], hi[2]))
+    ax.set_box_aspect(hi - lo)
+
+
+def _style_legend(ax, entries, **kw):
+    """Add proxy legend entries (label, Line2D keyword arguments) after the per-trial ones."""
+    handles, labels = ax.get_legend_handles_labels()
+    for label, style in entries:
+        handles.append(Line2D([], [], **style))
+        labels.append(label)
+    ax.legend(handles, labels, **kw)
+
+
+def _target_of(bag, record, fallback):
+    """The trial's true target [m] at its end (the goal's, or the moving target's last)."""
+    if bag[topics.TARGET_TRUTH]:
+        return xyz(bag[topics.TARGET_TRUTH][-1].point)
+    return np.asarray(record['goal'].get('target') or fallback)
+
+
+def plots(out: Path, records, bags) -> list:
+    """
+    Plot the paper's figures for these trials; return the PNG paths (a PDF beside each).
+
+    ``bags``: {trial: read_bag(...) of its bag}.
+    """
+    colour = _colours(records)
     made = []
-    fig = plt.figure(figsize=(7, 6))
+    fig = plt.figure(figsize=(7, 7))
     ax = fig.add_subplot(projection='3d')
+    every = []
     for r in records:
-        bag = bags[r['trial']]
+        bag, c = bags[r['trial']], colour[r['trial']]
         p = np.array([xyz(m.pose.position) for m in bag[topics.GROUND_TRUTH]]) * MM
         s = np.array([xyz(m.pose.position) for m in bag[topics.TIP_STATE]
                       if m.valid]).reshape(-1, 3) * MM
-        ax.plot(p[:, 0], p[:, 1], p[:, 2], lw=1.2,
-                label='true tip, a colour per trial' if r is records[0] else None)
-        ax.plot(s[:, 0], s[:, 1], s[:, 2], 'k:', lw=0.8,
-                label='sensed (filtered)' if r is records[0] else None)
-        target = (xyz(bag[topics.TARGET_TRUTH][-1].point) * MM if bag[topics.TARGET_TRUTH]
-                  else np.asarray(r['goal'].get('target') or p[-1] / MM) * MM)
-        ax.scatter(*target, s=60, facecolors='none', edgecolors='r')
+        target = _target_of(bag, r, p[-1] / MM) * MM
+        ax.plot(*p.T, color=c, lw=1.2, label=f"trial {r['trial']}")
+        ax.plot(*s.T, color=c, ls=':', lw=0.8)
+        ax.scatter(*target, s=50, facecolors='none', edgecolors=c)
+        ax.text(*target, f"  T{r['trial']}", color=c, fontsize=7)
+        every += [p, target[None]]
+    _to_scale(ax, np.vstack(every))
     ax.set(xlabel='x (mm)', ylabel='y (mm)', zlabel='z (mm)',
-           title='Tip paths and targets (cf. Fig. 5)')
-    ax.legend(loc='upper left', fontsize=8)
-    made.append(_save(fig, out / 'fig5_tip_paths.png'))
+           title='Tip paths and targets (cf. Fig. 5), axes to scale')
+    _style_legend(ax, [('true tip', dict(color='0.3', lw=1.2)),
+                       ('sensed (filtered)', dict(color='0.3', ls=':', lw=0.8)),
+                       ('target Tn of trial n', dict(color='0.3', marker='o', ls='',
+                                                     mfc='none'))],
+                  loc='upper left', fontsize=7, ncol=2)
+    made.append(_save(fig, out / 'fig5_tip_paths'))
 
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = plt.subplots(figsize=(7, 4.5))
     for r in records:
-        bag = bags[r['trial']]
+        bag, c = bags[r['trial']], colour[r['trial']]
         if 'trajectory' in r['goal']:
             tr = trajectory_from(r['goal']['trajectory'])
             t, e = tracking_errors(bag, tr)
             t2, e2 = tracking_errors(bag, tr, topics.TIP_STATE)
-            ax.plot(t, e * MM, label=f"trial {r['trial']} true")
-            ax.plot(t2, e2 * MM, ':', label=f"trial {r['trial']} sensed")
+            stop = tr.duration
+        elif not len(moving_commands(bag)):
+            continue                            # refused before any motion: nothing to plot
         else:
-            t, e = series(bag[topics.CONTROLLER_STATUS], lambda m: m.error_norm)
-            keep = np.isfinite(e) & (e > 0)
-            if keep.any():
-                ax.plot(t[keep] - t[keep][0], e[keep] * MM, lw=1, label=f"trial {r['trial']}")
-    ax.set(xlabel='time (s)', ylabel='error (mm)', yscale='log',
-           title='Error against time (cf. Fig. 7; point goals: sensed |e| of eq. 2)')
-    ax.legend(fontsize=7, ncol=3)
-    made.append(_save(fig, out / 'fig7_error_vs_time.png'))
+            t, e, t2, e2, stop = point_errors(bag, r['goal']['target'])
+        ax.plot(t, e * MM, color=c, lw=1, label=f"trial {r['trial']}")
+        ax.plot(t2, e2 * MM, color=c, ls=':', lw=1)
+        ax.axvline(stop, color=c, ls='--', lw=0.6)
+    title = ('Tracking error against time (cf. Fig. 7)' if any('trajectory' in r['goal']
+                                                               for r in records)
+             else 'Error against time (cf. Fig. 7; |e| of eq. 2, to the target)')
+    ax.set(xlabel='time since the start of the insertion (s)', ylabel='error (mm)',
+           yscale='log', title=title)
+    _style_legend(ax, [('true', dict(color='0.3', lw=1)),
+                       ('sensed', dict(color='0.3', ls=':', lw=1)),
+                       ('end of the insertion', dict(color='0.3', ls='--', lw=0.6))],
+                  fontsize=7, ncol=3)
+    made.append(_save(fig, out / 'fig7_error_vs_time'))
 
     traj = [r for r in records if 'trajectory' in r['goal']]
     if traj:
-        fig = plt.figure(figsize=(7, 6))
+        fig = plt.figure(figsize=(7, 7))
         ax = fig.add_subplot(projection='3d')
         for r in traj:
-            bag, tr = bags[r['trial']], trajectory_from(r['goal']['trajectory'])
+            bag, tr, c = bags[r['trial']], trajectory_from(r['goal']['trajectory']), \
+                colour[r['trial']]
             d = tr.position(tr.times()) * MM
             p = np.array([xyz(m.pose.position) for m in bag[topics.GROUND_TRUTH]
-                          if trajectory_start(bag)
-                          <= m.header.stamp.sec + m.header.stamp.nanosec * 1e-9]) * MM
-            ax.plot(*d.T, 'r', lw=2, label='desired p_d(t), eq. 24')
-            ax.plot(*p.T, 'b', lw=1, label='actual (true tip)')
+                          if trajectory_start(bag) <= stamp_to_sec(m.header.stamp)]) * MM
+            ax.plot(*d.T, color=c, lw=2.5, alpha=0.4, label=f"trial {r['trial']}")
+            ax.plot(*p.T, color=c, lw=1)
         ax.set(xlabel='x (mm)', ylabel='y (mm)', zlabel='z (mm)',
-               title='Desired and actual trajectory (cf. Fig. 6)')
-        ax.legend(fontsize=8)
-        made.append(_save(fig, out / 'fig6_trajectory.png'))
+               title='Desired and actual trajectory (cf. Fig. 6; x and y magnified)')
+        _style_legend(ax, [('desired p_d(t), eq. 24', dict(color='0.3', lw=2.5, alpha=0.4)),
+                           ('actual (true tip)', dict(color='0.3', lw=1))], fontsize=7)
+        made.append(_save(fig, out / 'fig6_trajectory'))
 
     moving = [r for r in records if 'moving' in r['goal']]
     if moving:
@@ -148,28 +203,37 @@ def plots(out: Path, records) -> list:
         for r in moving:
             bag = bags[r['trial']]
             t, p = series(bag[topics.TARGET_TRUTH], lambda m: xyz(m.point))
-            ax.plot(t - t[0], np.linalg.norm(p - p[0], axis=1) * MM, label=f"trial {r['trial']}")
+            ax.plot(t - t[0], np.linalg.norm(p - p[0], axis=1) * MM, color=colour[r['trial']],
+                    label=f"trial {r['trial']}")
         ax.set(xlabel='time (s)', ylabel='target displacement (mm)',
                title='Target motion (cf. Fig. 8)')
         ax.legend(fontsize=8)
-        made.append(_save(fig, out / 'fig8_target_motion.png'))
+        made.append(_save(fig, out / 'fig8_target_motion'))
     return made
 
 
-def _save(fig, path):
+def _save(fig, stem: Path) -> Path:
+    """Save ``fig`` as stem.png (DPI) and stem.pdf; return the PNG's path."""
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    for ext in FORMATS:
+        fig.savefig(stem.with_suffix(f'.{ext}'), dpi=DPI)
     plt.close(fig)
-    return path
+    return stem.with_suffix('.png')
 
 
-def write(out: Path, exp, records) -> str:
-    """CSV, report.md and plots into ``out``; returns the text to print."""
+def write(out: Path, exp, records, bags=None) -> str:
+    """
+    CSV, report.md and plots into ``out``; returns the text to print.
+
+    ``bags`` as :func:`plots` takes them; default: read from out/trial_NN/bag.
+    """
     out.mkdir(parents=True, exist_ok=True)
     records = sorted(records, key=lambda r: r['trial'])
+    if bags is None:
+        bags = {r['trial']: read_bag(out / f"trial_{r['trial']:02d}" / 'bag') for r in records}
     write_csv(out / 'trials.csv', records)
     text = markdown(exp, records)
-    made = plots(out, records)
-    text += '\n' + '\n'.join(f'![{p.stem}]({p.name})' for p in made) + '\n'
+    made = plots(out, records, bags)
+    text += '\n' + '\n'.join(f'![{p.stem}]({p.name}) ([PDF]({p.stem}.pdf))' for p in made) + '\n'
     (out / 'report.md').write_text(text)
     return markdown(exp, records) + f'\nReport: {out / "report.md"}'

@@ -58,10 +58,8 @@ class TrialMetrics:
 
 
 def _insertion_time(bag):
-    cmds = [m for m in bag[topics.NEEDLE_COMMAND] if m.u1 > 0]
-    if not cmds:
-        return 0.0
-    return stamp_to_sec(cmds[-1].header.stamp) - stamp_to_sec(cmds[0].header.stamp)
+    moving = moving_commands(bag)
+    return float(moving[-1] - moving[0]) if len(moving) else 0.0
 
 
 def point_metrics(bag, target) -> TrialMetrics:
@@ -83,6 +81,39 @@ def point_metrics(bag, target) -> TrialMetrics:
         sensed_error=float(np.linalg.norm(xyz(est[-1].pose.position) - used_target)),
         insertion_time=_insertion_time(bag), insertion_depth=float(truth[-1].insertion_depth),
         target_displacement=float(moved))
+
+
+def moving_commands(bag):
+    """Stamps [s] of the insertion commands (u1 > 0), in order."""
+    return np.array([stamp_to_sec(m.header.stamp) for m in bag[topics.NEEDLE_COMMAND]
+                     if m.u1 > 0])
+
+
+def point_errors(bag, target):
+    """
+    Error against time of a point goal, from its first insertion command on.
+
+    Return (t [s], true |e| [m], t [s], sensed |e| [m], stop [s]): the true tip
+    against the true target (it moves in Table III), the controller's sensed
+    norm of (2), and the time of the last insertion command. Both series end at
+    the stop; what follows it is the needle at rest.
+    """
+    moving = moving_commands(bag)
+    if not len(moving):
+        raise ValueError('the bag has no insertion command')
+    t0, stop = moving[0], moving[-1]
+    t, p = series(bag[topics.GROUND_TRUTH], lambda m: xyz(m.pose.position))
+    targets = bag[topics.TARGET_TRUTH]
+    if targets:
+        tt, q = series(targets, lambda m: xyz(m.point))
+        goal = np.column_stack([np.interp(t, tt, q[:, k]) for k in range(3)])
+    else:
+        goal = np.asarray(target, dtype=float)
+    true = np.linalg.norm(p - goal, axis=-1)
+    ts, sensed = series(bag[topics.CONTROLLER_STATUS], lambda m: m.error_norm)
+    keep = (t >= t0) & (t <= stop)
+    keep_s = (ts >= t0) & (ts <= stop) & np.isfinite(sensed) & (sensed > 0)
+    return t[keep] - t0, true[keep], ts[keep_s] - t0, sensed[keep_s], stop - t0
 
 
 def trajectory_start(bag) -> float:
