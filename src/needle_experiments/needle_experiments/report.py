@@ -115,7 +115,7 @@ def _style_legend(ax, entries, **kw):
 
 
 def _target_of(bag, record, fallback):
-    """The trial's true target [m] at its end (the goal's, or the moving target's last)."""
+    """Return the trial's true target [m] at its end (the goal's, or the moving target's last)."""
     if bag[topics.TARGET_TRUTH]:
         return xyz(bag[topics.TARGET_TRUTH][-1].point)
     return np.asarray(record['goal'].get('target') or fallback)
@@ -146,10 +146,10 @@ def plots(out: Path, records, bags) -> list:
     _to_scale(ax, np.vstack(every))
     ax.set(xlabel='x (mm)', ylabel='y (mm)', zlabel='z (mm)',
            title='Tip paths and targets (cf. Fig. 5), axes to scale')
-    _style_legend(ax, [('true tip', dict(color='0.3', lw=1.2)),
-                       ('sensed (filtered)', dict(color='0.3', ls=':', lw=0.8)),
-                       ('target Tn of trial n', dict(color='0.3', marker='o', ls='',
-                                                     mfc='none'))],
+    _style_legend(ax, [('true tip', {'color': '0.3', 'lw': 1.2}),
+                       ('sensed (filtered)', {'color': '0.3', 'ls': ':', 'lw': 0.8}),
+                       ('target Tn of trial n',
+                        {'color': '0.3', 'marker': 'o', 'ls': '', 'mfc': 'none'})],
                   loc='upper left', fontsize=7, ncol=2)
     made.append(_save(fig, out / 'fig5_tip_paths'))
 
@@ -173,9 +173,9 @@ def plots(out: Path, records, bags) -> list:
              else 'Error against time (cf. Fig. 7; |e| of eq. 2, to the target)')
     ax.set(xlabel='time since the start of the insertion (s)', ylabel='error (mm)',
            yscale='log', title=title)
-    _style_legend(ax, [('true', dict(color='0.3', lw=1)),
-                       ('sensed', dict(color='0.3', ls=':', lw=1)),
-                       ('end of the insertion', dict(color='0.3', ls='--', lw=0.6))],
+    _style_legend(ax, [('true', {'color': '0.3', 'lw': 1}),
+                       ('sensed', {'color': '0.3', 'ls': ':', 'lw': 1}),
+                       ('end of the insertion', {'color': '0.3', 'ls': '--', 'lw': 0.6})],
                   fontsize=7, ncol=3)
     made.append(_save(fig, out / 'fig7_error_vs_time'))
 
@@ -193,8 +193,8 @@ def plots(out: Path, records, bags) -> list:
             ax.plot(*p.T, color=c, lw=1)
         ax.set(xlabel='x (mm)', ylabel='y (mm)', zlabel='z (mm)',
                title='Desired and actual trajectory (cf. Fig. 6; x and y magnified)')
-        _style_legend(ax, [('desired p_d(t), eq. 24', dict(color='0.3', lw=2.5, alpha=0.4)),
-                           ('actual (true tip)', dict(color='0.3', lw=1))], fontsize=7)
+        _style_legend(ax, [('desired p_d(t), eq. 24', {'color': '0.3', 'lw': 2.5, 'alpha': 0.4}),
+                           ('actual (true tip)', {'color': '0.3', 'lw': 1})], fontsize=7)
         made.append(_save(fig, out / 'fig6_trajectory'))
 
     moving = [r for r in records if 'moving' in r['goal']]

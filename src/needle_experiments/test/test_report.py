@@ -23,7 +23,7 @@ def stamped(msg, t):
 
 
 def straight_insertion():
-    """A bag as read_bag returns it: 10 s along z at 5 mm/s, then 2 s at rest; 100 Hz."""
+    """Return a bag as read_bag does: 10 s along z at 5 mm/s, then 2 s at rest; 100 Hz."""
     bag = {t: [] for t in (topics.GROUND_TRUTH, topics.TIP_STATE, topics.NEEDLE_COMMAND,
                            topics.CONTROLLER_STATUS, topics.CONTROLLER_TARGET,
                            topics.TARGET_TRUTH, topics.TRACKER_SAMPLE)}
