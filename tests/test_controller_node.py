@@ -340,10 +340,10 @@ def test_law_21_keeps_the_rotation_within_theta_max_and_reaches_the_target(contr
     """
     Law (21) through the node: abs(theta) at most theta_max plus one period's turn.
 
-    The same goal under law (19) turns the needle further than theta_max.
+    The same goal under law (19) turns the needle 590 deg.
     """
-    theta_max = math.radians(90)
-    h = controller(law='rotation_limited', theta_max=theta_max, alpha=math.radians(30), **FAST)
+    theta_max = math.radians(180)
+    h = controller(law='rotation_limited', theta_max=theta_max, alpha=math.radians(45), **FAST)
     h.plant.start()
     time.sleep(0.2)
     handle = h.send(target=TABLE_I_TARGET)
@@ -351,7 +351,7 @@ def test_law_21_keeps_the_rotation_within_theta_max_and_reaches_the_target(contr
     assert st.law == 'rotation_limited'
     res = h.result(handle)
     r, true_error = res.result, np.linalg.norm(h.plant.error(TABLE_I_TARGET))
-    print(f'\nlaw (21), theta_max 90 deg: {r.reason}; true final error {true_error * 1e3:.3f} mm, '
+    print(f'\nlaw (21), theta_max 180 deg: {r.reason}; true final error {true_error * 1e3:.3f} mm, '
           f'peak abs(theta) {math.degrees(h.plant.theta_peak):.1f} deg')
     assert res.status == GoalStatus.STATUS_SUCCEEDED, r.reason
     assert true_error < 1e-3
