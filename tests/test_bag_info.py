@@ -12,9 +12,9 @@ from pathlib import Path
 import shutil
 import subprocess
 
-from needle_experiments.bag_info import bag_summary, format_summary
-from needle_experiments.bag_recovery import recover_bag, scan_bag
-from needle_experiments.interface_types import TypeRegistry
+from needle_bag_tools.bag_info import bag_summary, format_summary
+from needle_bag_tools.bag_recovery import recover_bag, scan_bag
+from needle_bag_tools.interface_types import TypeRegistry
 from needle_steering_msgs.msg import TipState
 import pytest
 from rclpy.serialization import serialize_message
@@ -24,7 +24,7 @@ from sensor_msgs.msg import JointState
 
 REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 
-BAG_INFO = (REPO / 'ros2_ws' / 'install' / 'needle_experiments' / 'lib' / 'needle_experiments'
+BAG_INFO = (REPO / 'ros2_ws' / 'install' / 'needle_bag_tools' / 'lib' / 'needle_bag_tools'
             / 'bag_info')
 T0 = 1_700_000_000_000_000_000
 TOPICS = {'/estimator/tip_state': 'needle_steering_msgs/msg/TipState',

@@ -10,7 +10,7 @@ import json
 import random
 
 from mcap_ros2._dynamic import generate_dynamic
-from needle_experiments.interface_types import (
+from needle_bag_tools.interface_types import (
     header_stamp_ns, import_message_class, installed_type_hash, interface_file,
     normalize_type_name, TypeRegistry, UnknownType)
 import pytest

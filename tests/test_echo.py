@@ -11,7 +11,7 @@ import subprocess
 import sys
 import time
 
-from needle_experiments.msg_yaml import get_field, message_to_dict, message_to_yaml, to_yaml
+from needle_bag_tools.msg_yaml import get_field, message_to_dict, message_to_yaml, to_yaml
 from needle_experiments.node_processes import ros_env, wait_for
 from needle_steering_msgs.action import Steer
 from needle_steering_msgs.msg import ControllerStatus, NeedleCommand, TipState, TrajectoryPoint
@@ -22,7 +22,7 @@ import yaml
 
 REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 
-ECHO = REPO / 'ros2_ws' / 'install' / 'needle_experiments' / 'lib' / 'needle_experiments' / 'echo'
+ECHO = REPO / 'ros2_ws' / 'install' / 'needle_bag_tools' / 'lib' / 'needle_bag_tools' / 'echo'
 
 
 def tip_state():

@@ -24,7 +24,7 @@ from rclpy.serialization import deserialize_message
 
 REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
 
-BIN = REPO / 'ros2_ws' / 'install' / 'needle_experiments' / 'lib' / 'needle_experiments'
+BIN = REPO / 'ros2_ws' / 'install' / 'needle_bag_tools' / 'lib' / 'needle_bag_tools'
 RECORD, BAG_INFO = BIN / 'record', BIN / 'bag_info'
 
 # Message contents as a function of the index i, shared by the publisher process (as source)
@@ -266,7 +266,7 @@ def test_read_back_with_mcap_ros2(recorded):
 
 def test_metadata_counts_types_and_hashes(recorded):
     import yaml
-    from needle_experiments.interface_types import installed_type_hash
+    from needle_bag_tools.interface_types import installed_type_hash
     bag, _ = recorded
     info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert info['version'] == 9 and info['storage_identifier'] == 'mcap'
@@ -412,7 +412,7 @@ def test_sigkill_leaves_a_recoverable_bag(domain_id, tmp_path):
 
 def test_topic_selection_like_ros2_bag_record():
     from types import SimpleNamespace
-    from needle_experiments.record_node import Recorder, parse_args
+    from needle_bag_tools.record_node import Recorder, parse_args
 
     def wanted(args, name):
         return Recorder._wanted(SimpleNamespace(opts=parse_args(args)), name)

@@ -3,12 +3,13 @@
 <package format="3">
   <name>needle_experiments</name>
   <version>0.1.0</version>
-  <description>Experiment tooling: recording, echo, bag info, experiment runner and reports.</description>
+  <description>Experiment and rig tooling: send_goal, retract, experiment runner, reports, latency benchmark, curvature calibration.</description>
   <maintainer email="needle-steering@example.invalid">Needle steering team</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>needle_common</exec_depend>
+  <exec_depend>needle_bag_tools</exec_depend>
   <exec_depend>needle_steering_msgs</exec_depend>
   <exec_depend>action_msgs</exec_depend>
   <exec_depend>unique_identifier_msgs</exec_depend>

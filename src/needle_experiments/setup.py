@@ -12,17 +12,14 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
-    description='Experiment and rig tooling: recording, echo, bag info, send_goal, retract, '
-                'experiment runner and reports.',
+    description='Experiment and rig tooling: send_goal, retract, experiment runner and '
+                'reports.',
     license='Apache-2.0',
     entry_points={'console_scripts': [
         'calibrate_curvature = needle_experiments.calibrate_curvature:main',
         'latency_benchmark = needle_experiments.latency_benchmark:main',
         'experiment_report = needle_experiments.run_experiment:report_main',
         'run_experiment = needle_experiments.run_experiment:main',
-        'record = needle_experiments.record_node:main',
-        'echo = needle_experiments.echo_node:main',
-        'bag_info = needle_experiments.bag_info:main',
         'send_goal = needle_experiments.send_goal:main',
         'retract = needle_experiments.retract_node:main',
     ]},

@@ -1,1 +1,1 @@
-"""Experiment tooling: node processes, recording, echo, bag info, experiment runner, reports."""
+"""Experiment tooling: node processes, experiment runner, reports, rig tools."""

@@ -19,7 +19,7 @@ import yaml
 
 from .node_processes import NodeProcess
 
-RECORDER = ('needle_experiments', 'record')
+RECORDER = ('needle_bag_tools', 'record')
 
 
 def aurora_link(folder: Path) -> dict:

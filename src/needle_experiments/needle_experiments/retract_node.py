@@ -27,13 +27,13 @@ import math
 import sys
 import time
 
+from needle_bag_tools.cli_node import run_tool, split_ros_args
 from needle_common import topics
 from needle_common.qos import LATCHED, STREAM
 from needle_steering_msgs.msg import ControllerStatus, DriverStatus, NeedleCommand, Registration
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from .cli_node import run_tool, split_ros_args
 from .retraction import DEFAULT_SPEED, MAX_SPEED, Retraction, speed_problem
 
 OK, STOPPED, BAD_ARGUMENTS, REFUSED = range(4)

@@ -13,14 +13,13 @@ status.
 from dataclasses import asdict, dataclass
 from typing import Optional
 
+from needle_bag_tools.interface_types import import_message_class
 from needle_common import topics
 from needle_common.conversions import stamp_to_sec, xyz
 from needle_steering_msgs.msg import ControllerStatus
 import numpy as np
 from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import Reader
-
-from .interface_types import import_message_class
 
 TOPICS = (topics.GROUND_TRUTH, topics.TIP_STATE, topics.NEEDLE_COMMAND, topics.CONTROLLER_STATUS,
           topics.CONTROLLER_TARGET, topics.TARGET_TRUTH, topics.TRACKER_SAMPLE)

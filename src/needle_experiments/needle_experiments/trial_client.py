@@ -4,6 +4,7 @@ import time
 import uuid
 
 from action_msgs.msg import GoalStatus
+from needle_bag_tools.record_node import NODE_NAME as RECORDER
 from needle_common import topics
 from needle_common.conversions import point, stamp_to_sec, vector3
 from needle_common.qos import STREAM
@@ -15,7 +16,6 @@ from std_srvs.srv import Trigger
 from unique_identifier_msgs.msg import UUID
 
 from .background_node import BackgroundNode
-from .record_node import NODE_NAME as RECORDER
 
 
 def goal_message(goal) -> Steer.Goal:

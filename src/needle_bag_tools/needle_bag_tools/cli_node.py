@@ -1,5 +1,5 @@
 """
-ROS glue shared by the command-line tools (record, echo).
+ROS glue of the command-line nodes (record and echo here, the rig tool retract too).
 
 - ``run_tool``: rclpy up with the tool's own SIGINT/SIGTERM handling (as
   ``needle_common.node_main`` does for the graph nodes), one single-threaded
