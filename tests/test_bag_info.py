@@ -2,7 +2,7 @@
 bag_info on bags of known content, and what a killed recorder leaves: scan and recovery.
 
 The bags here are written directly with rosbags' Writer (as the recorder writes them,
-chunks closed and flushed as it does), so every count and time is known exactly. The
+flushed with its bag_flush.flush), so every count and time is known exactly. The
 "killed" bags are copies of the storage file taken before the writer closed it, cut at
 arbitrary bytes: what the disk holds after a SIGKILL at that moment.
 """
@@ -12,6 +12,7 @@ from pathlib import Path
 import shutil
 import subprocess
 
+from needle_bag_tools.bag_flush import flush
 from needle_bag_tools.bag_info import bag_summary, format_summary
 from needle_bag_tools.bag_recovery import recover_bag, scan_bag
 from needle_bag_tools.interface_types import TypeRegistry
@@ -57,11 +58,7 @@ def write_bag(path, storage, n_tip=30, n_joint=12, close=True, flush_every=5):
         raw = payload(topic, i)
         writer.write(conns[topic], stamp, raw)
         if k % flush_every == 0:                  # the recorder's --flush-interval
-            if storage == 'mcap':
-                writer.storage.close_chunk()
-                writer.storage.bio.flush()
-            else:
-                writer.storage.conn.commit()
+            flush(writer)
     if close:
         writer.close()
     return writer, plan

@@ -25,13 +25,12 @@ like rosbag2 does.
 Ending: SIGINT or SIGTERM drains the messages already received, closes the
 bag (MCAP summary and footer, metadata.yaml) and prints the counts per
 topic. SIGKILL cannot be caught: every --flush-interval seconds the open MCAP
-chunk is closed and handed to the OS (sqlite3: committed), so a SIGKILL
-loses at most the last interval; the bag then lacks its footer and
+chunk is closed and handed to the OS (sqlite3: committed; ``bag_flush``), so
+a SIGKILL loses at most the last interval; the bag then lacks its footer and
 metadata.yaml and is made readable with ``bag_info BAG --recover``
 (docs/recording.md).
 """
 import argparse
-import os
 from pathlib import Path
 import re
 import sys
@@ -42,6 +41,7 @@ from rosbags.interfaces import (
     Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime)
 from rosbags.rosbag2 import StoragePlugin, Writer
 
+from .bag_flush import flush
 from .cli_node import adapted_qos, is_hidden, RELIABILITY, run_tool, split_ros_args
 from .interface_types import header_stamp_ns, import_message_class, TypeRegistry
 
@@ -83,7 +83,8 @@ def parse_args(args):
                    help='close the open MCAP chunk / commit sqlite3 this often [s] (default 0.2): '
                         'what a SIGKILL can lose')
     p.add_argument('--max-chunk-size', type=int, default=256 * 1024, metavar='BYTES',
-                   help='close an MCAP chunk when it reaches this size (default 262144)')
+                   help='close an MCAP chunk when the messages in it reach this size '
+                        '(default 262144)')
     p.add_argument('--fsync', action='store_true',
                    help='fsync at every flush (survives a power cut, not only a killed process)')
     opts = p.parse_args(args)
@@ -140,9 +141,8 @@ class Recorder(Node):
         self.registry = TypeRegistry()
         self.writer = Writer(opts.output, version=9, storage_plugin=STORAGES[opts.storage])
         self.writer.open()
-        storage = self.writer.storage
-        self._mcap = hasattr(storage, 'close_chunk') and hasattr(storage, 'chunk')
-        self._sqlite = hasattr(storage, 'conn')
+        self._mcap = opts.storage == 'mcap'
+        self._unflushed = 0         # [bytes] of messages written since the last flush
         self.topics = {}
         self._skipped = set()
         self.total = 0
@@ -215,22 +215,13 @@ class Recorder(Node):
         self.writer.write(topic.connection, stamp, data)
         topic.count += 1
         self.total += 1
-        if self._mcap and self.writer.storage.chunk.bio.tell() >= self.opts.max_chunk_size:
+        self._unflushed += len(data)
+        if self._mcap and self._unflushed >= self.opts.max_chunk_size:
             self._flush()
 
     def _flush(self):
-        """Put everything received so far into the file, where a SIGKILL cannot take it."""
-        storage = self.writer.storage
-        if storage is None:
-            return
-        if self._mcap:
-            if storage.chunk.msgs:
-                storage.close_chunk()
-            storage.bio.flush()
-            if self.opts.fsync:
-                os.fsync(storage.bio.fileno())
-        elif self._sqlite:
-            storage.conn.commit()
+        flush(self.writer, self.opts.fsync)
+        self._unflushed = 0
 
     # --- ending -------------------------------------------------------------------------
     def finish(self, executor, drain=0.5, quiet=0.05):
