@@ -351,7 +351,8 @@ def test_law_21_keeps_the_rotation_within_theta_max_and_reaches_the_target(contr
     assert st.law == 'rotation_limited'
     res = h.result(handle)
     r, true_error = res.result, np.linalg.norm(h.plant.error(TABLE_I_TARGET))
-    print(f'\nlaw (21), theta_max 180 deg: {r.reason}; true final error {true_error * 1e3:.3f} mm, '
+    print(f'\nlaw (21), theta_max 180 deg: {r.reason}; true final error '
+          f'{true_error * 1e3:.3f} mm, '
           f'peak abs(theta) {math.degrees(h.plant.theta_peak):.1f} deg')
     assert res.status == GoalStatus.STATUS_SUCCEEDED, r.reason
     assert true_error < 1e-3

@@ -3,15 +3,17 @@ latency_benchmark's measurement.
 
 The probe that takes messages without an executor, the CAN trace reader.
 """
+import functools
 import time
 
 import can
 from needle_common import topics
 from needle_common.conversions import sec_to_stamp
 from needle_common.qos import STREAM
-from needle_experiments.latency_benchmark import Probe, RPDO1, traced_frames
+from needle_experiments.latency_benchmark import Probe, traced_frames
 from needle_experiments.node_processes import wait_for
 from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
+from robot_driver import cob_id
 
 
 def test_the_probe_takes_every_message_with_its_publication_time(test_node, domain_id):
@@ -49,9 +51,10 @@ def test_the_probe_takes_every_message_with_its_publication_time(test_node, doma
 def test_traced_frames_are_the_drives_rpdo1_frames_inside_the_window(tmp_path):
     path = tmp_path / 'can.log'
     writer = can.Logger(str(path))
-    for t, cob_id in ((9.0, RPDO1 + 2), (10.0, RPDO1 + 2), (10.5, 0x080), (11.0, RPDO1 + 3),
-                      (11.5, RPDO1 + 4), (12.5, RPDO1 + 3)):
-        writer.on_message_received(can.Message(timestamp=t, arbitration_id=cob_id,
+    rpdo1 = functools.partial(cob_id.rpdo, 1)
+    for t, frame_id in ((9.0, rpdo1(2)), (10.0, rpdo1(2)), (10.5, cob_id.SYNC), (11.0, rpdo1(3)),
+                        (11.5, rpdo1(4)), (12.5, rpdo1(3))):
+        writer.on_message_received(can.Message(timestamp=t, arbitration_id=frame_id,
                                                data=b'\x0f\x00',
                                                is_extended_id=False, channel='sim_can'))
     writer.stop()

@@ -18,13 +18,13 @@ from needle_bringup.readiness import Readiness
 from needle_common.param_files import merge
 from needle_experiments.node_processes import NodeProcess, wait_for
 import pytest
+from robot_driver import cob_id
+from robot_driver.cia402 import Command
 from sim_plant.can_server import free_port, url
 from std_srvs.srv import Trigger
 import yaml
 
 pytestmark = pytest.mark.slow
-QUICK_STOP = 0x0002
-HEARTBEAT, RPDO1 = 0x700, 0x200
 
 
 def params_file(path, package, params):
@@ -42,13 +42,13 @@ def start(package, executable, domain_id, params, log_path):
 def loss_delay(trace, lost_id, other_ids):
     """(last heartbeat of ``lost_id``, first quick stop to any drive after it) on the bus [s]."""
     frames = list(can.LogReader(str(trace)))
-    last_beat = max(m.timestamp for m in frames if m.arbitration_id == HEARTBEAT + lost_id)
+    last_beat = max(m.timestamp for m in frames if m.arbitration_id == cob_id.heartbeat(lost_id))
     stops = [
         m.timestamp
         for m in frames
-        if m.arbitration_id - RPDO1 in (lost_id, *other_ids)
+        if m.arbitration_id in {cob_id.rpdo(1, n) for n in (lost_id, *other_ids)}
         and m.timestamp > last_beat
-        and int.from_bytes(m.data[:2], 'little') == QUICK_STOP
+        and int.from_bytes(m.data[:2], 'little') == Command.QUICK_STOP.controlword
     ]
     return last_beat, min(stops)
 
