@@ -13,8 +13,9 @@ of this process does not shift: the frames' bus timestamps (set by the CAN
 server) and the simulated drives' own time. Otherwise a trial the host
 disturbed (the test's loop, the drives' runner, the command's RPDO or the
 joint-state stream more than STALL late; the driver's SYNC) is repeated, as in
-src/robot_driver/test. A fault a host stall caused (a heartbeat judged lost)
-before a trial is recovered with ~/recover.
+src/robot_driver/test, and a fault a host stall caused (a heartbeat judged lost)
+before a trial is recovered with ~/recover; each is recorded against the
+module's stall budget (``needle_testing.stalls``) and reported at its end.
 """
 import contextlib
 import math
@@ -39,6 +40,7 @@ from needle_common.qos import STREAM
 from needle_experiments.node_processes import NodeProcess, ros_env, wait_for
 from needle_steering_msgs.msg import DriverStatus, NeedleCommand
 from needle_testing.polling import poll
+from needle_testing.stalls import budget_fixture, StallLedger
 import pytest
 from robot_driver import bus_config, cob_id
 from robot_driver.can_bus import open_bus
@@ -57,6 +59,9 @@ STALL = 0.015                        # a host stall longer than this spoils a ti
 # joint states 100 Hz: a gap longer than this means the driver stalled [s]
 JS_STALL = 0.03
 ATTEMPTS = 4
+#: Trials that host stalls may spoil in this module (each repeated, recorded and reported)
+STALLS = StallLedger(budget=8)
+stall_budget = budget_fixture(STALLS)
 DDS_SLACK = 0.015                    # DDS and executor delivery, command in + joint state out [s]
 #: Where a test is not about heartbeats: drives judged lost after 10 periods (not 3), and the
 #: drives stop on 0.5 s (not 0.2 s) of master silence, so that a loaded 2-core host does not fault
@@ -209,7 +214,7 @@ class Rig:
             outcome = self.setup_outcome(since)
             if outcome.success or 'SDO' not in outcome.message:
                 return outcome
-            print(f'~/recover: {outcome.message} (host stall?): repeated')
+            STALLS.record(f'~/recover: {outcome.message} (host stall?)')
         return outcome
 
     def setup_outcome(self, since, timeout=20.0):
@@ -277,8 +282,8 @@ class Rig:
         end = time.monotonic() + timeout
         while not near(self.velocities(), (u1, u2)):
             if any(d.state in (State.FAULT, State.QUICK_STOP_ACTIVE) for d in self.drives):
-                print('drives faulted or halted before the trial (host stall?): '
-                      f'{self.drive_view()}; recovering')
+                STALLS.record('drives faulted or halted before the trial (host stall?): '
+                              f'{self.drive_view()}; recovered')
                 res = self.recover()
                 assert res.success, res.message
             assert time.monotonic() < end, f'not moving at ({u1}, {u2}): {self.drive_view()}'
@@ -353,8 +358,8 @@ def timed(rig, trial):
         js_gap = rig.js_gap(t0, t1)
         if late <= STALL and js_gap <= JS_STALL:
             return figures
-        print(f'trial disturbed (host stall: {late * 1000:.0f} ms here, joint states '
-              f'{js_gap * 1000:.0f} ms apart), repeated')
+        STALLS.record(f'trial disturbed (host stall: {late * 1000:.0f} ms here, joint states '
+                      f'{js_gap * 1000:.0f} ms apart)')
     pytest.fail('host too loaded: every trial stalled')
 
 
@@ -410,7 +415,7 @@ def test_one_joint_state_per_sync_at_the_sync_rate_in_order(rig):
         received = window()
         if len(received) >= 90:
             break
-        print(f'SYNC at {len(received)} Hz: the host starved the master, repeated')
+        STALLS.record(f'SYNC at {len(received)} Hz: the host starved the master')
     rate = len(received)
     t_rx, js = r.joint_states[-1]
     age = time.time() - stamp_to_sec(js.header.stamp) - (time.monotonic() - t_rx)
@@ -544,8 +549,8 @@ def test_killed_commander_both_axes_stop_within_150_ms_of_its_last_command(rig):
                                                          for z in (zeros[0][-1], zeros[1][-1])))
             sync_gap = max((b - a for a, b in zip(window, window[1:])), default=math.inf)
             if sync_gap > r.cfg.bus.sync_period + STALL:
-                print(f'trial disturbed: the driver stalled ({sync_gap * 1000:.0f} ms between '
-                      'SYNCs), repeated')
+                STALLS.record(f'trial disturbed: the driver stalled ({sync_gap * 1000:.0f} ms '
+                              'between SYNCs)')
                 return None
             return max(stops), killed - t_last
         finally:

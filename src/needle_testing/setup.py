@@ -12,7 +12,8 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
-    description='Support for the needle steering tests: timing a reaction from outside.',
+    description='Support for the needle steering tests: timing a reaction from outside, host '
+                'stalls against a budget.',
     license='Apache-2.0',
     entry_points={'console_scripts': [
     ]},

@@ -10,6 +10,7 @@ import time
 
 import can
 from needle_testing.polling import poll
+from needle_testing.stalls import budget_fixture, StallLedger
 import pytest
 from robot_driver import cia402, cob_id
 from robot_driver.cia402 import State
@@ -19,6 +20,9 @@ from robot_driver.remote_drive import DriveError
 U1, U2 = 0.005, 2 * math.pi          # 5 mm/s, one turn per second
 STALL = 0.015
 ATTEMPTS = 5
+#: Trials that host stalls may spoil in this module (each repeated, recorded and reported)
+STALLS = StallLedger(budget=8)
+stall_budget = budget_fixture(STALLS)
 
 
 def near(values, goals, rel=0.01):
@@ -37,7 +41,7 @@ def timed(rig, trial):
         late = max(gap, rig.master.cycle_lateness(), rig.sim.runner.step_lateness())
         if late <= STALL:
             return figures
-        print(f'trial disturbed by a {late * 1000:.0f} ms host stall, repeated')
+        STALLS.record(f'trial disturbed by a {late * 1000:.0f} ms host stall')
     pytest.fail(f'host too loaded: every trial stalled for more than {STALL * 1000:.0f} ms')
 
 
