@@ -120,6 +120,7 @@ def main(argv=None):
             params=lambda spec: node_files(args.profile, spec.package, args.overrides,
                                            args.namespace, folder),
             schedule=scheduling.apply,
+            schedule_ready=scheduling.apply_ready,
             say=say,
             namespace=args.namespace,
         )

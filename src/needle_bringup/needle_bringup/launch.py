@@ -24,9 +24,10 @@ class GraphProcesses:
     ``params(spec)`` gives the parameter files of a node in the order it reads
     them; ``log(spec)`` its log file (default INHERIT: this process's output);
     ``schedule(spec, pid)`` may set the process's CPU scheduling and returns a
-    line for the log. Every node starts in ``namespace`` (its topics, services
-    and action under it); its parameter files need sections for it there
-    (``profiles.node_file``).
+    line for the log; ``schedule_ready(spec, pid)`` likewise, once every node is
+    ready (not called when ``ready_timeout`` is None). Every node starts in
+    ``namespace`` (its topics, services and action under it); its parameter
+    files need sections for it there (``profiles.node_file``).
     Construction returns once every node is ready, unless ``ready_timeout`` is
     None (only the gates are waited for); it raises TimeoutError or
     RuntimeError (a node died) after stopping the nodes it started.
@@ -41,6 +42,7 @@ class GraphProcesses:
         only: Optional[Iterable[str]] = None,
         ready_timeout: Optional[float] = 60.0,
         schedule: Callable = lambda spec, pid: '',
+        schedule_ready: Callable = lambda spec, pid: '',
         say: Callable = lambda line: None,
         namespace: str = '/',
     ):
@@ -52,6 +54,8 @@ class GraphProcesses:
         readiness = Readiness(domain_id, self.namespace)
         try:
             self._start(params, log, ready_timeout, schedule, say, domain_id, readiness)
+            if ready_timeout is not None:
+                self._schedule_ready(schedule_ready, say)
         except BaseException:
             self.stop()  # no half graph left behind
             raise
@@ -80,6 +84,12 @@ class GraphProcesses:
         if ready_timeout is not None:
             for spec in self.specs:
                 self._wait(readiness, spec, ready_timeout, say)
+
+    def _schedule_ready(self, schedule_ready, say):
+        for spec in self.specs:
+            line = schedule_ready(spec, self.procs[spec.package].proc.pid)
+            if line:
+                say(line)
 
     def node_params(self, package: str) -> dict:
         """Return the merged nested parameters the node of ``package`` was started with."""

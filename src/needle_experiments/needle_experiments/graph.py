@@ -19,7 +19,7 @@ from needle_common.topics import qualified
 
 from .node_processes import NodeProcess
 
-RECORDER = ('needle_experiments', 'record')
+RECORDER = ('needle_bag_tools', 'record')
 
 
 def aurora_link(folder: Path) -> dict:
@@ -78,7 +78,8 @@ class Graph(GraphProcesses):
                              params=lambda spec: [params / f'{spec.package}.yaml'],
                              log=lambda spec: logs / f'{spec.package}.log', only=nodes,
                              ready_timeout=ready_timeout, say=self.log_lines.append,
-                             schedule=scheduling.apply, namespace=namespace)
+                             schedule=scheduling.apply,
+                             schedule_ready=scheduling.apply_ready, namespace=namespace)
         except BaseException:
             if self.recorder is not None:
                 self.recorder.stop()
