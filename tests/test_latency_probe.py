@@ -22,7 +22,9 @@ def test_the_probe_takes_every_message_with_its_publication_time(test_node, doma
         pubs = {t: test_node.node.create_publisher(t, topic, STREAM) for t, topic in
                 ((TrackerSample, topics.TRACKER_SAMPLE), (TipState, topics.TIP_STATE),
                  (NeedleCommand, topics.NEEDLE_COMMAND))}
-        wait_for(lambda: all(p.get_subscription_count() for p in pubs.values()), 10,
+        # both ends matched: a best-effort reader drops what comes before it knows the writer
+        wait_for(lambda: all(p.get_subscription_count() for p in pubs.values())
+                 and all(probe.publishers(n) for n in ('samples', 'states', 'commands')), 10,
                  what='the probe')
         published = []
         for i in range(25):                       # 2.5 s over several take periods

@@ -41,6 +41,7 @@ from needle_common.qos import sensor_log
 from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
 import numpy as np
 import rclpy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from robot_driver import cob_id
 from sim_plant.can_server import free_port
@@ -54,9 +55,11 @@ from .trial_client import goal_message, TrialClient
 #: The benchmark's own threads (probe, trial client) run only on CPU time nothing else wants
 #: (SCHED_IDLE): they timestamp nothing themselves (DDS source times, the CAN trace), so their
 #: delays cost no accuracy, and they must not take the CPU from the path they measure. Deep
-#: queues keep every message; best effort matches the tracker's samples (and every other
-#: publisher).
-PROBE_QOS = sensor_log(1000)
+#: queues keep every message: reliable where the publishers are, best effort for the
+#: tracker's samples (a reliable reader would not match them).
+PROBE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                       reliability=ReliabilityPolicy.RELIABLE)
+SAMPLE_QOS = sensor_log(1000)
 CLK_TCK = os.sysconf('SC_CLK_TCK')
 #: A rig's graph runs long before an insertion; this one starts for each. Its start-up work
 #: (DDS discovery, the driver's configuration, the nodes' first full garbage collections)
@@ -76,10 +79,10 @@ class Probe:
     insertion.
     """
 
-    TOPICS = {'samples': (TrackerSample, topics.TRACKER_SAMPLE),
-              'states': (TipState, topics.TIP_STATE),
-              'commands': (NeedleCommand, topics.NEEDLE_COMMAND),
-              'diagnostics': (DiagnosticArray, topics.DIAGNOSTICS)}
+    TOPICS = {'samples': (TrackerSample, topics.TRACKER_SAMPLE, SAMPLE_QOS),
+              'states': (TipState, topics.TIP_STATE, PROBE_QOS),
+              'commands': (NeedleCommand, topics.NEEDLE_COMMAND, PROBE_QOS),
+              'diagnostics': (DiagnosticArray, topics.DIAGNOSTICS, PROBE_QOS)}
     TAKE_PERIOD = 0.1   # [s]
 
     def __init__(self, domain_id):
@@ -88,8 +91,8 @@ class Probe:
         self.node = rclpy.create_node('latency_probe', context=self.context,
                                       start_parameter_services=False)
         self._subs = {name: self.node.create_subscription(msg_type, topic, lambda _msg: None,
-                                                          PROBE_QOS, raw=True)
-                      for name, (msg_type, topic) in self.TOPICS.items()}
+                                                          qos, raw=True)
+                      for name, (msg_type, topic, qos) in self.TOPICS.items()}
         self._taken = {name: [] for name in self.TOPICS}
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._take_loop, daemon=True)
@@ -112,6 +115,10 @@ class Probe:
         self._take_all()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
+
+    def publishers(self, name) -> int:
+        """Return how many publishers the subscription of :attr:`TOPICS` ``name`` matched."""
+        return self._subs[name].get_publisher_count()
 
     def decoded(self, name):
         """(source time, message) of topic ``name`` of :attr:`TOPICS`."""
