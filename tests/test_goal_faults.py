@@ -103,11 +103,13 @@ def test_a_future_stamped_sample_is_dropped_and_moves_nothing(table1_trial, tmp_
 def test_a_burst_of_offset_samples_reinitialises_nothing_and_the_goal_ends_on_target(
         table1_trial, tmp_path):
     """
-    30 samples 10 m off within 60 ms: rejected, reacquired, and the goal ends on target.
+    30 samples 10 m off within 120 ms: rejected, reacquired, and the goal ends on target.
 
     They are sent while the sim tracker is silent (so that they come in a row): the estimator
     rejects them, reacquires (state invalid) and resumes with the tracker's next sample; it never
-    re-initialises on them.
+    re-initialises on them. Its sensor-data queue keeps the last 5 samples, so a stall of the
+    estimator during the burst may lose some before the filter sees them: it must reject at
+    least the 20 (``max_consecutive_rejections``) that make it reacquire.
     """
     trial = table1_trial(sim_plant={'tracker.silent_from': 4.0, 'tracker.silent_for': 0.5})
     received = []
@@ -116,14 +118,14 @@ def test_a_burst_of_offset_samples_reinitialises_nothing_and_the_goal_ends_on_ta
                                           sensor_log(100))
     trial.wait_depth(0.015)
     wait_for(lambda: received and time.time() - received[-1] > 0.1, 10, what='the tracker silent')
-    publish_samples(trial, [[10.0, 0.0, 0.05]] * 30, gap=0.002)
+    publish_samples(trial, [[10.0, 0.0, 0.05]] * 30, gap=0.004)
     result = trial.result()
     trial.close()
     bag = read_bag(tmp_path / 'bag', TOPICS + (topics.DIAGNOSTICS,))
     counts = estimator_counts(bag)
     print(f"estimator: {counts['rejected']} rejected, {counts['dropped']} dropped (older than its "
           f"state), {counts['reinitialisations']} re-initialisations")
-    assert int(counts['rejected']) >= 30 and int(counts['reinitialisations']) == 0
+    assert int(counts['rejected']) >= 20 and int(counts['reinitialisations']) == 0
     log = (trial.logs / 'needle_estimator.log').read_text()
     assert 'samples rejected in a row: tip state invalid' in log and 're-initialised' not in log
     assert far_valid_states(bag) == []

@@ -1,46 +1,48 @@
 """
-The graph on simulated time: ``use_sim_time`` on every node, the test publishing /clock.
+The graph on simulated time: ``use_sim_time`` on every node, a /clock of the test's.
 
 The clock runs at real rate from START, 1000 s after the epoch, so that an age judged against
 the wall clock (some 1.7e9 s later) would refuse every command and drop every sample.
 """
-import threading
+from pathlib import Path
+import subprocess
+import sys
 import time
 
+from needle_bringup import scheduling
 from needle_common import topics
-from needle_common.conversions import sec_to_stamp, stamp_to_sec
+from needle_common.conversions import stamp_to_sec
+from needle_experiments.node_processes import ros_env
 from needle_experiments.trial_analysis import read_bag, TOPICS
 from needle_steering_msgs.action import Steer
 import pytest
-from rosgraph_msgs.msg import Clock
 
 pytestmark = pytest.mark.slow
 START = 1000.0                  # [s] since the epoch
 PERIOD = 0.005                  # [s] between /clock messages
 TARGET = (0.005, -0.005, 0.06)  # [m] in needle_base: a short insertion
 SUCCEEDED = (Steer.Result.REASON_PASSED_TARGET, Steer.Result.REASON_WITHIN_TOLERANCE)
+CLOCK_SOURCE = Path(__file__).with_name('clock_source.py')
 
 
-class SimClock:
-    """Publishes /clock from a thread of its own: real rate, START at its start."""
+@pytest.fixture
+def sim_clock(domain_id):
+    """
+    Publish /clock from a process at the sim plant's (hardware) priority; stopped after.
 
-    def __init__(self, node):
-        self.pub = node.create_publisher(Clock, '/clock', 1)
-        self.started = time.monotonic()
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-
-    def now(self) -> float:
-        return START + time.monotonic() - self.started
-
-    def _run(self):
-        while not self._stop.wait(PERIOD):
-            self.pub.publish(Clock(clock=sec_to_stamp(self.now())))
-
-    def close(self):
-        self._stop.set()
-        self._thread.join(1.0)
+    Yields the clock's time now [s], as a function.
+    """
+    child = subprocess.Popen([sys.executable, str(CLOCK_SOURCE), str(START), str(PERIOD)],
+                             env=ros_env(domain_id), stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout.readline().strip() == 'ready'
+        t0 = time.monotonic()
+        print(scheduling.realtime(child.pid, scheduling.HARDWARE_RT_PRIORITY)
+              or f'/clock at SCHED_FIFO {scheduling.HARDWARE_RT_PRIORITY}')
+        yield lambda: START + time.monotonic() - t0
+    finally:
+        child.kill()
+        child.wait()
 
 
 def command_path(bag):
@@ -49,17 +51,13 @@ def command_path(bag):
             for s in d.status if s.name == 'robot_driver: command path'][-1]
 
 
-def test_on_sim_time_no_command_is_refused_and_the_goal_succeeds(table1_trial, test_node,
+def test_on_sim_time_no_command_is_refused_and_the_goal_succeeds(sim_clock, table1_trial,
                                                                  tmp_path):
-    clock = SimClock(test_node.node)            # the nodes start on it
-    try:
-        trial = table1_trial(target=TARGET, use_sim_time=True)
-        result = trial.result(120.0)
-        time.sleep(1.5)                         # the driver's next periodic diagnostics (1 s)
-        trial.close()
-        ended = clock.now()
-    finally:
-        clock.close()
+    trial = table1_trial(target=TARGET, use_sim_time=True)      # on the running /clock
+    result = trial.result(120.0)
+    time.sleep(1.5)                             # the driver's next periodic diagnostics (1 s)
+    trial.close()
+    ended = sim_clock()
     bag = read_bag(tmp_path / 'bag', TOPICS + (topics.DIAGNOSTICS, topics.JOINT_STATES))
     print(f'result: {result.reason}, final sensed error {result.final_error_norm * 1e3:.3f} mm, '
           f'{result.duration:.1f} s')

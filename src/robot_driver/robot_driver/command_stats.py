@@ -16,7 +16,7 @@ class CommandStats:
     """
 
     FIELDS = ('received', 'clamped', 'soft_limited', 'refused_non_finite', 'refused_stale',
-              'ignored_inactive', 'watchdog_stops')
+              'ignored_inactive', 'ignored_no_clock', 'watchdog_stops')
 
     def __init__(self):
         self._lock = threading.Lock()

@@ -35,7 +35,8 @@ Topics:
   sends it again on every cycle). The master clamps to the limits (reported:
   throttled log, diagnostics); a non-finite value, or a stamp older than
   ``command_timeout`` (or as far in the future) on the node clock, is refused
-  and commands zero. The node never repeats a command: with none for
+  and commands zero; before the node clock has a time (``use_sim_time``, no
+  /clock yet) a command is ignored. The node never repeats a command: with none for
   ``command_timeout`` the master's own cycle zeroes both axes (watchdog, on
   the steady clock: it watches this process's input, and a paused ``/clock``
   must not keep the drives moving).
@@ -374,6 +375,11 @@ class DriverNode(LifecycleNode):
             log.warning(f'command ignored: node {self._lifecycle}',
                         throttle_duration_sec=LOG_THROTTLE)
             return
+        now = self.get_clock().now().nanoseconds
+        if now == 0:                # use_sim_time before the first /clock: no age to judge
+            self._stats.count('ignored_no_clock')
+            log.warning('command ignored: no /clock time yet', throttle_duration_sec=LOG_THROTTLE)
+            return
         u1, u2 = msg.u1, msg.u2
         self._stats.count('received')
         if not (math.isfinite(u1) and math.isfinite(u2)):
@@ -382,7 +388,7 @@ class DriverNode(LifecycleNode):
                       throttle_duration_sec=LOG_THROTTLE)
             u1 = u2 = 0.0
         else:
-            age = self.get_clock().now().nanoseconds * 1e-9 - stamp_to_sec(msg.header.stamp)
+            age = now * 1e-9 - stamp_to_sec(msg.header.stamp)
             if abs(age) > self.cfg.command_timeout:
                 self._stats.count('refused_stale')
                 log.warning(f'command stamped {age:.3f} s ago refused (limit '
