@@ -1,9 +1,10 @@
 """
 Two sim graphs in two namespaces on one ROS domain, side by side, each with its own plant.
 
-Each graph (its own CAN server port and emulated Aurora) steers to its own target; the
-commands of one never reach the other's topics. No recorders: two graphs take most of a
-2-core host already.
+Each graph (its own CAN server port and emulated Aurora) steers to its own target, one goal
+after the other, while the other graph runs idle: the commands of one never reach the other's
+topics, and the idle needle never moves. One goal at a time and no recorders: two graphs
+steering at once take all of a 2-core host, and their goals then end on the host's stalls.
 """
 import time
 
@@ -32,22 +33,28 @@ def test_two_namespaced_graphs_on_one_domain_steer_apart(table1_trial, test_node
     trials = {ns: table1_trial(ns.strip('/'), target=target, namespace=ns, go=False,
                                record=False)
               for ns, target in TARGETS.items()}
-    for trial in trials.values():                   # both graphs up: the goals side by side
+    results, idle = {}, {}
+    for ns, trial in trials.items():                # both graphs up: one goal at a time
+        other = next(o for o in TARGETS if o != ns)
+        before = xyz(truth[other].pose.position)
         trial.go()
-    results = {ns: trial.result(130.0) for ns, trial in trials.items()}
-    time.sleep(0.5)                                 # the needles stopped, their truth in
+        results[ns] = trial.result(130.0)
+        time.sleep(0.5)                             # the needle stopped, its truth in
+        idle[other] = np.linalg.norm(xyz(truth[other].pose.position) - before)
     commanders = {ns: {(i.node_namespace, i.node_name) for i in
                        test_node.node.get_publishers_info_by_topic(
                            topics.qualified(topics.NEEDLE_COMMAND, ns))}
                   for ns in TARGETS}
     errors = {ns: np.linalg.norm(xyz(truth[ns].pose.position) - TARGETS[ns]) for ns in TARGETS}
     for ns, result in results.items():
-        print(f'{ns}: {result.reason}, true error {errors[ns] * 1e3:.3f} mm; {len(seen[ns])} '
-              f'commands seen, {len([m for m in seen[ns] if m.u1 > 0])} inserting; commanders '
+        print(f'{ns}: {result.reason}, true error {errors[ns] * 1e3:.3f} mm; moved '
+              f'{idle[ns] * 1e3:.6f} mm while the other steered; {len(seen[ns])} commands seen, '
+              f'{len([m for m in seen[ns] if m.u1 > 0])} inserting; commanders '
               f'{sorted(commanders[ns])}')
     for ns, result in results.items():
         assert result.reason_code in SUCCEEDED
         assert errors[ns] < 1e-3                    # at its own target, 14 mm from the other
+        assert idle[ns] < 1e-6                      # the other graph's commands moved nothing
         assert commanders[ns] == {(ns, 'needle_controller')}
         # keep-last-1 commands: an observer the host starves sees some of them, not all
         assert any(m.u1 > 0 for m in seen[ns])
