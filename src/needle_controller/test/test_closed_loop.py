@@ -15,12 +15,16 @@ def start(n):
     return np.broadcast_to(np.eye(3), (n, 3, 3)), np.zeros((n, 3))
 
 
-def test_table_targets_reached_within_0_05_mm(paper_targets):
+def test_table_targets_reached_within_0_05_mm_at_the_e_z_crossing(paper_targets):
     targets, k = paper_targets
     res = simulate(LAW19, k, *start(len(k)), fixed_target(targets), duration=40.0, rate=1000.0)
     error = np.linalg.norm(res.e, axis=-1)
     assert np.all(res.reason == Stop.PASSED)
     assert np.all(error < 0.05e-3), error * 1e3
+    # stopped at the crossing, not at the update after it (up to lambda1 / rate = 5 um past)
+    assert np.all(np.abs(res.e[:, 2]) < 1e-12), res.e[:, 2]
+    assert np.allclose(res.depth, LAW19.lambda1 * res.t_stop, rtol=0, atol=1e-12)
+    assert np.all(np.abs(res.t_stop * 1000 - np.round(res.t_stop * 1000)) > 1e-6)
     # the inserted length is at least that of the ideal Sec. IV path, and close to it
     ideal = ideal_insertion_length(targets, k)
     assert np.all(res.depth >= ideal - 1e-5) and np.all(res.depth < ideal * 1.02)
@@ -56,7 +60,7 @@ def test_depth_limit_stops_the_insertion(table_i):
     targets, k = table_i
     res = simulate(LAW19, k, *start(1), fixed_target(targets[:1]), duration=40.0,
                    criteria=StopCriteria(depth_limit=0.03))
-    assert res.reason[0] == Stop.DEPTH_LIMIT and res.depth[0] == pytest.approx(0.03, abs=1e-5)
+    assert res.reason[0] == Stop.DEPTH_LIMIT and res.depth[0] == pytest.approx(0.03, abs=1e-12)
 
 
 def test_event_exact_sign_law_matches_the_sampled_law_5():
