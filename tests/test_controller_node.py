@@ -361,6 +361,8 @@ def test_law_21_keeps_the_rotation_within_theta_max_and_reaches_the_target(contr
 
 REFUSALS = [
     ('inside the torus', [0.0, -0.005, 0.002], {}, ['inside the torus', '[ 0., -5.,  2.] mm']),
+    ('carried inside the torus by the alignment turn', [0.0025, 0.0144, 0.06], {},
+     ['alignment turn of 163 deg (0.45 s, 2.3 mm of insertion)', 'inside the torus']),
     ('behind the tip', [0.0, 0.01, -0.01], {}, ['not in front of the tip', 'e_z = -10.000 mm']),
     ('NaN target', [math.nan, 0.0, 0.05], {}, ['not finite', 'nan']),
     ('past the depth limit', [0.0, 0.0, 0.12], {'depth': 0.1},

@@ -16,8 +16,9 @@ Data flow (docs/architecture.md):
 - ``/controller/steer`` (action Steer): one goal at a time; a new goal
   preempts the active one (which ends ABORTED with REASON_CANCELED, "preempted").
   Goals are always accepted and then refused (aborted, REASON_REFUSED, with the
-  reason) when the target is unreachable (6), not finite, behind the tip or
-  past the depth limit, when there is no valid fresh tip state (NOT_READY), or
+  reason) when the target is unreachable (6) (at the start, or after the
+  alignment turn the law starts with), not finite, behind the tip or past the
+  depth limit, when there is no valid fresh tip state (NOT_READY), or
   without a registration (NOT_REGISTERED, below): the client gets the reason
   and nothing moves.
 - ``/controller/target`` (PointStamped): new target of a MODE_MOVING_POINT goal.
@@ -186,6 +187,9 @@ class ControllerNode(Node):
                               0.0 if p['law'] == 'sign' else p['epsilon'])
         self._point_law = (RotationLimitedLaw(base, p['theta_max'], p['alpha'])
                            if p['law'] == 'rotation_limited' else base)
+        # the alignment turn a point goal starts with, predicted by the refusal: law (21)
+        # turns as its base law while abs(theta) <= theta_max
+        self._turn_law = base
         self._tracking_law = TrackingLaw(p['lambda1'], p['lambda2'], p['k_p'], p['u1_max'],
                                          p['epsilon'])
         self._period = 1.0 / p['rate']
@@ -563,7 +567,7 @@ class ControllerNode(Node):
         elif req.mode in (Steer.Goal.MODE_POINT, Steer.Goal.MODE_MOVING_POINT):
             g.target = xyz(req.target)
             g.e = tip_error(tip.r, tip.p, g.target)
-            reach = check_target(g.e, p['curvature'], depth_limit)
+            reach = check_target(g.e, p['curvature'], depth_limit, self._turn_law)
             if not reach.ok:
                 refusal = reach.message
             else:

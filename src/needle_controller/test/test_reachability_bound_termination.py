@@ -1,10 +1,18 @@
-"""Reachability (6), the error bound (14) and its inverse, termination reasons."""
+"""Reachability (6) and the alignment turn, the error bound (14) and its inverse, termination."""
+from needle_controller.closed_loop import fixed_target, simulate
 from needle_controller.error_bound import beta1, error_bound, min_lambda2, min_lambda_bar
+from needle_controller.laws import SlidingModeLaw
 from needle_controller.reachability import (
-    check_target, ideal_insertion_length, Refusal, torus_condition)
+    alignment_turn, check_target, clearance, ideal_insertion_length, Refusal, torus_condition,
+    torus_excess)
+from needle_controller.sliding_surface import sigma
 from needle_controller.termination import Stop, StopCriteria
+from needle_model.unicycle import propagate_error
 import numpy as np
 import pytest
+
+LAW19 = SlidingModeLaw(0.005, 2 * np.pi, np.radians(10))     # Sec. IX-B parameters
+K = 1 / 0.128
 
 
 def test_all_paper_targets_satisfy_the_torus_condition(paper_targets):
@@ -39,6 +47,57 @@ def test_torus_boundary_and_ideal_insertion_length():
     e = np.array([lateral * np.cos(1.0), -lateral * np.sin(1.0), forward])
     assert ideal_insertion_length(e, 1 / r) == pytest.approx(r * phi + line, rel=1e-12)
     assert check_target(e, 1 / r, depth_limit=r * phi + line + 1e-6).ok
+
+
+def test_torus_excess_falls_only_while_the_bevel_points_off_the_target():
+    """``dF/dt = -2 u1 e_z (1 - cos sigma)`` along model (3): constant on the manifold."""
+    e0 = np.array([0.01, 0.03, 0.08])
+    t = np.linspace(0.0, 2.0, 2001)
+    e = propagate_error(e0, 0.005, 2 * np.pi, K, t)
+    turning = torus_excess(e, K)
+    assert np.all(np.diff(turning) <= 1e-18) and turning[-1] < turning[0]
+    expected = -2 * 0.005 * e[:, 2] * (1 - np.cos(sigma(e)))
+    assert np.allclose(np.gradient(turning, t)[1:-1], expected[1:-1], rtol=1e-3,
+                       atol=1e-3 * np.abs(expected).max())
+    on_manifold = np.array([0.0, -0.03, 0.08])                   # sigma = 0, u2 = 0
+    sliding = torus_excess(propagate_error(on_manifold, 0.005, 0.0, K, t), K)
+    assert np.allclose(sliding, sliding[0], rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize('e', [[0.02, -0.02, 0.085], [0.0, 0.02, 0.085], [-0.012, 0.004, 0.03],
+                               [0.0025, 0.0144, 0.06]])
+def test_alignment_turn_is_the_sampled_law_19_turn(e):
+    e = np.array(e)
+    turn = alignment_turn(e, K, LAW19)
+    res = simulate(LAW19, K, np.eye(3), np.zeros(3), fixed_target(e), duration=turn.duration + 0.1,
+                   rate=10_000.0, record=True)
+    h = res.history
+    first = np.argmax(np.abs(sigma(h.e)) <= LAW19.epsilon)
+    assert h.t[first] == pytest.approx(turn.duration, abs=2e-4)
+    # one 0.1 ms update later: 0.5 um of insertion (the rotation moves e_x, not |e_xy|, e_z, F)
+    assert np.hypot(*h.e[first, :2]) == pytest.approx(np.hypot(*turn.e[:2]), abs=1e-6)
+    assert h.e[first, 2] == pytest.approx(turn.e[2], abs=1e-6)
+    assert clearance(torus_excess(h.e[first], K), K) == pytest.approx(
+        clearance(torus_excess(turn.e, K), K), abs=1e-6)
+    assert turn.insertion == pytest.approx(LAW19.lambda1 * turn.duration)
+    assert turn.angle == pytest.approx(np.abs(h.theta[first]), abs=LAW19.lambda2 * 2e-4)
+
+
+def test_a_target_the_turn_carries_inside_the_torus_is_refused_with_the_figures():
+    e = np.array([0.0025, 0.0144, 0.06])
+    assert torus_condition(e, K) and check_target(e, K).ok          # (6) at t = 0 holds
+    result = check_target(e, K, law=LAW19)
+    assert result.refusal is Refusal.LOST_IN_TURN
+    for words in ('alignment turn of 163 deg (0.45 s, 2.3 mm of insertion)', 'inside the torus',
+                  '0.770 mm inside its surface (it starts 0.281 mm outside)'):
+        assert words in result.message, result.message
+    passed = check_target(np.array([0.0, 0.0, 0.002]), K, law=LAW19)
+    assert passed.refusal is Refusal.LOST_IN_TURN and 'passes target' in passed.message
+    # a target far outside keeps (6) through the turn; the insertion counts the turn's
+    far = check_target(np.array([0.0, 0.02, 0.085]), K, law=LAW19)
+    turn = alignment_turn(np.array([0.0, 0.02, 0.085]), K, LAW19)
+    assert far.ok and far.insertion_needed == pytest.approx(
+        turn.insertion + ideal_insertion_length(turn.e, K))
 
 
 def test_beta1_formula_validity_and_monotonicity():
