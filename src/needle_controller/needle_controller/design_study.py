@@ -1,10 +1,12 @@
 """
-Offline design tool: the Section VI bound study (Fig. 2) and the Fig. 3 tracking run.
+Offline design tool: the Section VI bound study (Fig. 2), the Fig. 3 tracking run, the refusal.
 
     design_study --runs 1000 --seed 1 --out DIR [--step 1/16] [--convergence]
     design_study --fig3 --out DIR [--rate 10000]
+    design_study --torus [--targets 400] [--seed 1] [--shell 0.02] [--max-insertion 0.15]
 
-Prints the figures (mm in the report, SI in the code) and writes the PNG plots.
+Prints the figures (mm in the report, SI in the code) and writes the PNG plots
+(not for ``--torus``).
 """
 import argparse
 from fractions import Fraction
@@ -15,6 +17,7 @@ import numpy as np
 
 from .bound_study import run_study
 from .error_bound import beta1
+from .torus_study import run_torus_study
 from .tracking_study import run_fig3
 
 
@@ -102,6 +105,31 @@ def report_fig3(args):
     return _save(fig, args.out / 'fig3_tracking.png')
 
 
+def report_torus(args):
+    res = run_torus_study(args.targets, args.seed, args.shell, args.max_insertion)
+    r = 1 / res.k
+    within = (f', ideal insertion <= {args.max_insertion * 1e3:.0f} mm'
+              if np.isfinite(args.max_insertion) else '')
+    print(f'Refusal near the torus (6): {args.targets} targets uniform within {args.shell:g} / k '
+          f'= {args.shell * r * 1e3:.2f} mm outside its surface, e_z > 0{within}, '
+          f'seed {args.seed}; law (19), lambda1 = 5 mm/s, lambda2 = 2 pi rad/s, epsilon = 10 deg, '
+          f'k = {res.k:.4g} /m, 1 kHz offline loop to the e_z = 0 crossing; '
+          f'beta_1 / k = {res.bound * 1e3:.4f} mm')
+    print(f'  {"check":<34}{"accepted":>9}{"above beta_1/k":>16}{"worst final/bound":>19}')
+    for name, accepted in (('(6) at t = 0', np.ones_like(res.accepted)),
+                           ('(6) after the alignment turn', res.accepted)):
+        print(f'  {name:<34}{int(accepted.sum()):>9}{int((res.above & accepted).sum()):>16}'
+              f'{res.ratio[accepted].max():>19.3f}')
+    refused = ~res.accepted
+    reasons = ', '.join(f'{n} {int((res.refusal == n).sum())}'
+                        for n in np.unique(res.refusal[refused]))
+    print(f'  refused: {int(refused.sum())} ({reasons}), of which '
+          f'{int((res.above & refused).sum())} end above beta_1/k; largest initial clearance '
+          f'refused {res.clearance[refused].max(initial=0) * 1e3:.3f} mm, smallest accepted '
+          f'{res.clearance[res.accepted].min() * 1e3:.4f} mm')
+    print(f'  simulation runtime: {res.runtime:.1f} s')
+
+
 def _save(fig, path):
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
@@ -119,10 +147,17 @@ def main(argv=None):
     parser.add_argument('--convergence', action='store_true', help='rerun with step/2 and compare')
     parser.add_argument('--fig3', action='store_true',
                         help='run the Fig. 3 tracking simulation instead')
+    parser.add_argument('--torus', action='store_true',
+                        help='check and simulate targets just outside the torus (6) instead')
+    parser.add_argument('--targets', type=int, default=400, help='--torus: number of targets')
+    parser.add_argument('--shell', type=float, default=0.02,
+                        help='--torus: largest distance outside the torus surface, times 1/k')
+    parser.add_argument('--max-insertion', type=float, default=np.inf,
+                        help='--torus: only targets whose ideal insertion is at most this [m]')
     parser.add_argument('--rate', type=float, default=10_000.0, help='Fig. 3 controller rate [Hz]')
     parser.add_argument('--out', type=Path, default=Path('.'))
     args = parser.parse_args(argv)
-    (report_fig3 if args.fig3 else report_study)(args)
+    (report_fig3 if args.fig3 else report_torus if args.torus else report_study)(args)
 
 
 if __name__ == '__main__':
