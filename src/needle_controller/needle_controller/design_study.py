@@ -2,7 +2,7 @@
 Offline design tool: the Section VI bound study (Fig. 2), the Fig. 3 tracking run, the refusal.
 
     design_study --runs 1000 --seed 1 --out DIR [--step 1/16] [--convergence]
-    design_study --fig3 --out DIR [--rate 10000]
+    design_study --fig3 --out DIR [--rate 20000] [--convergence]
     design_study --torus [--targets 400] [--seed 1] [--shell 0.02] [--max-insertion 0.15]
 
 Prints the figures (mm in the report, SI in the code) and writes the PNG plots
@@ -68,23 +68,34 @@ def report_study(args):
     return _save(fig, args.out / 'fig2_error_bound.png')
 
 
-def report_fig3(args):
+def _fig3(rate):
     start = time.perf_counter()
-    res = run_fig3(rate=args.rate)
-    runtime = time.perf_counter() - start
-    t_grow, ratio_grow = res.onset(res.bound)
-    t_mm, ratio_mm = res.onset(1e-3)
+    res = run_fig3(rate=rate)
+    return res, res.figures(), time.perf_counter() - start
+
+
+def report_fig3(args):
+    res, figures, runtime = _fig3(args.rate)
     t_max = res.t[np.argmax(res.kappa_ratio >= 1)]
     print(f'Fig. 3 tracking: law (22), lambda1 = 5 mm/s, lambda2 = 2 pi rad/s, k_p = 0.5 /s, '
-          f'epsilon = 1 deg, k = 10 /m, path (23); controller at {args.rate:g} Hz, '
-          f'runtime {runtime:.1f} s')
+          f'epsilon = 1 deg, k = 10 /m, path (23); continuous-time loop, Heun steps of '
+          f'1/{args.rate:g} s, runtime {runtime:.1f} s')
     print(f'  initial misalignment of the path tangent: '
           f'{np.degrees(np.arctan2(0.012, 0.150)):.1f} deg; peak u1 {res.u1_peak * 1e3:.1f} mm/s')
     print(f'  error starts to grow (last time within the stationary bound beta_1/k = '
-          f'{res.bound * 1e3:.3f} mm): t = {t_grow:.2f} s, kappa/k = {ratio_grow:.3f} '
-          f'(paper: about 0.75)')
-    print(f'  error above 1 mm for good from t = {t_mm:.2f} s, kappa/k = {ratio_mm:.3f}; '
-          f'kappa/k reaches 1 at t = {t_max:.2f} s; final error {res.error[-1] * 1e3:.1f} mm')
+          f'{res.bound * 1e3:.3f} mm): t = {figures["growth onset t [s]"]:.2f} s, kappa/k = '
+          f'{figures["growth onset kappa/k"]:.3f} (paper: about 0.75)')
+    print(f'  error above 1 mm for good from t = {figures["above 1 mm from t [s]"]:.2f} s, '
+          f'kappa/k = {figures["above 1 mm from kappa/k"]:.3f}; kappa/k reaches 1 at '
+          f't = {t_max:.2f} s; error at 16 s {figures["error at 16 s [m]"] * 1e3:.3f} mm, '
+          f'final error {figures["final error [m]"] * 1e3:.1f} mm')
+    if args.convergence:
+        _, half, half_runtime = _fig3(2 * args.rate)
+        change = {name: abs(half[name] - value) / abs(value) for name, value in figures.items()}
+        worst = max(change, key=change.get)
+        print(f'  convergence, step halved (1/{2 * args.rate:g} s, runtime {half_runtime:.1f} s): '
+              f'largest relative change {change[worst]:.2%} ({worst}); '
+              + ', '.join(f'{name} {half[name]:.4g} ({change[name]:.2%})' for name in half))
     plt = _pyplot()
     fig = plt.figure(figsize=(11, 4.8))
     ax = fig.add_subplot(1, 2, 1, projection='3d')
@@ -95,7 +106,8 @@ def report_fig3(args):
     ax = fig.add_subplot(1, 2, 2)
     ax.semilogy(res.t, res.error * 1e3, 'b-', lw=0.8, label=r'$\|e\|$')
     ax.axhline(res.bound * 1e3, color='k', ls='--', lw=0.8, label=r'stationary bound $\beta_1/k$')
-    ax.axvline(t_grow, color='g', ls=':', label=f'growth onset, kappa/k = {ratio_grow:.2f}')
+    ax.axvline(figures['growth onset t [s]'], color='g', ls=':',
+               label=f"growth onset, kappa/k = {figures['growth onset kappa/k']:.2f}")
     ax.set(xlabel='t [s]', ylabel='tracking error [mm]', title='error and desired curvature')
     ax.legend(loc='upper left', fontsize=8)
     twin = ax.twinx()
@@ -144,7 +156,8 @@ def main(argv=None):
     parser.add_argument('--step', type=_fraction, default=1 / 16,
                         help='event bracketing grid, fraction of a rotation period 2 pi/q '
                              '(e.g. 1/16)')
-    parser.add_argument('--convergence', action='store_true', help='rerun with step/2 and compare')
+    parser.add_argument('--convergence', action='store_true',
+                        help='rerun with step/2 (with --fig3: at twice the rate) and compare')
     parser.add_argument('--fig3', action='store_true',
                         help='run the Fig. 3 tracking simulation instead')
     parser.add_argument('--torus', action='store_true',
@@ -154,7 +167,8 @@ def main(argv=None):
                         help='--torus: largest distance outside the torus surface, times 1/k')
     parser.add_argument('--max-insertion', type=float, default=np.inf,
                         help='--torus: only targets whose ideal insertion is at most this [m]')
-    parser.add_argument('--rate', type=float, default=10_000.0, help='Fig. 3 controller rate [Hz]')
+    parser.add_argument('--rate', type=float, default=20_000.0,
+                        help='Fig. 3 integration steps per second (Heun on SE(3))')
     parser.add_argument('--out', type=Path, default=Path('.'))
     args = parser.parse_args(argv)
     (report_fig3 if args.fig3 else report_torus if args.torus else report_study)(args)

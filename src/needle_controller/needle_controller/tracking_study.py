@@ -6,15 +6,23 @@ Law (22) with the paper's parameters tracks the shrinking spiral (23) from
 ``p_d(0)`` (so the path's tangent is 4.6 deg off the needle axis). The desired
 path's curvature kappa(t) grows as the spiral's radius shrinks; the error grows
 once kappa approaches the needle's curvature k (Sec. VIII-D: at about 75 %).
+
+The loop is the continuous-time one the paper simulates (the boundary layer
+makes it an initial-value problem for standard integrators, Sec. VIII-A),
+integrated by Heun's method on SE(3): the body twist of (1) is linear in
+(u1, u2), so a step of length h moves the tip exactly (``propagate``) under
+the mean of the inputs at its start and at the end of a trial step under the
+start's inputs. The node's sampled-data loop (inputs held between updates,
+:func:`closed_loop.simulate`) converges to it only at first order in the
+update interval, too slowly to pin the growing error down past 0.85 k.
 """
 from dataclasses import dataclass
 
+from needle_model.unicycle import propagate, tip_error
 import numpy as np
 
-from .closed_loop import simulate
 from .error_bound import error_bound
-from .laws import TrackingLaw
-from .termination import StopCriteria
+from .laws import RotationState, TrackingLaw
 
 
 @dataclass(frozen=True)
@@ -68,21 +76,50 @@ class TrackingResult:
         i = np.flatnonzero(self.error <= threshold)[-1]
         return self.t[i], self.kappa_ratio[i]
 
+    def error_at(self, t):
+        """``||e||`` [m] at the update nearest to time ``t`` [s]."""
+        return self.error[np.argmin(np.abs(self.t - t))]
 
-def run_fig3(rate=10_000.0, k=10.0, spiral=Spiral(), duration=25.0, u1_max=0.5):
+    def figures(self):
+        """Return the study's figures by name (SI): error onsets, errors, peak insertion speed."""
+        t_grow, ratio_grow = self.onset(self.bound)
+        t_mm, ratio_mm = self.onset(1e-3)
+        return {'growth onset t [s]': t_grow, 'growth onset kappa/k': ratio_grow,
+                'above 1 mm from t [s]': t_mm, 'above 1 mm from kappa/k': ratio_mm,
+                'error at 16 s [m]': self.error_at(16.0), 'final error [m]': self.error[-1],
+                'peak u1 [m/s]': self.u1_peak}
+
+
+def run_fig3(rate=20_000.0, k=10.0, spiral=Spiral(), duration=25.0, u1_max=0.5):
     """
     Simulate Fig. 3 (lambda1 = 5 mm/s, lambda2 = 2 pi rad/s, k_p = 0.5 /s, epsilon = 1 deg).
 
-    ``u1_max`` is above the path's speed (max 150 mm/s), so it never binds.
-    The default rate resolves the 1 deg boundary layer: the sampled layer's
-    loop gain ``(lambda2/lambda1) u1 dt / epsilon`` is about 1 at 150 mm/s
-    (at 1 kHz it is 11 and the loop chatters across the layer).
+    ``rate`` integration steps per second. The explicit step is stable while
+    the layer's gain ``(lambda2/lambda1) u1 / epsilon`` times h stays below 2,
+    i.e. above 5.4 kHz at the path's 150 mm/s. The default is chosen so that
+    halving the step changes the study's figures by less than 1 % (``design_study
+    --fig3 --convergence``). ``u1_max`` is above the path's speed, so it never binds.
     """
     lambda1, lambda2 = 0.005, 2 * np.pi
     law = TrackingLaw(lambda1, lambda2, k_p=0.5, u1_max=u1_max, epsilon=np.radians(1.0))
-    p0 = spiral.reference(0.0)[0]
-    res = simulate(law, k, np.eye(3), p0, spiral.reference, duration, rate=rate,
-                   criteria=StopCriteria(stop_when_passed=False), record=True)
-    h = res.history
-    return TrackingResult(h.t, h.p, h.p_d, np.linalg.norm(h.e, axis=-1), spiral.curvature(h.t) / k,
-                          float(error_bound(lambda1, lambda2, k)), float(h.u1.max()))
+    state, h = RotationState(), 1.0 / rate
+    t = np.arange(int(round(duration * rate)) + 1) * h
+    p_d, v_d = spiral.reference(t)
+    speed = np.linalg.norm(v_d, axis=-1)
+    r, p = np.eye(3), p_d[0]
+    tip, error, u1_peak = np.empty_like(p_d), np.empty(len(t)), 0.0
+
+    def inputs(i, r, p):
+        e = tip_error(r, p, p_d[i])
+        u1, u2, _ = law.command(e, state, speed[i])
+        return e, u1, u2
+
+    for i in range(len(t)):
+        e, u1, u2 = inputs(i, r, p)
+        tip[i], error[i], u1_peak = p, np.linalg.norm(e), max(u1_peak, float(u1))
+        if i + 1 == len(t):
+            break
+        _, v1, v2 = inputs(i + 1, *propagate(r, p, u1, u2, k, h))
+        r, p = propagate(r, p, 0.5 * (u1 + v1), 0.5 * (u2 + v2), k, h)
+    return TrackingResult(t, tip, p_d, error, spiral.curvature(t) / k,
+                          float(error_bound(lambda1, lambda2, k)), u1_peak)

@@ -46,6 +46,6 @@ def test_spiral_starts_at_origin_misaligned_by_4_6_deg_and_curvature_is_right():
 
 
 def test_tracking_corrects_the_initial_misalignment():
-    res = run_fig3(duration=4.0)
+    res = run_fig3(duration=4.0, rate=10_000.0)     # above the 5.4 kHz stability limit
     assert res.error.max() < 1.5e-3 and res.error[-1] < 0.7e-3
     assert res.onset(1.5e-3)[0] == pytest.approx(4.0, abs=1e-3)    # never above 1.5 mm
