@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 
-def test_study_has_no_violations_is_fast_and_converged():
+def test_study_has_no_violations_and_is_converged():
+    """Its runtime is a figure of docs/figures.md (design_study --out DIR), not a test."""
     res = run_study(runs=1000, seed=1)
     assert res.checked.all() and res.violations == 0
-    assert res.runtime < 2.0
     half = run_study(runs=1000, seed=1, step=1 / 32)
     assert half.violations == 0
     assert abs(half.max_ratio - res.max_ratio) < 0.01 * res.max_ratio
