@@ -6,6 +6,7 @@ runner and the tests. In the graph's namespace, the relative names resolve as
 the graph's nodes resolve them.
 """
 import threading
+import time
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -36,6 +37,22 @@ class BackgroundNode:
                 self.executor.spin_once(timeout_sec=0.05)
             except Exception:   # the context closed while waiting
                 break
+
+    def in_spin_thread(self, fn, *args, timeout=5.0):
+        """
+        Run ``fn(*args)`` in the spinning thread; return its result.
+
+        rclpy's clients are not thread-safe: a reply the spinning thread takes while
+        another thread is still registering its request (``ActionClient.send_goal_async``
+        between its dictionary and ``add_future``) raises there or is lost.
+        """
+        task = self.executor.create_task(fn, *args)
+        end = time.monotonic() + timeout
+        while not task.done():
+            if time.monotonic() > end:
+                raise TimeoutError(f'the spinning thread did not run {fn!r} within {timeout} s')
+            time.sleep(0.001)
+        return task.result()
 
     def close(self):
         self.node.destroy_node()

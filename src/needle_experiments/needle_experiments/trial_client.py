@@ -112,8 +112,8 @@ class TrialClient(BackgroundNode):
         feedback = (lambda fb: on_feedback(fb.feedback)) if on_feedback else None
         for attempt in range(attempts):
             goal_id = UUID(uuid=list(uuid.uuid4().bytes))
-            future = self.client.send_goal_async(goal, feedback_callback=feedback,
-                                                 goal_uuid=goal_id)
+            future = self.in_spin_thread(lambda: self.client.send_goal_async(
+                goal, feedback_callback=feedback, goal_uuid=goal_id))
             try:
                 self._sent, self._followed = future, None
                 handle = self._wait(future, 5.0, 'goal acceptance')
@@ -149,7 +149,8 @@ class TrialClient(BackgroundNode):
         handle = self._followed or self._wait(self._sent, timeout, 'goal acceptance')
         if not handle.accepted:
             return None
-        self._wait(handle.cancel_goal_async(), timeout, 'answer to the cancel request')
+        self._wait(self.in_spin_thread(handle.cancel_goal_async), timeout,
+                   'answer to the cancel request')
         # an answer without the goal (it had ended already) leaves its result as it was
         return self._result(handle, timeout, 'result of the canceled goal')
 
@@ -164,7 +165,8 @@ class TrialClient(BackgroundNode):
         try:
             if not client.wait_for_service(timeout_sec=wait):
                 return None
-            return self._wait(client.call_async(Trigger.Request()), timeout, f'answer of {name}')
+            return self._wait(self.in_spin_thread(client.call_async, Trigger.Request()), timeout,
+                              f'answer of {name}')
         finally:
             self.node.destroy_client(client)
 
@@ -205,7 +207,7 @@ class TrialClient(BackgroundNode):
         """
         end = time.monotonic() + timeout
         while True:
-            response = self._wait(handle.get_result_async(),
+            response = self._wait(self.in_spin_thread(handle.get_result_async),
                                   max(0.0, end - time.monotonic()), what)
             if response.status != GoalStatus.STATUS_UNKNOWN:
                 break
