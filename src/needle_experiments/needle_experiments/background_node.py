@@ -13,6 +13,16 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
 
+def wait_future(future, timeout, what, period=0.02):
+    """Return ``future``'s result once done; TimeoutError naming ``what`` after ``timeout`` s."""
+    end = time.monotonic() + timeout
+    while not future.done():
+        if time.monotonic() > end:
+            raise TimeoutError(f'no {what} within {timeout} s')
+        time.sleep(period)
+    return future.result()
+
+
 class BackgroundNode:
     """
     ``self.node`` spins in a daemon thread until :meth:`close`.
@@ -46,13 +56,8 @@ class BackgroundNode:
         another thread is still registering its request (``ActionClient.send_goal_async``
         between its dictionary and ``add_future``) raises there or is lost.
         """
-        task = self.executor.create_task(fn, *args)
-        end = time.monotonic() + timeout
-        while not task.done():
-            if time.monotonic() > end:
-                raise TimeoutError(f'the spinning thread did not run {fn!r} within {timeout} s')
-            time.sleep(0.001)
-        return task.result()
+        return wait_future(self.executor.create_task(fn, *args), timeout,
+                           f'run of {fn!r} by the spinning thread', period=0.001)
 
     def close(self):
         self.node.destroy_node()

@@ -15,7 +15,7 @@ from rclpy.action.client import ClientGoalHandle
 from std_srvs.srv import Trigger
 from unique_identifier_msgs.msg import UUID
 
-from .background_node import BackgroundNode
+from .background_node import BackgroundNode, wait_future
 
 
 def goal_message(goal) -> Steer.Goal:
@@ -218,11 +218,4 @@ class TrialClient(BackgroundNode):
         self.status = response.status
         return response.result
 
-    @staticmethod
-    def _wait(future, timeout, what):
-        end = time.monotonic() + timeout
-        while not future.done():
-            if time.monotonic() > end:
-                raise TimeoutError(f'no {what} within {timeout} s')
-            time.sleep(0.02)
-        return future.result()
+    _wait = staticmethod(wait_future)
