@@ -58,22 +58,30 @@ def far_valid_states(bag, distance=0.01):
     return out
 
 
-def publish_samples(trial, positions, ahead=0.0, gap=0.0):
-    """
-    Publish TrackerSamples beside the sim tracker's, ``gap`` s apart.
+class SamplePublisher:
+    """TrackerSamples published beside the sim tracker's, once the estimator and recorder match."""
 
-    Once the estimator and the recorder have matched us, each stamped ``ahead`` s past the
-    moment it is sent.
-    """
-    node = trial.client.node
-    pub = node.create_publisher(TrackerSample, topics.TRACKER_SAMPLE, 100)
-    wait_for(lambda: pub.get_subscription_count() >= 2, 10, what='estimator and recorder matched')
-    for p in positions:
-        msg = TrackerSample(position=point(p), tangent=vector3([0.0, 0.0, 1.0]), visible=True)
-        msg.header.stamp, msg.header.frame_id = (sec_to_stamp(time.time() + ahead),
-                                                 topics.BASE_FRAME)
-        pub.publish(msg)
-        time.sleep(gap)
+    def __init__(self, trial):
+        node = trial.client.node
+        self.pub = node.create_publisher(TrackerSample, topics.TRACKER_SAMPLE, 100)
+        wait_for(lambda: self.pub.get_subscription_count() >= 2, 10,
+                 what='estimator and recorder matched')
+
+    def publish(self, positions, ahead=0.0, gap=0.0, until=lambda: False):
+        """
+        Publish one sample per position, ``gap`` s apart, until ``until()`` holds.
+
+        Each is stamped ``ahead`` s past the moment it is sent. Return how many were sent.
+        """
+        for sent, p in enumerate(positions, 1):
+            msg = TrackerSample(position=point(p), tangent=vector3([0.0, 0.0, 1.0]), visible=True)
+            msg.header.stamp, msg.header.frame_id = (sec_to_stamp(time.time() + ahead),
+                                                     topics.BASE_FRAME)
+            self.pub.publish(msg)
+            time.sleep(gap)
+            if until():
+                break
+        return sent
 
 
 def estimator_counts(bag):
@@ -86,7 +94,7 @@ def test_a_future_stamped_sample_is_dropped_and_moves_nothing(table1_trial, tmp_
     trial = table1_trial()
     trial.wait_depth(0.02)
     t_inject = time.time()
-    publish_samples(trial, [[4546.0, 0.0, 0.0]], ahead=1e6)
+    SamplePublisher(trial).publish([[4546.0, 0.0, 0.0]], ahead=1e6)
     result = trial.result()
     trial.close()
     bag = read_bag(tmp_path / 'bag', TOPICS + (topics.DIAGNOSTICS,))
@@ -103,31 +111,36 @@ def test_a_future_stamped_sample_is_dropped_and_moves_nothing(table1_trial, tmp_
 def test_a_burst_of_offset_samples_reinitialises_nothing_and_the_goal_ends_on_target(
         table1_trial, tmp_path):
     """
-    30 samples 10 m off within 120 ms: rejected, reacquired, and the goal ends on target.
+    Samples 10 m off, 10 ms apart, until the estimator reacquires: the goal ends on target.
 
     They are sent while the sim tracker is silent (so that they come in a row): the estimator
-    rejects them, reacquires (state invalid) and resumes with the tracker's next sample; it never
-    re-initialises on them. Its sensor-data queue keeps the last 5 samples, so a stall of the
-    estimator during the burst may lose some before the filter sees them: it must reject at
-    least the 20 (``max_consecutive_rejections``) that make it reacquire.
+    rejects them, reacquires (state invalid) once it has rejected ``max_consecutive_rejections``
+    (20) in a row, and resumes with the tracker's next sample; it never re-initialises on them.
+    Its sensor-data queue keeps the last 5 samples, so a stall of the estimator longer than 50 ms
+    loses some before the filter sees them: the burst goes on (up to 60 samples, within the
+    tracker's silence) until the estimator says it reacquires.
     """
-    trial = table1_trial(sim_plant={'tracker.silent_from': 4.0, 'tracker.silent_for': 0.5})
+    trial = table1_trial(sim_plant={'tracker.silent_from': 4.0, 'tracker.silent_for': 1.2})
     received = []
     trial.client.node.create_subscription(TrackerSample, topics.TRACKER_SAMPLE,
                                           lambda m: received.append(time.time()),
                                           sensor_log(100))
+    samples = SamplePublisher(trial)
+    estimator_log = trial.logs / 'needle_estimator.log'
+    reacquiring = 'samples rejected in a row: tip state invalid'
     trial.wait_depth(0.015)
     wait_for(lambda: received and time.time() - received[-1] > 0.1, 10, what='the tracker silent')
-    publish_samples(trial, [[10.0, 0.0, 0.05]] * 30, gap=0.004)
+    sent = samples.publish([[10.0, 0.0, 0.05]] * 60, gap=0.01,
+                           until=lambda: reacquiring in estimator_log.read_text())
     result = trial.result()
     trial.close()
     bag = read_bag(tmp_path / 'bag', TOPICS + (topics.DIAGNOSTICS,))
     counts = estimator_counts(bag)
-    print(f"estimator: {counts['rejected']} rejected, {counts['dropped']} dropped (older than its "
-          f"state), {counts['reinitialisations']} re-initialisations")
+    print(f"{sent} sent; estimator: {counts['rejected']} rejected, {counts['dropped']} dropped "
+          f"(older than its state), {counts['reinitialisations']} re-initialisations")
     assert int(counts['rejected']) >= 20 and int(counts['reinitialisations']) == 0
-    log = (trial.logs / 'needle_estimator.log').read_text()
-    assert 'samples rejected in a row: tip state invalid' in log and 're-initialised' not in log
+    log = estimator_log.read_text()
+    assert reacquiring in log and 're-initialised' not in log
     assert far_valid_states(bag) == []
     no_false_success(result, bag, trial.goal.target)
     assert result.reason_code == R.REASON_PASSED_TARGET
