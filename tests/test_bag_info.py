@@ -1,7 +1,7 @@
 """
 bag_info on bags of known content, and what a killed recorder leaves: scan and recovery.
 
-The bags here are written directly with rosbags' Writer (as the recorder writes them,
+The bags here are written directly with the recorder's writer (as the recorder writes them,
 flushed with its bag_flush.flush), so every count and time is known exactly. The
 "killed" bags are copies of the storage file taken before the writer closed it, cut at
 arbitrary bytes: what the disk holds after a SIGKILL at that moment.
@@ -16,11 +16,12 @@ from needle_bag_tools.bag_flush import flush
 from needle_bag_tools.bag_info import bag_summary, format_summary
 from needle_bag_tools.bag_recovery import recover_bag, scan_bag
 from needle_bag_tools.interface_types import TypeRegistry
+from needle_bag_tools.rosbag2_writer import Rosbag2Writer
 from needle_steering_msgs.msg import TipState
 import pytest
 from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import StoragePlugin
 from sensor_msgs.msg import JointState
 
 REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
@@ -45,7 +46,7 @@ def payload(topic, i):
 def write_bag(path, storage, n_tip=30, n_joint=12, close=True, flush_every=5):
     """Write a bag like the recorder does; with close=False return the open writer."""
     reg = TypeRegistry()
-    writer = Writer(path, version=9, storage_plugin=StoragePlugin[storage.upper()])
+    writer = Rosbag2Writer(path, version=9, storage_plugin=StoragePlugin[storage.upper()])
     writer.open()
     conns = {}
     for topic, msgtype in TOPICS.items():

@@ -279,6 +279,19 @@ def test_metadata_counts_types_and_hashes(recorded):
         assert meta['topic_metadata']['type_description_hash'] == installed_type_hash(msgtype)
         assert meta['topic_metadata']['offered_qos_profiles'][0]['reliability'] == 'reliable'
     assert info['message_count'] == sum(t['message_count'] for t in topics.values())
+    assert info['ros_distro'] == 'jazzy'
+
+
+def test_mcap_channels_carry_rosbag2s_metadata(recorded):
+    """topic_type_hash and offered_qos_profiles on every channel, as rosbag2's MCAP plugin."""
+    from mcap.reader import make_reader
+    from needle_bag_tools.interface_types import installed_type_hash
+    bag, _ = recorded
+    with open(bag / 'bag.mcap', 'rb') as fh:
+        channels = {c.topic: c.metadata for c in make_reader(fh).get_summary().channels.values()}
+    for topic, (msgtype, _) in TOPICS.items():
+        assert channels[topic]['topic_type_hash'] == installed_type_hash(msgtype), topic
+        assert 'reliability: reliable' in channels[topic]['offered_qos_profiles'], topic
 
 
 def test_bag_info_on_recorded_bag(recorded):

@@ -26,11 +26,12 @@ import struct
 from mcap.exceptions import EndOfFile, InvalidMagic, RecordLengthLimitExceeded
 from mcap.records import Channel, DataEnd, Footer, Message, Schema
 from mcap.stream_reader import CRCValidationError, MAGIC_SIZE, StreamReader
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 
 from .interface_types import installed_type_hash
+from .rosbag2_writer import Rosbag2Writer
 
 
 class BagError(Exception):
@@ -101,7 +102,11 @@ def _complete_records(fh, limit: int):
 
 
 def _type_hash(msgtype: str, text: str, encoding: str) -> str:
-    """RIHS01 of MSGTYPE as the stored definition TEXT describes it (MCAP keeps no hash)."""
+    """
+    RIHS01 of MSGTYPE as the stored definition TEXT describes it, else '' (unknown).
+
+    For a channel without rosbag2's ``topic_type_hash``.
+    """
     if not msgtype:
         return ''
     if encoding == 'ros2msg' and text:
@@ -134,7 +139,8 @@ def iter_mcap(path: Path, scan: ScanResult):
                 name, encoding, text = schemas.get(record.schema_id, ('', 'ros2msg', ''))
                 scan.topics[record.id] = ScannedTopic(
                     record.topic, name, record.message_encoding, text, encoding,
-                    _type_hash(name, text, encoding),
+                    record.metadata['topic_type_hash'] if 'topic_type_hash' in record.metadata
+                    else _type_hash(name, text, encoding),
                     record.metadata.get('offered_qos_profiles', ''))
                 yield ('channel', record.id)
             elif isinstance(record, Message):
@@ -211,7 +217,7 @@ def recover_bag(bag, out, storage=None) -> ScanResult:
     scan, events = _events(bag)
     plugin = {'mcap': StoragePlugin.MCAP,
               'sqlite3': StoragePlugin.SQLITE3}[storage or scan.storage]
-    writer = Writer(out, version=9, storage_plugin=plugin)
+    writer = Rosbag2Writer(out, version=9, storage_plugin=plugin)
     writer.open()
     conns = {}
     try:
@@ -226,7 +232,7 @@ def recover_bag(bag, out, storage=None) -> ScanResult:
                     qos = []
                 conns[event[1]] = writer.add_connection(
                     topic.name, topic.msgtype, msgdef=topic.msgdef,
-                    rihs01=topic.type_hash or 'RIHS01_' + '0' * 64,
+                    rihs01=topic.type_hash,
                     serialization_format=topic.serialization_format, offered_qos_profiles=qos)
             elif event[1] in conns:
                 writer.write(conns[event[1]], event[2], event[3])

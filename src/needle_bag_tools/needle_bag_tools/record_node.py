@@ -10,12 +10,14 @@ that appear later are recorded too. Hidden topics (a name part starting with
 '_', e.g. action feedback) only with --include-hidden-topics or when named.
 
 Messages are taken as CDR bytes (rclpy ``raw=True``) and written unchanged
-with ``rosbags.rosbag2.Writer`` (bag version 9). Each topic's complete type
-definition and RIHS01 hash come from the installed interface files
-(``interface_types.TypeRegistry``), so the bag reads back anywhere without the
-package. The bag timestamp is the time the message was received (the rmw
-reception timestamp, system clock), or with --use-header-stamp the
-message's header stamp when its first field is a std_msgs/Header.
+as rosbag2 writes them (bag version 9; ``rosbag2_writer``: MCAP channel type
+hashes, the distro name). Each topic's complete type definition and RIHS01
+hash come from the installed interface files (``interface_types.TypeRegistry``),
+so the bag reads back anywhere without the package; a publisher that offers
+another type hash is reported. The bag timestamp is the time the message was
+received (the rmw reception timestamp, system clock), or with
+--use-header-stamp the message's header stamp when its first field is a
+std_msgs/Header.
 
 QoS: keep-last --qos-depth (default 1000: no loss at bursts of 100 Hz
 topics), reliable unless a publisher offers only best effort,
@@ -39,11 +41,12 @@ import time
 from rclpy.node import Node
 from rosbags.interfaces import (
     Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime)
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import StoragePlugin
 
 from .bag_flush import flush
 from .cli_node import adapted_qos, is_hidden, RELIABILITY, run_tool, split_ros_args
 from .interface_types import header_stamp_ns, import_message_class, TypeRegistry
+from .rosbag2_writer import Rosbag2Writer
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 
@@ -139,7 +142,7 @@ class Recorder(Node):
         super().__init__(NODE_NAME, enable_rosout=False, start_parameter_services=False)
         self.opts = opts
         self.registry = TypeRegistry()
-        self.writer = Writer(opts.output, version=9, storage_plugin=STORAGES[opts.storage])
+        self.writer = Rosbag2Writer(opts.output, version=9, storage_plugin=STORAGES[opts.storage])
         self.writer.open()
         self._mcap = opts.storage == 'mcap'
         self._unflushed = 0         # [bytes] of messages written since the last flush
@@ -195,6 +198,11 @@ class Recorder(Node):
             return
         while self.registry.warnings:
             _log('warning: ' + self.registry.warnings.pop(0))
+        offered = {str(p.topic_type_hash) for p in publishers if p.topic_type_hash.version > 0}
+        if offered - {digest}:
+            _log(f'warning: {name}: publishers offer type hash {", ".join(sorted(offered))}; '
+                 f'the installed {msgtype} hashes to {digest}, which the bag keeps with its '
+                 'definition')
         connection = self.writer.add_connection(
             name, msgtype, msgdef=msgdef, rihs01=digest,
             offered_qos_profiles=[_bag_qos(p.qos_profile) for p in publishers])

@@ -1,13 +1,14 @@
 """
-Bags written in the tests: std_msgs/String messages through rosbags' Writer, no ROS graph.
+Bags written in the tests: std_msgs/String messages through the recorder's writer, no ROS graph.
 
 The ``string_bag`` fixture opens one (a :class:`StringBag`) and aborts it after the test
 if the test left it open.
 """
 from pathlib import Path
 
+from needle_bag_tools.rosbag2_writer import Rosbag2Writer
 import pytest
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import StoragePlugin
 from rosbags.typesys import get_typestore, Stores
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
@@ -20,7 +21,7 @@ class StringBag:
 
     def __init__(self, path, storage, topics):
         path = Path(path)
-        self.writer = Writer(path, version=9, storage_plugin=StoragePlugin[storage.upper()])
+        self.writer = Rosbag2Writer(path, version=9, storage_plugin=StoragePlugin[storage.upper()])
         self.writer.open()
         self.connections = {t: self.writer.add_connection(t, STRING, typestore=STORE)
                             for t in topics}

@@ -12,6 +12,7 @@ from mcap.stream_reader import StreamReader
 from needle_bag_tools.bag_flush import flush
 import pytest
 from rosbags.highlevel import AnyReader
+from rosbags.rosbag2.storage_mcap import McapWriter
 
 
 def in_mcap_file(path):
@@ -70,6 +71,6 @@ def test_sqlite3_flush_commits(tmp_path, string_bag):
 def test_a_changed_rosbags_internal_is_named(tmp_path, string_bag, monkeypatch):
     bag = string_bag(tmp_path / 'bag')
     bag.write(1)
-    monkeypatch.delattr(type(bag.writer.storage), 'close_chunk')
+    monkeypatch.delattr(McapWriter, 'close_chunk')     # the storage's rosbags base class
     with pytest.raises(RuntimeError, match=r"internals of rosbags 0\.11\.9.*'close_chunk'"):
         flush(bag.writer)

@@ -3,6 +3,7 @@ import json
 
 from needle_bag_tools.bag_flush import flush
 from needle_bag_tools.bag_info import _size, bag_summary, format_summary, main
+from needle_bag_tools.rosbag2_writer import ros_distro
 
 
 def test_a_bag_without_messages(tmp_path, string_bag):
@@ -10,7 +11,8 @@ def test_a_bag_without_messages(tmp_path, string_bag):
     bag.writer.close()
     s = bag_summary(bag.file)                  # the storage file names its bag
     assert s['path'] == str(tmp_path / 'quiet') and s['files'] == ['quiet.mcap']
-    assert s['finished'] and s['storage'] == 'mcap' and s['ros_distro'] == 'rosbags'
+    assert s['finished'] and s['storage'] == 'mcap'
+    assert s['ros_distro'] == ros_distro() != 'rosbags'
     assert s['size_bytes'] == bag.file.stat().st_size
     assert (s['message_count'], s['start_ns'], s['end_ns'], s['duration_ns']) == (0, 0, 0, 0)
     assert s['topics'] == [{'name': '/chatter', 'type': 'std_msgs/msg/String', 'count': 0,
