@@ -4,7 +4,10 @@ Acceptance runs of the whole graph against the sim plant, every node its own pro
 Each test runs experiments of config/experiments/ through the experiment
 runner (the same code as the README's main job), so the figures here are the
 ones the reports show. The tracker noise is the default (0.25 mm per axis,
-0.3 deg, 40 Hz, with dropouts and outliers).
+0.3 deg, 40 Hz, with dropouts and outliers). The tables run a few of their
+trials (the paper's hardest target and the corners), which keeps the suite
+within its time budget; the whole tables are the experiment runs that
+docs/figures.md reports (``bash ros2_ws/run_experiment.sh table1``).
 """
 from pathlib import Path
 import time
@@ -59,17 +62,23 @@ def registration_errors(bag_path):
     return np.linalg.norm(np.array([t.x, t.y, t.z]) - origin), tangent, abs(roll)
 
 
+#: Table I trials run here: two opposite corners and the centre, where the paper's error
+#: was largest (1.3 mm)
+TABLE1_TRIALS = '1,5,9'
+
+
 def test_table1_phantom(tmp_path, domain_id):
     """Table I through the Aurora emulator, the tracker node and its registration."""
-    records = run('table1', tmp_path, domain_id)
+    records = run('table1', tmp_path, domain_id, TABLE1_TRIALS)
     errs = summary(records)
-    print(f'Table I: mean true error {errs.mean() * MM:.3f} mm, max {errs.max() * MM:.3f} mm')
-    assert len(records) == 9
+    print(f'Table I trials {TABLE1_TRIALS}: mean true error {errs.mean() * MM:.3f} mm, max '
+          f'{errs.max() * MM:.3f} mm')
+    assert [r['trial'] for r in records] == [1, 5, 9]
     regs = np.array([registration_errors(b) for b in sorted(tmp_path.glob('trial_*/bag'))])
     print(f'registration error, worst of {len(regs)}: position {regs[:, 0].max() * MM:.3f} mm, '
           f'tangent {np.degrees(regs[:, 1].max()):.3f} deg, roll '
           f'{np.degrees(regs[:, 2].max()):.3f} deg')
-    assert len(regs) == 9
+    assert len(regs) == 3
     assert regs[:, 0].max() <= 0.1e-3 and np.degrees(regs[:, 1].max()) <= 0.2
     assert np.degrees(regs[:, 2].max()) <= 2.0
     assert errs.mean() <= 0.15e-3 and errs.max() <= 0.3e-3
@@ -77,8 +86,11 @@ def test_table1_phantom(tmp_path, domain_id):
 
 
 def test_table2_liver(tmp_path, domain_id):
-    errs = summary(run('table2', tmp_path, domain_id))
-    print(f'Table II: mean true error {errs.mean() * MM:.3f} mm')
+    """Table II trials 1 (the centre) and 4 (the paper's largest error, 0.8 mm)."""
+    records = run('table2', tmp_path, domain_id, '1,4')
+    errs = summary(records)
+    print(f'Table II trials 1, 4: mean true error {errs.mean() * MM:.3f} mm')
+    assert [r['trial'] for r in records] == [1, 4]
     assert errs.mean() <= 0.15e-3
 
 
@@ -92,7 +104,9 @@ def test_trajectory_tracking(name, tmp_path, domain_id):
 
 
 def test_moving_target(tmp_path, domain_id):
-    records = run('table3_deformation', tmp_path, domain_id)
+    """Table III trials 1 and 3: the largest error and the largest target motion (11.3 mm)."""
+    records = run('table3_deformation', tmp_path, domain_id, '1,3')
+    assert [r['trial'] for r in records] == [1, 3]
     errs = summary(records)
     for r in records:
         print(f"  trial {r['trial']}: target moved {r['metrics']['target_displacement'] * MM:.1f} "
