@@ -54,11 +54,35 @@ fix_cmake_include_paths() {
            -e "s#/opt/python/cp311-cp311/include/python3.11#$py_inc#g" $files
 }
 
+# Interface packages the workspace carries only for systems that lack them (src/tf2_msgs:
+# Jazzy's definitions): built unless an underlay's ament index has the package, whose copy is
+# then used. This workspace's own install/ is no underlay.
+OPTIONAL_PACKAGES=(tf2_msgs)
+
+system_has_package() {
+    local pkg="$1" prefix
+    local IFS=:
+    for prefix in $venv ${AMENT_PREFIX_PATH:-}; do
+        [ -n "$prefix" ] || continue
+        case "$prefix" in "$here/install"|"$here/install/"*) continue ;; esac
+        [ -e "$prefix/share/ament_index/resource_index/packages/$pkg" ] && return 0
+    done
+    return 1
+}
+
 build_workspace() {
-    local want have=""
+    local want have="" skip=() args=() pkg
     want=$(cd "$repo" && find src config -type f ! -path '*/__pycache__/*' ! -name '*.pyc' -print0 \
            | sort -z | xargs -0 sha1sum | sha1sum | cut -d' ' -f1)
     [ -f "$here/install/.src.sha1" ] && have=$(cat "$here/install/.src.sha1")
+    for pkg in "${OPTIONAL_PACKAGES[@]}"; do
+        if system_has_package "$pkg"; then
+            skip+=("$pkg")
+            echo "  $pkg: the system's (ament index), src/$pkg not built"
+        fi
+    done
+    if [ ${#skip[@]} -gt 0 ]; then args=(--packages-skip "${skip[@]}"); fi
+    want="$want ${skip[*]}"
     [ "$want" = "$have" ] && [ -f "$here/install/setup.bash" ] && { echo "  build up to date"; return 0; }
     (
         cd "$repo"
@@ -69,6 +93,7 @@ build_workspace() {
         colcon --log-base "$here/log" build --base-paths src \
             --build-base "$here/build" --install-base "$here/install" \
             --event-handlers console_cohesion- summary+ status- \
+            "${args[@]}" \
             --cmake-args -DBUILD_TESTING=OFF
     ) || return 1
     echo "$want" > "$here/install/.src.sha1"

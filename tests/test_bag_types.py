@@ -41,7 +41,8 @@ def project_types():
 STANDARD = ['sensor_msgs/msg/JointState', 'geometry_msgs/msg/PointStamped',
             'diagnostic_msgs/msg/DiagnosticArray',
             'action_msgs/msg/GoalStatusArray', 'rcl_interfaces/msg/Log',
-            'service_msgs/msg/ServiceEventInfo']
+            'service_msgs/msg/ServiceEventInfo', 'tf2_msgs/msg/TFMessage',
+            'visualization_msgs/msg/MarkerArray']
 TYPES = project_types() + STANDARD
 
 
@@ -65,6 +66,17 @@ def test_hash_matches_rosidl(msgtype):
         # rosbags computes the same hash from the registered fields ('char' fields excepted:
         # rosbags hashes them differently from rosidl, hence the installed hash is used)
         assert registry.store.hash_rihs01(msgtype) == digest
+
+
+@pytest.mark.parametrize('msgtype', ['tf2_msgs/msg/TFMessage', 'tf2_msgs/msg/TF2Error'])
+def test_tf2_hashes_in_our_bags_are_jazzys(msgtype):
+    # where the system has no tf2_msgs the workspace builds src/tf2_msgs: its definitions,
+    # as installed and as the recorder writes them, must hash as ROS 2 Jazzy's do
+    registry = TypeRegistry()
+    _, digest = registry.message_definition(msgtype)
+    assert registry.sources[msgtype] == 'installed'
+    jazzy = get_typestore(Stores.ROS2_JAZZY).hash_rihs01(msgtype)
+    assert digest == jazzy and installed_type_hash(msgtype) == jazzy
 
 
 def fill(msg, rng):
@@ -106,7 +118,8 @@ def plain(template, value):
     return value.item() if hasattr(value, 'item') else value
 
 
-@pytest.mark.parametrize('msgtype', project_types() + ['sensor_msgs/msg/JointState'])
+@pytest.mark.parametrize('msgtype', project_types() + ['sensor_msgs/msg/JointState',
+                                                      'tf2_msgs/msg/TFMessage'])
 def test_stored_definition_decodes_rclpy_messages_with_both_readers(msgtype):
     text, _ = TypeRegistry().message_definition(msgtype)
     cls = import_message_class(msgtype)

@@ -1,0 +1,22 @@
+# tf2_msgs of ROS 2 Jazzy (ros2/geometry2, branch jazzy), for systems that have none: the
+# definitions are Jazzy's, word for word, so the type hashes are Jazzy's and a bag or a node of
+# this workspace talks to a Jazzy tf2 unchanged. ros2_ws/setup.sh skips this package when the
+# system's ament index already has tf2_msgs (README.md here).
+cmake_minimum_required(VERSION 3.8)
+project(tf2_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
+find_package(geometry_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/TF2Error.msg"
+  "msg/TFMessage.msg"
+  "srv/FrameGraph.srv"
+  "action/LookupTransform.action"
+  DEPENDENCIES builtin_interfaces geometry_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()
