@@ -11,6 +11,7 @@
   <exec_depend>needle_common</exec_depend>
   <exec_depend>needle_model</exec_depend>
   <exec_depend>needle_steering_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>robot_driver</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

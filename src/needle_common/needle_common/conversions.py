@@ -1,6 +1,6 @@
 """Conversions between ROS messages and numpy (SI units, REP 103)."""
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
+from geometry_msgs.msg import Point, Pose, Quaternion, Transform, TransformStamped, Vector3
 from needle_model.so3 import matrix_from_quat, quat_from_matrix
 import numpy as np
 
@@ -42,3 +42,21 @@ def frame(msg: Pose):
     """Return a Pose as a tip frame: (R, p)."""
     o = msg.orientation
     return matrix_from_quat([o.x, o.y, o.z, o.w]), xyz(msg.position)
+
+
+def transform(msg: Pose) -> Transform:
+    """Return a Pose (a child frame in its parent) as the Transform of the same frame."""
+    p = msg.position
+    return Transform(translation=Vector3(x=p.x, y=p.y, z=p.z), rotation=msg.orientation)
+
+
+def transform_stamped(header, child_frame_id: str, msg) -> TransformStamped:
+    """
+    Return frame ``child_frame_id`` at pose ``msg`` (Pose or Transform) in ``header.frame_id``.
+
+    The stamp and the parent frame are the header's, as tf2 reads them.
+    """
+    t = TransformStamped(child_frame_id=child_frame_id,
+                         transform=transform(msg) if isinstance(msg, Pose) else msg)
+    t.header.stamp, t.header.frame_id = header.stamp, header.frame_id
+    return t

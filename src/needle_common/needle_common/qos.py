@@ -11,7 +11,10 @@ SENSOR (a deeper queue where it must keep every one, as a recorder does).
 Commands are reliable, keep last 1 (COMMAND): a driver that stalled acts on
 the newest command only, never on a queue of old ones. A state published once
 when it changes (the tracker registration) is LATCHED: reliable, transient
-local, the latest kept, so a late joiner gets it.
+local, the latest kept, so a late joiner gets it. The frames take tf2_ros's
+profiles, so that every tf2 listener matches: TF (reliable, volatile, keep
+last 100) for ``tf``, TF_STATIC (reliable, transient local, keep last 1: each
+message holds every static frame of its publisher) for ``tf_static``.
 """
 from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy)
@@ -29,6 +32,12 @@ COMMAND = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+TF = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                reliability=ReliabilityPolicy.RELIABLE,
+                durability=DurabilityPolicy.VOLATILE)
+
+TF_STATIC = LATCHED
 
 
 def sensor_log(depth: int) -> QoSProfile:

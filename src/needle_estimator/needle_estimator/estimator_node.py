@@ -15,6 +15,10 @@ stalled, must not steer on motion it cannot see.  ``insertion_depth`` and
 this node or a re-initialisation of its filter changes neither.
 Target coil samples (``/tracker/target``) go through TargetFilter; each fused
 one publishes the filtered target on ``/controller/target``.
+Each tip state with a pose (the filter initialised) also goes on ``tf`` as the
+frame ``needle_tip`` in ``needle_base``, stamped as the state: a tf2 listener or
+a viewer sees the estimate at the tip state's rate (its validity is the tip
+state's to tell).
 """
 
 import math
@@ -22,15 +26,17 @@ import math
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
 from needle_common import topics
-from needle_common.conversions import point, pose, sec_to_stamp, stamp_to_sec, xyz
+from needle_common.conversions import (
+    point, pose, sec_to_stamp, stamp_to_sec, transform_stamped, xyz)
 from needle_common.node_main import EVENTS, main_for
-from needle_common.qos import COMMAND, SENSOR, STREAM
+from needle_common.qos import COMMAND, SENSOR, STREAM, TF
 from needle_common.ros_params import declare
 from needle_model.so3 import rot_z
 from needle_steering_msgs.msg import NeedleCommand, TipState, TrackerSample
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
+from tf2_msgs.msg import TFMessage
 
 from . import measurement
 from .noise import ProcessNoise, TrackerNoise
@@ -66,6 +72,7 @@ class EstimatorNode(Node):
         self.joint_states_dropped = 0
         self.pub = self.create_publisher(TipState, topics.TIP_STATE, STREAM)
         self.target_pub = self.create_publisher(PointStamped, topics.CONTROLLER_TARGET, STREAM)
+        self.tf_pub = self.create_publisher(TFMessage, topics.TF, TF)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STREAM)
         self.create_subscription(TrackerSample, topics.TRACKER_SAMPLE, self.on_sample, SENSOR)
         self.create_subscription(JointState, topics.JOINT_STATES, self.on_joints, STREAM)
@@ -158,6 +165,9 @@ class EstimatorNode(Node):
                          and f.motion.feedback_age(now) <= self.params['max_joint_age']
                          and not f.reacquiring)
         self.pub.publish(msg)
+        if self.filter.initialised:
+            self.tf_pub.publish(TFMessage(
+                transforms=[transform_stamped(msg.header, topics.TIP_FRAME, msg.pose)]))
 
     def publish_diagnostics(self):
         f, d = self.filter, self.filter.diagnostics

@@ -27,7 +27,9 @@ the steady clock):
 on an executor of its own, as it waits for samples) averages the next ``registration.samples``
 visible tip samples (Sec. IX-B), with the latest joints of
 ``/joint_states``, and publishes the Registration on
-``/tracker/registration`` (transient local); it answers with the figures, or
+``/tracker/registration`` (transient local) and, as the frame ``needle_base`` in
+``aurora``, on ``tf_static`` (the latest registration only: a new one replaces the
+frame, as a static broadcaster's newer transform does); it answers with the figures, or
 refuses naming the cause (not connected, no fresh joint state, joints moved,
 too few samples in ``registration.duration``, a spread above its limit).
 ``/diagnostics`` at 1 Hz: connected or why not, slow replies, status bits by
@@ -44,11 +46,12 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Quaternion, Transform
 from needle_common import topics
-from needle_common.conversions import point, sec_to_stamp, stamp_to_sec, vector3
+from needle_common.conversions import (
+    point, sec_to_stamp, stamp_to_sec, transform_stamped, vector3)
 from needle_common.node_clock import on_node_clock
 from needle_common.node_main import EVENTS, main_for
 from needle_common.param_spec import ConfigError
-from needle_common.qos import LATCHED, SENSOR, STREAM
+from needle_common.qos import LATCHED, SENSOR, STREAM, TF_STATIC
 from needle_common.ros_params import declare
 from needle_model.so3 import quat_from_matrix
 from needle_steering_msgs.msg import Registration, TrackerSample
@@ -57,6 +60,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
+from tf2_msgs.msg import TFMessage
 
 from . import tracker_status as ts
 from .aurora_link import CrcError, DeviceGone, ErrorReply, LinkConfig, LinkTimeout, SetupError
@@ -139,6 +143,7 @@ class TrackerNode(Node):
         self.target_pub = self.create_publisher(PointStamped, topics.TRACKER_TARGET, SENSOR)
         self.registration_pub = self.create_publisher(Registration, topics.TRACKER_REGISTRATION,
                                                       LATCHED)
+        self.tf_static_pub = self.create_publisher(TFMessage, topics.TF_STATIC, TF_STATIC)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STREAM)
         self.create_subscription(JointState, topics.JOINT_STATES, self.on_joints, STREAM)
         self.create_timer(1.0, self.publish_diagnostics)
@@ -358,7 +363,11 @@ class TrackerNode(Node):
     def publish_registration(self, reg, stamp) -> str:
         """Use ``reg`` from now on, publish it, log and return what it is."""
         self.registration = reg
-        self.registration_pub.publish(self.registration_message(reg, stamp))
+        msg = self.registration_message(reg, stamp)
+        self.registration_pub.publish(msg)
+        # this node's only static frame: each message holds them all (transient local, depth 1)
+        self.tf_static_pub.publish(TFMessage(
+            transforms=[transform_stamped(msg.header, msg.child_frame_id, msg.transform)]))
         text = (
             f'registered from {reg.samples} samples: position spread '
             f'{reg.position_spread * 1e3:.3f} mm, tangent spread {reg.tangent_spread:.4f} rad; '

@@ -11,7 +11,9 @@ served on a pty (``aurora.device`` links to it): the tip coil, and the target
 coil of the same frame when it is enabled, as the Aurora reports them in its
 field generator's frame. The tracker node reads that device as it reads a
 real Aurora's serial port. Ground truth goes to /sim_plant/ground_truth
-(evaluation only: no node of the graph subscribes). The plant runs in real
+(evaluation only: no node of the graph subscribes), and the true tip on ``tf``
+as its own frame ``needle_tip_true`` in ``needle_base`` (beside the estimated
+``needle_tip``, never in its place), stamped as the ground truth. The plant runs in real
 time on the wall clock, as the hardware it stands for does; its ground truth
 is stamped on the node clock (``needle_common.node_clock``), as the graph's
 stamps are. With ``can.trace`` set,
@@ -25,10 +27,10 @@ import time
 import can
 from geometry_msgs.msg import PointStamped
 from needle_common import topics
-from needle_common.conversions import point, pose, sec_to_stamp
+from needle_common.conversions import point, pose, sec_to_stamp, transform_stamped
 from needle_common.node_clock import on_node_clock
 from needle_common.node_main import EVENTS, main_for
-from needle_common.qos import STREAM
+from needle_common.qos import STREAM, TF
 from needle_common.ros_params import declare
 from needle_steering_msgs.msg import TipState
 from needle_steering_msgs.srv import InjectAuroraFault
@@ -37,6 +39,7 @@ from rclpy.node import Node
 from robot_driver.can_bus import open_bus
 from robot_driver.scaling import AxisScaling
 from std_srvs.srv import Trigger
+from tf2_msgs.msg import TFMessage
 
 from . import aurora_setup
 from .aurora_pty import AuroraPty
@@ -79,6 +82,7 @@ class SimPlantNode(Node):
         self.aurora_fault_done = False
         self.truth_pub = self.create_publisher(TipState, topics.GROUND_TRUTH, STREAM)
         self.target_truth_pub = self.create_publisher(PointStamped, topics.TARGET_TRUTH, STREAM)
+        self.tf_pub = self.create_publisher(TFMessage, topics.TF, TF)
         self.lock = threading.Lock()
         self.fault_done = False
 
@@ -153,6 +157,8 @@ class SimPlantNode(Node):
         msg.header.stamp = sec_to_stamp(stamp)
         msg.header.frame_id = topics.BASE_FRAME
         self.truth_pub.publish(msg)
+        self.tf_pub.publish(TFMessage(
+            transforms=[transform_stamped(msg.header, topics.TRUE_TIP_FRAME, msg.pose)]))
         if target is not None:
             t = PointStamped(point=point(target))
             t.header = msg.header
