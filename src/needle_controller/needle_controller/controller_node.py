@@ -22,6 +22,10 @@ Data flow (docs/architecture.md):
   without a registration (NOT_REGISTERED, below): the client gets the reason
   and nothing moves.
 - ``/controller/target`` (PointStamped): new target of a MODE_MOVING_POINT goal.
+- ``/controller/goal_target`` (PointStamped, needle_base, transient local): the
+  target of the latest point goal, accepted or refused (a refused one is worth
+  seeing too), and each new target of a moving-point goal; for viewers
+  (``needle_visualization``), never read back.
 - ``/robot/driver_status`` (DriverStatus) and ``/joint_states``: whether
   the drives follow the commands (driver_watch.py).
 - ``/tracker/registration`` (Registration, transient local): with
@@ -66,7 +70,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
 from needle_common import topics
-from needle_common.conversions import frame, stamp_to_sec, vector3, xyz
+from needle_common.conversions import frame, point, stamp_to_sec, vector3, xyz
 from needle_common.node_main import EVENTS, main_for
 from needle_common.qos import COMMAND, LATCHED, STREAM
 from needle_common.ros_params import declare
@@ -210,6 +214,7 @@ class ControllerNode(Node):
         self._status_pub = self.create_publisher(ControllerStatus, topics.CONTROLLER_STATUS,
                                                  STREAM)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STREAM)
+        self._goal_target_pub = self.create_publisher(PointStamped, topics.GOAL_TARGET, LATCHED)
         self.create_subscription(TipState, topics.TIP_STATE, self._on_tip_state, STREAM)
         self.create_subscription(PointStamped, topics.CONTROLLER_TARGET, self._on_target, STREAM)
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, STREAM)
@@ -477,6 +482,13 @@ class ControllerNode(Node):
                 self.get_logger().warning('non-finite target ignored', throttle_duration_sec=1.0)
             else:
                 g.target = p_d
+                self._publish_goal_target(p_d)
+
+    def _publish_goal_target(self, p_d):
+        msg = PointStamped(point=point(p_d))
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = topics.BASE_FRAME
+        self._goal_target_pub.publish(msg)
 
     def _on_timer(self):
         try:
@@ -620,6 +632,8 @@ class ControllerNode(Node):
                 g = _Goal(handle, now)
                 self._finish(g, R.REASON_REFUSED, f'refused: internal error: {exc!r}', now)
             self._goal = g
+            if g.target is not None and np.isfinite(g.target).all():
+                self._publish_goal_target(g.target)
         try:
             await g.ended
             with self._lock:
