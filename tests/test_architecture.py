@@ -8,7 +8,7 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / 'src'
 CORE_PACKAGES = ['needle_model', 'needle_controller', 'needle_estimator', 'needle_tracker',
                  'robot_driver',
-                 'sim_plant', 'needle_bag_tools']
+                 'sim_plant', 'needle_bag_tools', 'needle_visualization']
 #: The parameter rules of needle_common, which the cores and tools use without ROS.
 PURE_COMMON = ['needle_common.param_spec', 'needle_common.param_files']
 

@@ -63,6 +63,7 @@ BAD = {
     'needle_tracker': ('poll_period', -0.002),
     'robot_driver': ('command_timeout', -0.1),
     'sim_plant': ('tracker.rate', -40.0),
+    'needle_visualization': ('rate', -5.0),
 }
 
 
@@ -106,6 +107,7 @@ MISSPELLED = {
     'needle_tracker': ('pol_period', 'poll_period'),
     'robot_driver': ('bus.heartbeat_multiplyer', 'bus.heartbeat_multiplier'),
     'sim_plant': ('tracker.rte', 'tracker.rate'),
+    'needle_visualization': ('path_spacng', 'path_spacing'),
 }
 
 

@@ -16,6 +16,7 @@
   <exec_depend>robot_driver</exec_depend>
   <exec_depend>needle_estimator</exec_depend>
   <exec_depend>needle_controller</exec_depend>
+  <exec_depend>needle_visualization</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -28,6 +28,7 @@ READY_CHECKS = {
     'each with a publisher (its samples come once the tracker is registered)',
     'controller_matched': "the controller's Steer action server is up and it subscribes to the "
     'tip state, the joints and the driver status, each with a publisher',
+    'markers_advertised': 'the markers node publishes visualization/markers',
 }
 
 
@@ -73,6 +74,8 @@ NODES = (
     NodeSpec(
         'needle_controller', 'controller_node', PROFILES, 'controller_matched', latency_path=True
     ),
+    # for a viewer (RViz): last, off the latency path, at the default priority
+    NodeSpec('needle_visualization', 'markers_node', PROFILES, 'markers_advertised'),
 )
 
 

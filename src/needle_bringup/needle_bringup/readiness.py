@@ -106,6 +106,8 @@ class Readiness:
             if not self.subscribes('robot_driver', topics.NEEDLE_COMMAND):
                 return f'the driver subscribed to {topics.NEEDLE_COMMAND}'
             return ''
+        if name == 'markers_advertised':
+            return '' if self.published(topics.MARKERS) else f'a publisher on {topics.MARKERS}'
         raise KeyError(f'no readiness check {name!r}')
 
     def wait(self, name: str, params: dict, timeout: float, alive=lambda: True) -> None:

@@ -69,6 +69,7 @@ def test_the_sim_profile_is_outside_the_rig_bounds():
         ('needle_estimator', 'needle_estimator.parameters'),
         ('needle_controller', 'needle_controller.parameters'),
         ('sim_plant', 'sim_plant.parameters'),
+        ('needle_visualization', 'needle_visualization.parameters'),
     ],
 )
 def test_every_profile_file_holds_only_declared_parameters(profile, package, names):
