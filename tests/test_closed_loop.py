@@ -59,12 +59,106 @@ def registration_errors(bag_path):
     return np.linalg.norm(np.array([t.x, t.y, t.z]) - origin), tangent, abs(roll)
 
 
+def stamp_ns(header):
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+
+
+def assert_scene(bag_path, target):
+    """
+    Check the frames and markers of a trial's bag, read back with rosbags alone.
+
+    ``needle_tip`` in ``needle_base`` on /tf with every tip state that has a pose (same stamp,
+    same pose), the true tip on its own frame with the ground truth, ``needle_base`` in
+    ``aurora`` on /tf_static as registered, TFMessage hashed as in Jazzy, and markers of the
+    path, the target ``target`` [m] and the bound (14) around it. Return the rates [Hz] of
+    the tip states, of needle_tip on /tf and of the markers.
+    """
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import get_typestore, Stores
+    names = {topics.qualified(t): t for t in (
+        topics.TF, topics.TF_STATIC, topics.MARKERS, topics.TIP_STATE, topics.GROUND_TRUTH,
+        topics.TRACKER_REGISTRATION, topics.CONTROLLER_STATUS)}
+    got = {t: [] for t in names.values()}
+    with AnyReader([bag_path]) as reader:   # the definitions the bag carries
+        conns = [c for c in reader.connections if c.topic in names]
+        jazzy = get_typestore(Stores.ROS2_JAZZY).hash_rihs01('tf2_msgs/msg/TFMessage')
+        for c in conns:
+            if c.msgtype == 'tf2_msgs/msg/TFMessage':
+                assert c.digest == jazzy, f'{c.topic}: {c.digest}'
+        for conn, _, raw in reader.messages(connections=conns):
+            got[names[conn.topic]].append(reader.deserialize(raw, conn.msgtype))
+    frames = {}
+    for msg in got[topics.TF]:
+        for t in msg.transforms:
+            frames.setdefault((t.header.frame_id, t.child_frame_id), []).append(t)
+    assert set(frames) == {(topics.BASE_FRAME, topics.TIP_FRAME),
+                           (topics.BASE_FRAME, topics.TRUE_TIP_FRAME)}, set(frames)
+
+    def by_stamp(transforms):
+        return {stamp_ns(t.header): t.transform.translation for t in transforms}
+
+    def position(p):
+        return (p.x, p.y, p.z)
+
+    # a tip state has a pose once the filter is initialised (its covariance is then set)
+    states = [m for m in got[topics.TIP_STATE] if np.any(m.covariance)]
+    tips = by_stamp(frames[(topics.BASE_FRAME, topics.TIP_FRAME)])
+    first, last = min(tips), max(tips)
+    inside = [m for m in states if first <= stamp_ns(m.header) <= last]
+    matched = [m for m in inside if stamp_ns(m.header) in tips]
+    assert len(matched) >= 0.99 * len(inside) and len(inside) > 1000
+    for m in matched:
+        assert position(tips[stamp_ns(m.header)]) == position(m.pose.position)
+    truth = by_stamp(frames[(topics.BASE_FRAME, topics.TRUE_TIP_FRAME)])
+    matched_truth = [m for m in got[topics.GROUND_TRUTH] if stamp_ns(m.header) in truth]
+    assert len(matched_truth) >= 0.99 * len(got[topics.GROUND_TRUTH])
+    for m in matched_truth:
+        assert position(truth[stamp_ns(m.header)]) == position(m.pose.position)
+
+    statics = [t for msg in got[topics.TF_STATIC] for t in msg.transforms]
+    reg = got[topics.TRACKER_REGISTRATION][-1]
+    assert [(t.header.frame_id, t.child_frame_id) for t in statics][-1:] == \
+        [(topics.TRACKER_FRAME, topics.BASE_FRAME)]
+    assert position(statics[-1].transform.translation) == position(reg.transform.translation)
+
+    arrays = got[topics.MARKERS]
+    seen = {}
+    for msg in arrays:
+        for m in msg.markers:
+            if m.action == 0:                       # visualization_msgs/Marker ADD
+                seen[m.ns] = m
+    assert {'path', 'target', 'bound', 'torus'} <= set(seen), set(seen)
+    path = np.array([position(p) for p in seen['path'].points])
+    end = states[-1].pose.position
+    # the path runs from the entry to about where the estimate ends (the latest marker is up
+    # to one marker period, 0.2 s at 5 mm/s, behind)
+    assert np.linalg.norm(path[0]) < 2e-3 and len(path) > 50
+    assert np.linalg.norm(path[-1] - position(end)) < 2e-3
+    for ns in ('target', 'bound'):
+        p = seen[ns].pose.position
+        np.testing.assert_allclose(position(p), target, atol=1e-9)
+    beta = got[topics.CONTROLLER_STATUS][-1].beta
+    assert seen['bound'].scale.x == pytest.approx(2 * beta) and seen['bound'].color.a < 1
+
+    def rate(stamps):
+        return (len(stamps) - 1) / ((max(stamps) - min(stamps)) * 1e-9)
+
+    return (rate([stamp_ns(m.header) for m in inside]), rate(list(tips)),
+            rate([stamp_ns(m.markers[0].header) for m in arrays]))
+
+
 def test_table1_phantom(tmp_path, domain_id):
     """Table I through the Aurora emulator, the tracker node and its registration."""
     records = run('table1', tmp_path, domain_id)
     errs = summary(records)
     print(f'Table I: mean true error {errs.mean() * MM:.3f} mm, max {errs.max() * MM:.3f} mm')
     assert len(records) == 9
+    rates = np.array([assert_scene(tmp_path / f"trial_{r['trial']:02d}" / 'bag',
+                                   r['goal']['target']) for r in records])
+    print(f'rates, least of {len(rates)} trials: tip states {rates[:, 0].min():.1f} Hz, '
+          f'needle_tip on /tf {rates[:, 1].min():.1f} Hz, markers {rates[:, 2].min():.2f} Hz')
+    assert (rates[:, 1] >= 0.99 * rates[:, 0]).all() and rates[:, 1].min() > 90
+    assert (abs(rates[:, 2] - 5.0) < 1.0).all()
     regs = np.array([registration_errors(b) for b in sorted(tmp_path.glob('trial_*/bag'))])
     print(f'registration error, worst of {len(regs)}: position {regs[:, 0].max() * MM:.3f} mm, '
           f'tangent {np.degrees(regs[:, 1].max()):.3f} deg, roll '

@@ -43,7 +43,7 @@ class TrialClient(BackgroundNode):
     #: appear)
     RECORDED = (topics.GROUND_TRUTH, topics.TRACKER_SAMPLE, topics.TIP_STATE,
                 topics.NEEDLE_COMMAND,
-                topics.CONTROLLER_STATUS)
+                topics.CONTROLLER_STATUS, topics.TF, topics.TF_STATIC, topics.MARKERS)
 
     def __init__(self, domain_id, name='experiment_runner', namespace='/', use_sim_time=False):
         super().__init__(name, domain_id, namespace, use_sim_time)
