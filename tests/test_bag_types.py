@@ -118,8 +118,10 @@ def plain(template, value):
     return value.item() if hasattr(value, 'item') else value
 
 
-@pytest.mark.parametrize('msgtype',
-                         project_types() + ['sensor_msgs/msg/JointState', 'tf2_msgs/msg/TFMessage'])
+DECODED = project_types() + ['sensor_msgs/msg/JointState', 'tf2_msgs/msg/TFMessage']
+
+
+@pytest.mark.parametrize('msgtype', DECODED)
 def test_stored_definition_decodes_rclpy_messages_with_both_readers(msgtype):
     text, _ = TypeRegistry().message_definition(msgtype)
     cls = import_message_class(msgtype)
