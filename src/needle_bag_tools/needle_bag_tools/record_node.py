@@ -120,6 +120,8 @@ def _bag_qos(q) -> Qos:
 
 
 NODE_NAME = 'needle_recorder'
+#: messages taken from one topic's queue per callback, beyond the one the executor hands over
+TAKE_BATCH = 100
 
 
 class _Topic:
@@ -209,6 +211,23 @@ class Recorder(Node):
 
     # --- writing ------------------------------------------------------------------------
     def _on_message(self, topic, data, info):
+        """
+        Write the message, then those queued behind it on its topic (up to TAKE_BATCH).
+
+        The executor takes one message per topic per wait: a topic faster than the loop
+        goes round (tf, from two publishers, under a loaded host) would fill its queue and
+        lose its oldest messages.
+        """
+        self._write(topic, data, info)
+        sub = topic.subscription
+        for _ in range(TAKE_BATCH):
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                break
+            self._write(topic, *taken)
+
+    def _write(self, topic, data, info):
         stamp = header_stamp_ns(data) if topic.header_stamp else None
         if not stamp:
             stamp = info.get('received_timestamp') or time.time_ns()
