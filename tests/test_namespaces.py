@@ -8,6 +8,9 @@ steering at once take all of a 2-core host, and their goals then end on the host
 Even one at a time the two graphs load such a host to its limit, and a goal may end with the
 estimate held just before its end: the controller then reports it unreliable rather than a
 success, which is allowed here (the subject is crosstalk) while the needle is at its target.
+The latency path stays at normal priority (``realtime_ready=False``): the first graph's at
+SCHED_FIFO left the second too little CPU to start (its tracker got 9 of 40 samples per second
+and the graph was not ready in 60 s).
 """
 import time
 
@@ -35,7 +38,7 @@ def test_two_namespaced_graphs_on_one_domain_steer_apart(table1_trial, test_node
         test_node.node.create_subscription(TipState, topics.qualified(topics.GROUND_TRUTH, ns),
                                            lambda m, ns=ns: truth.__setitem__(ns, m), 10)
     trials = {ns: table1_trial(ns.strip('/'), target=target, namespace=ns, go=False,
-                               record=False)
+                               record=False, realtime_ready=False)
               for ns, target in TARGETS.items()}
     results, idle = {}, {}
     for ns, trial in trials.items():                # both graphs up: one goal at a time
