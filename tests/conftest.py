@@ -53,13 +53,13 @@ class Trial:
     Its goal runs in a thread from the start (``go=False``: from :meth:`go`). ``overrides``:
     extra parameters per package (dotted keys); ``namespace``: the graph's; ``use_sim_time``:
     every node and the client on /clock (which the test publishes); ``record=False``: no
-    recorder; ``realtime_ready=False``: see :class:`Graph`.
+    recorder.
     """
 
-    OPTIONS = ('target', 'namespace', 'use_sim_time', 'go', 'record', 'realtime_ready')
+    OPTIONS = ('target', 'namespace', 'use_sim_time', 'go', 'record')
 
     def __init__(self, tmp, domain_id, overrides, target=TRIAL3, namespace='/',
-                 use_sim_time=False, go=True, record=True, realtime_ready=True):
+                 use_sim_time=False, go=True, record=True):
         exp = load(experiment_path('table1'))
         self.goal = Goal(target=tuple(target))
         port = free_port()
@@ -72,7 +72,7 @@ class Trial:
         self.params = write_params(tmp / 'params', values, namespace=namespace)
         self.domain_id, self.logs = domain_id, tmp / 'logs'
         self.graph = Graph(self.params, domain_id, self.logs, bag=tmp / 'bag' if record else None,
-                           namespace=namespace, realtime_ready=realtime_ready)
+                           namespace=namespace)
         self.client = TrialClient(domain_id, namespace=namespace, use_sim_time=use_sim_time)
         self.codes = None
         try:

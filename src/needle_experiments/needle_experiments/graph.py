@@ -62,13 +62,10 @@ class Graph(GraphProcesses):
     (starts, scheduling, readiness) is kept in :attr:`log_lines`. ``nodes``: only these
     packages (default all of the profile). In a ``namespace`` other than the root (files
     written for it) the recorder is there too and records that namespace's topics only.
-    ``realtime_ready=False`` leaves the latency path at normal priority once ready (for
-    several graphs on one small host, where one at SCHED_FIFO starves the start of another).
     """
 
     def __init__(self, params: Path, domain_id: int, logs: Path, bag: Path = None, nodes=None,
-                 profile: str = 'sim', ready_timeout: float = 60.0, namespace: str = '/',
-                 realtime_ready: bool = True):
+                 profile: str = 'sim', ready_timeout: float = 60.0, namespace: str = '/'):
         logs.mkdir(parents=True, exist_ok=True)
         self.recorder = None
         self.log_lines = []
@@ -82,8 +79,7 @@ class Graph(GraphProcesses):
                              log=lambda spec: logs / f'{spec.package}.log', only=nodes,
                              ready_timeout=ready_timeout, say=self.log_lines.append,
                              schedule=scheduling.apply,
-                             schedule_ready=scheduling.apply_ready if realtime_ready
-                             else lambda spec, pid: '', namespace=namespace)
+                             schedule_ready=scheduling.apply_ready, namespace=namespace)
         except BaseException:
             if self.recorder is not None:
                 self.recorder.stop()
