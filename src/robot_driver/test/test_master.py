@@ -367,7 +367,8 @@ def test_identity_mismatch_fails_the_set_up_stops_the_drive_and_closes_it(rig_fa
         rig.master.enable()
     js = rig.master.joint_state()
     assert 'vendor id' in js.setup_error and 'vendor id' in js.drives['insertion'].setup
-    assert rig.drives[0].node.nmt.state == 'STOPPED'
+    # The NMT stop is a frame on the bus: the drive acts on it when its bus thread reads it.
+    rig.wait_for(lambda: rig.drives[0].node.nmt.state == 'STOPPED', what='insertion NMT stopped')
     assert rig.drives[1].state is State.SWITCH_ON_DISABLED
     rig.master.close()
     time.sleep(2 * rig.cfg.insertion.consumer_heartbeat_timeout)
