@@ -15,8 +15,8 @@ from needle_common.conversions import stamp_to_sec, xyz
 import numpy as np
 
 from .paths import trajectory_from
-from .trial_analysis import (moving_commands, point_errors, read_bag, series, tracking_errors,
-                             trajectory_start)
+from .trial_analysis import (moving_commands, point_errors, read_bag, target_motion,
+                             tracking_errors, trajectory_start)
 
 matplotlib.use('Agg')
 from matplotlib.lines import Line2D  # noqa: E402, I100  (after the backend is chosen)
@@ -201,13 +201,14 @@ def plots(out: Path, records, bags) -> list:
     if moving:
         fig, ax = plt.subplots(figsize=(7, 4))
         for r in moving:
-            bag = bags[r['trial']]
-            t, p = series(bag[topics.TARGET_TRUTH], lambda m: xyz(m.point))
-            ax.plot(t - t[0], np.linalg.norm(p - p[0], axis=1) * MM, color=colour[r['trial']],
-                    label=f"trial {r['trial']}")
-        ax.set(xlabel='time (s)', ylabel='target displacement (mm)',
-               title='Target motion (cf. Fig. 8)')
-        ax.legend(fontsize=8)
+            t, d, stop = target_motion(bags[r['trial']])
+            c = colour[r['trial']]
+            ax.plot(t, d * MM, color=c, label=f"trial {r['trial']}")
+            ax.axvline(stop, color=c, ls='--', lw=0.6)
+        ax.set(xlabel='time since the start of the insertion (s)',
+               ylabel='target displacement (mm)', title='Target motion (cf. Fig. 8)')
+        _style_legend(ax, [('end of the insertion', {'color': '0.3', 'ls': '--', 'lw': 0.6})],
+                      fontsize=8)
         made.append(_save(fig, out / 'fig8_target_motion'))
     return made
 

@@ -93,6 +93,30 @@ def moving_commands(bag):
                      if m.u1 > 0])
 
 
+def _insertion_window(bag):
+    """Stamps [s] of the first and the last insertion command."""
+    moving = moving_commands(bag)
+    if not len(moving):
+        raise ValueError('the bag has no insertion command')
+    return moving[0], moving[-1]
+
+
+def target_motion(bag):
+    """
+    Displacement of the true target against time, over the insertion (Fig. 8).
+
+    Return (t [s] since the first insertion command, |q(t) - q(0)| [m] from
+    where the target was then, stop [s]): the time axis of :func:`point_errors`.
+    """
+    t0, stop = _insertion_window(bag)
+    t, q = series(bag[topics.TARGET_TRUTH], lambda m: xyz(m.point))
+    if not len(t):
+        raise ValueError('the bag has no target ground truth')
+    start = np.array([np.interp(t0, t, q[:, k]) for k in range(3)])
+    keep = (t >= t0) & (t <= stop)
+    return t[keep] - t0, np.linalg.norm(q[keep] - start, axis=1), stop - t0
+
+
 def point_errors(bag, target):
     """
     Error against time of a point goal, from its first insertion command on.
@@ -102,10 +126,7 @@ def point_errors(bag, target):
     norm of (2), and the time of the last insertion command. Both series end at
     the stop; what follows it is the needle at rest.
     """
-    moving = moving_commands(bag)
-    if not len(moving):
-        raise ValueError('the bag has no insertion command')
-    t0, stop = moving[0], moving[-1]
+    t0, stop = _insertion_window(bag)
     t, p = series(bag[topics.GROUND_TRUTH], lambda m: xyz(m.pose.position))
     targets = bag[topics.TARGET_TRUTH]
     if targets:

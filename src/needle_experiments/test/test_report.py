@@ -6,7 +6,7 @@ from geometry_msgs.msg import PointStamped
 from needle_common import topics
 from needle_common.conversions import point, pose, sec_to_stamp
 from needle_experiments import report
-from needle_experiments.trial_analysis import point_errors, point_metrics
+from needle_experiments.trial_analysis import point_errors, point_metrics, target_motion
 from needle_steering_msgs.msg import ControllerStatus, NeedleCommand, TipState
 import numpy as np
 from PIL import Image
@@ -64,6 +64,22 @@ def test_the_error_series_end_at_the_last_insertion_command(bag):
     assert t[0] == 0.0 and t[-1] == pytest.approx(stop) and ts[-1] == pytest.approx(stop)
     assert true[0] == pytest.approx(TARGET[2]) and true[-1] == pytest.approx(1e-4 + SPEED / 100)
     assert np.all(sensed > true)                # the estimate is short of the truth
+
+
+def test_target_motion_is_timed_and_measured_from_the_start_of_the_insertion(bag):
+    moving = {**bag, topics.TARGET_TRUTH: []}
+    drift = 1e-3                                # m/s along x, from 1 s before the insertion
+    for k in range(1401):
+        t = T0 - 2.0 + k / 100
+        q = TARGET + [drift * max(t - (T0 - 1.0), 0.0), 0.0, 0.0]
+        moving[topics.TARGET_TRUTH].append(stamped(PointStamped(point=point(q)), t))
+    t, d, stop = target_motion(moving)
+    assert stop == pytest.approx(DURATION - 0.01, abs=1e-6)
+    assert t[0] == pytest.approx(0.0, abs=1e-9) and t[-1] == pytest.approx(stop)
+    assert d[0] == pytest.approx(0.0, abs=1e-9)     # not the 1 mm it moved before the insertion
+    assert d[-1] == pytest.approx(drift * stop, abs=1e-9)
+    with pytest.raises(ValueError, match='target ground truth'):
+        target_motion(bag)
 
 
 def test_the_report_writes_the_csv_the_table_and_each_figure_as_png_and_pdf(bag, tmp_path):
