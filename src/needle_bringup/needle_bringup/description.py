@@ -45,6 +45,8 @@ class NodeSpec:
     stands_for_hardware: bool = False  # simulates hardware timing: real time, above the path
     # its heartbeat keeps the drives enabled: above the rest of the path
     guards_motion: bool = False
+    # reads a device frame by frame (the tracker): above the nodes that wait for its samples
+    reads_device: bool = False
     lifecycle: str = ''  # how the node reaches its working state
     rig_ready: str = ''  # the readiness check on the rig, where it differs from ``ready``
 
@@ -57,7 +59,8 @@ NODES = (
     NodeSpec(
         'sim_plant', 'sim_plant_node', ('sim',), 'can_server', gate=True, stands_for_hardware=True
     ),
-    NodeSpec('needle_tracker', 'tracker_node', PROFILES, 'tracker_sampling', latency_path=True),
+    NodeSpec('needle_tracker', 'tracker_node', PROFILES, 'tracker_sampling', latency_path=True,
+             reads_device=True),
     NodeSpec(
         'robot_driver',
         'driver_node',

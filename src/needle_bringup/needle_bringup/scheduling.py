@@ -4,7 +4,7 @@ CPU scheduling of the graph's processes, as bring-up and the experiment graph ap
 The driver gets SCHED_FIFO (a rig PC also runs viewers and recorders, which
 must not delay its heartbeat or a command), the rest of the latency path a
 raised nice level while it starts and SCHED_FIFO below the driver once the
-graph is ready (see :func:`apply` and :func:`apply_ready`); processes that stand for hardware
+graph is ready (the tracker above the estimator and controller) (see :func:`apply` and :func:`apply_ready`); processes that stand for hardware
 (the sim plant's drives and bus) get SCHED_FIFO above them, as real drives keep
 their timing whatever the PC does (starved, they miss heartbeats and the graph
 measures the simulator, not itself). Where the system refuses (no
@@ -22,6 +22,10 @@ HARDWARE_RT_PRIORITY = 30
 #: SCHED_FIFO priority of the rest of the latency path (tracker, estimator, controller) once
 #: the graph is ready: below the driver, so that none of them can delay its heartbeat.
 LATENCY_RT_PRIORITY = 20
+#: SCHED_FIFO priority of the tracker once the graph is ready: above the estimator and the
+#: controller, which wait for its samples (threads of one SCHED_FIFO priority never preempt
+#: each other: a frame read would wait behind a filter update), below the driver.
+DEVICE_READER_RT_PRIORITY = 22
 #: Nice level where SCHED_FIFO is refused.
 RAISED_NICE = -10
 
@@ -112,10 +116,11 @@ def apply_ready(spec, pid: int) -> str:
     """
     if not spec.latency_path or spec.stands_for_hardware or spec.guards_motion:
         return ''
-    why = realtime(pid, LATENCY_RT_PRIORITY)
+    priority = DEVICE_READER_RT_PRIORITY if spec.reads_device else LATENCY_RT_PRIORITY
+    why = realtime(pid, priority)
     if why:
         return f'{spec.package}: {why}; keeps nice {RAISED_NICE}'
-    return f'{spec.package}: SCHED_FIFO priority {LATENCY_RT_PRIORITY} (graph ready)'
+    return f'{spec.package}: SCHED_FIFO priority {priority} (graph ready)'
 
 
 def run_when_idle(pid: int):

@@ -77,14 +77,19 @@ def test_a_node_neither_on_the_latency_path_nor_hardware_keeps_the_default_polic
     assert os.sched_getscheduler(child) == os.SCHED_OTHER
 
 
-@pytest.mark.parametrize('package', ['needle_tracker', 'needle_estimator', 'needle_controller'])
-def test_once_ready_the_rest_of_the_latency_path_runs_real_time_below_the_driver(package, child):
+@pytest.mark.parametrize('package, priority', [
+    ('needle_tracker', scheduling.DEVICE_READER_RT_PRIORITY),
+    ('needle_estimator', scheduling.LATENCY_RT_PRIORITY),
+    ('needle_controller', scheduling.LATENCY_RT_PRIORITY)])
+def test_once_ready_the_rest_of_the_latency_path_runs_real_time_below_the_driver(
+        package, priority, child):
+    """The tracker reads frames above the nodes that wait for its samples."""
     line = scheduling.apply_ready(description.node(package), child)
+    assert scheduling.LATENCY_RT_PRIORITY < scheduling.DEVICE_READER_RT_PRIORITY \
+        < scheduling.MOTION_GUARD_RT_PRIORITY
     if os.sched_getscheduler(child) == os.SCHED_FIFO:
-        assert os.sched_getparam(child).sched_priority == scheduling.LATENCY_RT_PRIORITY
-        assert scheduling.LATENCY_RT_PRIORITY < scheduling.MOTION_GUARD_RT_PRIORITY
-        assert line == f'{package}: SCHED_FIFO priority {scheduling.LATENCY_RT_PRIORITY} ' \
-            '(graph ready)'
+        assert os.sched_getparam(child).sched_priority == priority
+        assert line == f'{package}: SCHED_FIFO priority {priority} (graph ready)'
     else:
         assert 'refused' in line and f'keeps nice {scheduling.RAISED_NICE}' in line
 

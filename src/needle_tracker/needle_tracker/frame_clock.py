@@ -52,6 +52,7 @@ class FrameClock:
         self._points = deque()              # (frame number, receive time), numbers increasing
         self._line: Optional[Tuple[int, float, float]] = None   # (n0, t at n0, period)
         self._mature_period: Optional[float] = None
+        self._refit_due = False             # the newest point is not in the fit yet
 
     @property
     def period(self) -> Optional[float]:
@@ -62,14 +63,20 @@ class FrameClock:
         """Forget the window (the counter restarts, e.g. the link was reopened)."""
         self._points.clear()
         self._line = None
+        self._refit_due = False
 
     def stamp(self, frame_number: int, receive_time: float) -> float:
         """
         Estimate when frame ``frame_number``, its reply in at ``receive_time``, was measured.
 
         Feed each frame once, at its first reply; the estimate is never later than
-        ``receive_time``.
+        ``receive_time``. Once the window has a period (mature, or the last mature
+        one's), the estimate comes from the line through the frames before this one:
+        the fit that takes this one in (a pass over the window) is left to
+        :meth:`refit`, which the caller runs once it has used the stamp, or the next
+        call runs first.
         """
+        self.refit()
         points = self._points
         if points and frame_number <= points[-1][0]:
             self.reset()
@@ -82,8 +89,18 @@ class FrameClock:
         points.append((frame_number, receive_time))
         while receive_time - points[0][1] > self.window:
             points.popleft()
-        self._fit()
+        if self._line is None or (self._mature_period is None
+                                  and not self._mature(receive_time)):
+            self._fit()                     # no period yet: this frame's own points decide
+        else:
+            self._refit_due = True
         return min(self._at(frame_number), receive_time)
+
+    def refit(self) -> None:
+        """Fit the line through the window with the newest frame, if :meth:`stamp` left it."""
+        if self._refit_due:
+            self._refit_due = False
+            self._fit()
 
     def _at(self, frame_number: int) -> float:
         """Return the fitted measurement time of ``frame_number``."""

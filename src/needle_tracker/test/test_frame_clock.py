@@ -90,6 +90,23 @@ def test_a_gap_longer_than_the_window_keeps_the_rate():
     assert np.percentile(np.abs(err[after + 40:]), 99) < 0.5e-3
 
 
+def test_a_mature_window_leaves_the_newest_frame_to_refit_or_to_the_next_stamp():
+    """The node publishes between stamp() and refit(): the pass over the window is off the path."""
+    rng = np.random.default_rng(6)
+    numbers, measured, receive = received(rng, 400)
+    receive[300] = measured[300] - 1e-3         # 1 ms below the line: it moves the fit
+    explicit, implicit = FrameClock(window=5.0), FrameClock(window=5.0)
+    for k, (n, t) in enumerate(zip(numbers, receive)):
+        a, b = explicit.stamp(int(n), t), implicit.stamp(int(n), t)
+        assert a == b                           # the next stamp() fits first when refit() was not
+        if k == 300:
+            period = explicit.period
+            explicit.refit()
+            assert explicit.period != period    # the fit had been left for refit()
+        else:
+            explicit.refit()
+
+
 def first_replies(waits, n_frames=800, period=0.025, phase=0.0123):
     """Return (receive, measurement) times of frames every ``period`` s, polled after ``waits``."""
     t, out = 0.0, []
