@@ -4,10 +4,12 @@ CPU scheduling of the graph's processes, as bring-up and the experiment graph ap
 The driver gets SCHED_FIFO (a rig PC also runs viewers and recorders, which
 must not delay its heartbeat or a command), the rest of the latency path a
 raised nice level while it starts and SCHED_FIFO below the driver once the
-graph is ready (the tracker above the estimator and controller) (see :func:`apply` and :func:`apply_ready`); processes that stand for hardware
-(the sim plant's drives and bus) get SCHED_FIFO above them, as real drives keep
-their timing whatever the PC does (starved, they miss heartbeats and the graph
-measures the simulator, not itself). Where the system refuses (no
+graph is ready, the tracker above the estimator and controller (see
+:func:`apply` and :func:`apply_ready`); processes that stand for hardware
+(the sim plant's drives, bus and Aurora) get SCHED_FIFO above them and one
+core, as real hardware keeps its timing whatever the PC does, on processors of
+its own (starved, it misses heartbeats and the graph measures the simulator,
+not itself). Where the system refuses (no
 CAP_SYS_NICE, an RLIMIT_RTPRIO of 0) the process gets nice -10 or keeps its
 policy, and the returned sentence says so, for the log.
 """
@@ -78,6 +80,25 @@ def realtime(pid: int, priority: int) -> str:
     return ''
 
 
+def own_core(pid: int) -> str:
+    """
+    Keep every thread of ``pid`` on one core, the last the process may use; what, or ''.
+
+    For the processes that stand for hardware: real drives and a real tracker compute on
+    processors of their own, so their simulation takes at most one core from the graph.
+    Nothing where the process may use one core only.
+    """
+    cores = sorted(os.sched_getaffinity(pid))
+    if len(cores) < 2:
+        return ''
+    try:
+        for tid in threads(pid):
+            os.sched_setaffinity(tid, {cores[-1]})
+    except (PermissionError, FileNotFoundError, ProcessLookupError, OSError) as exc:
+        return f'core {cores[-1]} refused ({exc.__class__.__name__})'
+    return f'core {cores[-1]} only'
+
+
 def apply(spec, pid: int) -> str:
     """
     Schedule the process ``pid`` of node ``spec`` (a description.NodeSpec); a log line.
@@ -98,7 +119,8 @@ def apply(spec, pid: int) -> str:
     priority = HARDWARE_RT_PRIORITY if spec.stands_for_hardware else MOTION_GUARD_RT_PRIORITY
     why = realtime(pid, priority)
     if not why:
-        return f'{spec.package}: SCHED_FIFO priority {priority}'
+        core = own_core(pid) if spec.stands_for_hardware else ''
+        return f'{spec.package}: SCHED_FIFO priority {priority}' + (f', {core}' if core else '')
     fallback = renice(pid, RAISED_NICE)
     if not fallback:
         return f'{spec.package}: {why}; nice {RAISED_NICE} instead'

@@ -71,6 +71,25 @@ def test_the_simulated_hardware_runs_above_the_latency_path_where_allowed(child)
         assert 'refused' in line
 
 
+def test_the_simulated_hardware_keeps_to_one_core_where_the_host_has_more(child):
+    """Real drives and a real tracker have processors of their own: one core, not the graph's."""
+    cores = sorted(os.sched_getaffinity(child))
+    line = scheduling.apply(description.node('sim_plant'), child)
+    if len(cores) < 2 or os.sched_getscheduler(child) != os.SCHED_FIFO:
+        assert os.sched_getaffinity(child) == set(cores)
+    else:
+        assert os.sched_getaffinity(child) == {cores[-1]}
+        assert line.endswith(f', core {cores[-1]} only')
+
+
+@pytest.mark.parametrize('package', ['robot_driver', 'needle_tracker', 'needle_controller'])
+def test_the_graph_s_own_nodes_may_run_on_every_core(package, child):
+    cores = os.sched_getaffinity(child)
+    scheduling.apply(description.node(package), child)
+    scheduling.apply_ready(description.node(package), child)
+    assert os.sched_getaffinity(child) == cores
+
+
 def test_a_node_neither_on_the_latency_path_nor_hardware_keeps_the_default_policy(child):
     spec = description.NodeSpec('viewer', 'viewer_node', ('sim',), 'tip_state_valid')
     assert scheduling.apply(spec, child) == 'viewer: default scheduling'

@@ -58,6 +58,7 @@ from needle_steering_msgs.msg import Registration, TrackerSample
 import numpy as np
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
@@ -125,7 +126,7 @@ class TrackerNode(Node):
         self.last_frame = None
         self.last_number = None
         self.connected_once = False
-        self.joints = None                  # (stamp [s], insertion [m], rotation [rad])
+        self.joints = None                  # the latest JointState, serialized
         self.collection = None
         self.lock = threading.Lock()
         self.awaited = None                 # (since [monotonic], what, timeout [s]): watchdog
@@ -145,7 +146,11 @@ class TrackerNode(Node):
                                                       LATCHED)
         self.tf_static_pub = self.create_publisher(TFMessage, topics.TF_STATIC, TF_STATIC)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STREAM)
-        self.create_subscription(JointState, topics.JOINT_STATES, self.on_joints, STREAM)
+        # The joints matter only to a registration: the joint states (100 Hz) are kept as they
+        # come, serialized, and decoded when a registration asks for them, so that their
+        # callback holds the GIL, which the frame reader waits for, for microseconds only.
+        self.create_subscription(JointState, topics.JOINT_STATES, self.on_joints, STREAM,
+                                 raw=True)
         self.create_timer(1.0, self.publish_diagnostics)
         self.create_timer(0.05, self.watch_link)
         # A registration waits seconds for its samples, while the joint states, the link's
@@ -314,31 +319,32 @@ class TrackerNode(Node):
     def now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def on_joints(self, msg: JointState):
-        names = list(msg.name)
-        try:
-            i, r = names.index(topics.INSERTION_JOINT), names.index(topics.ROTATION_JOINT)
-            joints = (stamp_to_sec(msg.header.stamp), float(msg.position[i]),
-                      float(msg.position[r]))
-        except (ValueError, IndexError):
-            self.get_logger().error(
-                f'joint state without {topics.INSERTION_JOINT}/{topics.ROTATION_JOINT} '
-                f'positions: names {names}, {len(msg.position)} positions',
-                throttle_duration_sec=5.0)
-            return
-        if all(map(math.isfinite, joints)):
-            self.joints = joints
+    def on_joints(self, data: bytes):
+        self.joints = data
 
     def fresh_joints(self):
         """Return the latest (insertion, rotation) joints; Refusal when there is none fresh."""
         limit = self.params['registration.max_joint_age']
         if self.joints is None:
             raise Refusal(f'no joint state on {topics.JOINT_STATES}')
-        age = self.now() - self.joints[0]
+        msg = deserialize_message(self.joints, JointState)
+        names = list(msg.name)
+        try:
+            i, r = names.index(topics.INSERTION_JOINT), names.index(topics.ROTATION_JOINT)
+            joints = (float(msg.position[i]), float(msg.position[r]))
+        except (ValueError, IndexError):
+            raise Refusal(f'the latest joint state on {topics.JOINT_STATES} has no '
+                          f'{topics.INSERTION_JOINT}/{topics.ROTATION_JOINT} positions: names '
+                          f'{names}, {len(msg.position)} positions') from None
+        if not all(map(math.isfinite, joints)):
+            raise Refusal(f'the latest joint state on {topics.JOINT_STATES} is not finite: '
+                          f'{topics.INSERTION_JOINT} {joints[0]}, {topics.ROTATION_JOINT} '
+                          f'{joints[1]}')
+        age = self.now() - stamp_to_sec(msg.header.stamp)
         if age > limit:
             raise Refusal(f'the latest joint state on {topics.JOINT_STATES} is {age:.3f} s old '
                           f'(registration.max_joint_age {limit:g} s)')
-        return self.joints[1:]
+        return joints
 
     def on_register(self, request, response):
         try:
