@@ -12,12 +12,14 @@ docs/figures.md reports (``bash ros2_ws/run_experiment.sh table1``).
 from pathlib import Path
 import time
 
+import can
 from needle_common import topics
 from needle_common.conversions import stamp_to_sec
 from needle_experiments.run_experiment import main
 from needle_experiments.trial_analysis import read_bag
 import numpy as np
 import pytest
+from robot_driver import cob_id
 import yaml
 
 REPO = Path(__file__).resolve().parents[1]   # the checkout (tests only)
@@ -229,22 +231,39 @@ def test_moving_target(tmp_path, domain_id):
 
 
 def test_controller_killed_mid_insertion_stops_the_carriage(table1_trial, tmp_path):
-    trial = table1_trial()
+    """
+    The driver's command watchdog zeroes the insertion; the carriage stops within 150 ms.
+
+    Split as the driver's own test splits it, each part on the clock where it happens: from
+    the controller's last command (its stamp) to the zero target on the bus (the sim plant's
+    CAN trace), and from that frame to the carriage at rest (the ground truth, stamped on the
+    clock the simulated drives run on). A stall of this process enters neither.
+    """
+    trace = tmp_path / 'can.log'
+    trial = table1_trial(sim_plant={'can.trace': str(trace)})
     trial.wait_depth(0.02)
     trial.graph.procs['needle_controller'].kill()
     time.sleep(1.5)
-    trial.close()
+    trial.close()                                # the sim plant closes its trace
     bag = read_bag(tmp_path / 'bag')
     last_cmd = max(stamp_to_sec(m.header.stamp) for m in bag[topics.NEEDLE_COMMAND])
+    plant = yaml.safe_load((trial.params / 'sim_plant.yaml').read_text())
+    rpdo = cob_id.rpdo(1, plant['sim_plant']['ros__parameters']['insertion']['node_id'])
+    zero_on_bus = next(m.timestamp for m in can.LogReader(str(trace))
+                       if m.arbitration_id == rpdo and m.timestamp > last_cmd
+                       and int.from_bytes(bytes(m.data[2:6]), 'little', signed=True) == 0)
     t = np.array([stamp_to_sec(m.header.stamp) for m in bag[topics.GROUND_TRUTH]])
     depth = np.array([m.insertion_depth for m in bag[topics.GROUND_TRUTH]])
     speed = np.diff(depth) / np.diff(t)
-    still = t[1:][(t[1:] > last_cmd) & (speed < 0.01 * 5e-3)]
-    stop = still[0] - last_cmd
-    print(f'carriage stopped {stop * 1e3:.0f} ms after the last command (watchdog 100 ms)')
+    still = t[1:][(t[1:] > zero_on_bus) & (speed < 0.01 * 5e-3)]
+    watchdog, ramp = zero_on_bus - last_cmd, still[0] - zero_on_bus
+    print(f'carriage stopped {(watchdog + ramp) * 1e3:.0f} ms after the last command: zero '
+          f'target on the bus after {watchdog * 1e3:.0f} ms (watchdog 100 ms), at rest '
+          f'{ramp * 1e3:.0f} ms after that frame')
     assert depth[-1] > 0.02                      # it was inserting when the controller died
-    assert stop <= 0.150
-    assert np.all(speed[t[1:] > last_cmd + 0.15] < 0.01 * 5e-3)
+    assert 0.100 <= watchdog                     # zeroed by the watchdog, not before
+    assert watchdog + ramp <= 0.150
+    assert np.all(speed[t[1:] > still[0]] < 0.01 * 5e-3)
 
 
 def test_tracker_silence_holds_then_resumes(table1_trial, tmp_path):

@@ -36,6 +36,12 @@ sim_plant:
       curvature_slope: 0.0        # [1/m]
       buckle_start: -1.0          # [m]; < 0 never
       buckle_length: 0.0          # [m]
+      # torsional windup: 0.785 rad (45 deg) at 100 mm is what some phantoms reach
+      windup_at_100mm: 0.0        # [rad]; 0 none
+      windup_slip_ratio: 1.0      # 1 no stick-slip; 0.5 the tip jumps back to half the limit
+      curvature_variation: 0.0    # RMS relative; 0.1 = tissue layers bending 10 % more or less
+      curvature_wavelength: 0.03  # [m]
+      curvature_seed: 0
     target:                       # target coil (Sec. IX-D)
       enabled: false
       position: [0.0, 0.0, 0.085] # [m]

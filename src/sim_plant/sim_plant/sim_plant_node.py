@@ -21,6 +21,7 @@ every frame on the bus goes to that file with the time it was sent
 (python-can's Logger; ``.log`` is candump's format), as ``candump -l``
 records a rig's bus; the file is complete once the node stops.
 """
+from dataclasses import fields
 import threading
 import time
 
@@ -74,8 +75,8 @@ class SimPlantNode(Node):
                          dropout_duration=p['tracker.dropout_duration'],
                          outlier_probability=p['tracker.outlier_probability'],
                          outlier_magnitude=p['tracker.outlier_magnitude'], seed=p['tracker.seed']),
-            NeedleDisturbances(p['disturbance.torsion_tau'], p['disturbance.curvature_slope'],
-                               p['disturbance.buckle_start'], p['disturbance.buckle_length']),
+            NeedleDisturbances(**{f.name: p[f'disturbance.{f.name}']
+                                  for f in fields(NeedleDisturbances)}),
             target, silence=(p['tracker.silent_from'], p['tracker.silent_for']))
         self.field_generator = aurora_setup.field_generator(p)
         self.aurora = AuroraPty(aurora_setup.emulator(p), link_path=p['aurora.device'])

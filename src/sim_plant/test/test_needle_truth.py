@@ -1,6 +1,7 @@
 """The true needle: model (1) from shaft motion, and its disturbances."""
 from needle_model.unicycle import propagate
 import numpy as np
+import pytest
 from sim_plant.needle_truth import NeedleDisturbances, TrueNeedle
 
 K = 1 / 0.128
@@ -54,3 +55,54 @@ def test_buckling_stalls_the_tip():
     n = TrueNeedle(K, NeedleDisturbances(buckle_start=0.01, buckle_length=0.005))
     n.advance(6.0, 0.005, 0.0)          # 30 mm of carriage travel
     assert np.isclose(n.carriage, 0.03) and np.isclose(n.depth, 0.025)
+
+
+def test_windup_holds_the_tip_until_the_twist_reaches_its_depth_limit():
+    """Without stick-slip the tip follows the base at the twist that the friction holds."""
+    n = TrueNeedle(K, NeedleDisturbances(windup_at_100mm=np.radians(45.0)))
+    twist = []
+    for _ in range(200):                # 20 s at 5 mm/s, the base turning at 1 rad/s
+        n.advance(0.1, 0.005, 1.0)
+        twist.append(n.base_angle - n.tip_angle)
+    assert np.isclose(n.depth, 0.1)
+    limit = np.radians(45.0) * np.arange(1, 201) * 0.0005 / 0.1
+    assert np.all(twist <= limit + 1e-12)
+    assert np.isclose(twist[-1], np.radians(45.0), rtol=1e-4)   # 45 deg at 100 mm
+
+
+def test_windup_with_stick_slip_jumps_the_tip_back_to_part_of_the_limit():
+    n = TrueNeedle(K, NeedleDisturbances(windup_at_100mm=np.radians(45.0), windup_slip_ratio=0.5))
+    n.advance(20.0, 0.005, 0.0)         # 100 mm in, no turn
+    angles, twist = [], []
+    for _ in range(1000):               # 4 s of the base turning at 1 rad/s, depth held
+        n.advance(0.004, 0.0, 1.0)
+        angles.append(n.tip_angle)
+        twist.append(n.base_angle - n.tip_angle)
+    limit = np.radians(45.0)
+    slips = np.flatnonzero(np.diff(angles) > 0)
+    assert 8 <= len(slips) <= 12        # 4 rad through slips of limit / 2 each: 10
+    assert np.all(np.diff(angles)[np.diff(angles) > 0] > 0.49 * limit)     # jumps, not creep
+    assert np.max(twist) <= limit + 1e-12 and np.min(twist[250:]) >= 0.5 * limit - 1e-3
+
+
+def test_seeded_curvature_profile_varies_by_its_rms_around_the_configured_curvature():
+    dist = NeedleDisturbances(curvature_variation=0.2, curvature_wavelength=0.03,
+                              curvature_seed=3)
+    a, b = TrueNeedle(K, dist), TrueNeedle(K, dist)
+    other = TrueNeedle(K, NeedleDisturbances(curvature_variation=0.2, curvature_seed=4))
+    depths = np.linspace(0.0, 3.0, 3001)        # 100 wavelengths
+    s = np.array([a.profile(d) for d in depths])
+    assert abs(np.mean(s)) < 0.05 and abs(np.sqrt(np.mean(s ** 2)) - 1.0) < 0.05
+    assert np.array_equal(s[:100], [b.profile(d) for d in depths[:100]])   # by seed
+    assert not np.allclose(s[:100], [other.profile(d) for d in depths[:100]])
+    a.advance(2.0, 0.005, 0.0)
+    assert np.isclose(a.curvature(), K * (1 + 0.2 * a.profile(0.01)))
+    assert np.isclose(TrueNeedle(K).curvature(), K)             # off by default
+
+
+def test_disturbances_out_of_range_are_refused_naming_the_value():
+    for bad, name in ((NeedleDisturbances(windup_slip_ratio=0.0), 'windup_slip_ratio 0.0'),
+                      (NeedleDisturbances(windup_at_100mm=-1.0), 'windup_at_100mm -1.0'),
+                      (NeedleDisturbances(curvature_wavelength=0.0), 'curvature_wavelength 0.0')):
+        with pytest.raises(ValueError, match=name):
+            TrueNeedle(K, bad)
