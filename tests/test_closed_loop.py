@@ -212,10 +212,13 @@ def test_table2_liver(tmp_path, domain_id):
 @pytest.mark.parametrize('name', ['trajectory_phantom', 'trajectory_liver'])
 def test_trajectory_tracking(name, tmp_path, domain_id):
     rec, = run(name, tmp_path, domain_id)
-    rms = rec['metrics']['rms_true_tracking']
-    print(f'{name}: RMS true tracking error after 2 s {rms * MM:.3f} mm '
-          f"(sensed {rec['metrics']['rms_sensed_tracking'] * MM:.3f} mm)")
-    assert rms <= 0.5e-3
+    m = rec['metrics']
+    rms = m['rms_true_tracking']
+    text = (f"{name}: RMS true tracking error after 2 s {rms * MM:.3f} mm (sensed "
+            f"{m['rms_sensed_tracking'] * MM:.3f} mm); tip states invalid while steering "
+            f"{m['invalid_tip_states'] * 100:.1f} %")
+    print(text)
+    assert rms <= 0.5e-3, text
 
 
 def test_moving_target(tmp_path, domain_id):

@@ -33,7 +33,8 @@ def write_csv(path: Path, records):
     fields = ['trial', 'seed', 'target_x_m', 'target_y_m', 'target_z_m', 'paper_error_m',
               'true_error_m',
               'sensed_error_m', 'insertion_time_s', 'insertion_depth_m', 'target_displacement_m',
-              'rms_true_tracking_m', 'rms_sensed_tracking_m', 'stop_reason']
+              'rms_true_tracking_m', 'rms_sensed_tracking_m', 'invalid_tip_states',
+              'stop_reason']
     with path.open('w', newline='') as f:
         w = csv.writer(f)
         w.writerow(fields)
@@ -43,7 +44,8 @@ def write_csv(path: Path, records):
             w.writerow([r['trial'], r['seed'], *target, g.get('paper_error'), m['true_error'],
                         m['sensed_error'],
                         m['insertion_time'], m['insertion_depth'], m['target_displacement'],
-                        m['rms_true_tracking'], m['rms_sensed_tracking'], r['result']['reason']])
+                        m['rms_true_tracking'], m['rms_sensed_tracking'],
+                        m.get('invalid_tip_states', 0.0), r['result']['reason']])
 
 
 def markdown(exp, records) -> str:

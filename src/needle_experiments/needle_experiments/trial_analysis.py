@@ -54,6 +54,7 @@ class TrialMetrics:
     insertion_time: float          # s
     insertion_depth: float         # m, true
     target_displacement: float = 0.0      # m, how far the target moved
+    invalid_tip_states: float = 0.0       # fraction of the tip states invalid while steering
     rms_true_tracking: Optional[float] = None    # m (trajectory)
     rms_sensed_tracking: Optional[float] = None  # m (trajectory)
 
@@ -84,7 +85,23 @@ def point_metrics(bag, target) -> TrialMetrics:
         true_error=float(np.linalg.norm(xyz(truth[-1].pose.position) - true_target)),
         sensed_error=float(np.linalg.norm(xyz(est[-1].pose.position) - used_target)),
         insertion_time=_insertion_time(bag), insertion_depth=float(truth[-1].insertion_depth),
-        target_displacement=float(moved))
+        target_displacement=float(moved), invalid_tip_states=invalid_while_steering(bag))
+
+
+def invalid_while_steering(bag) -> float:
+    """
+    Return the fraction of tip states that were invalid while the controller steered.
+
+    From its first STEERING status to its last; each such state made the goal
+    hold (zero command), so a goal that fell behind shows here why.
+    """
+    steering = [stamp_to_sec(m.header.stamp) for m in bag[topics.CONTROLLER_STATUS]
+                if m.state == ControllerStatus.STATE_STEERING]
+    if not steering:
+        return 0.0
+    valid = [m.valid for m in bag[topics.TIP_STATE]
+             if steering[0] <= stamp_to_sec(m.header.stamp) <= steering[-1]]
+    return 1.0 - float(np.mean(valid)) if valid else 0.0
 
 
 def moving_commands(bag):

@@ -6,7 +6,8 @@ from geometry_msgs.msg import PointStamped
 from needle_common import topics
 from needle_common.conversions import point, pose, sec_to_stamp
 from needle_experiments import report
-from needle_experiments.trial_analysis import point_errors, point_metrics, target_motion
+from needle_experiments.trial_analysis import (invalid_while_steering, point_errors,
+                                               point_metrics, target_motion)
 from needle_steering_msgs.msg import ControllerStatus, NeedleCommand, TipState
 import numpy as np
 from PIL import Image
@@ -56,6 +57,15 @@ def test_the_metrics_are_the_final_errors_and_the_insertion_time(bag):
     assert m.sensed_error == pytest.approx(1e-4 + SENSED_OFFSET, abs=1e-9)
     assert m.insertion_time == pytest.approx(DURATION - 0.01, abs=1e-6)
     assert m.insertion_depth == pytest.approx(SPEED * DURATION)
+    assert m.invalid_tip_states == 0.0
+
+
+def test_invalid_tip_states_are_counted_while_the_controller_steers_only(bag):
+    held = {**bag, topics.TIP_STATE: [TipState(header=s.header, pose=s.pose, valid=k % 4 != 0
+                                               or k > 1000)
+                                      for k, s in enumerate(bag[topics.TIP_STATE])]}
+    # steering from k = 0 to 999 (10 s at 100 Hz): every fourth state there is invalid
+    assert invalid_while_steering(held) == pytest.approx(0.25, abs=1e-9)
 
 
 def test_the_error_series_end_at_the_last_insertion_command(bag):
