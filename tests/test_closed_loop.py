@@ -214,7 +214,7 @@ def test_trajectory_tracking(name, tmp_path, domain_id):
     rec, = run(name, tmp_path, domain_id)
     m = rec['metrics']
     rms = m['rms_true_tracking']
-    text = (f"{name}: RMS true tracking error after 2 s {rms * MM:.3f} mm (sensed "
+    text = (f'{name}: RMS true tracking error after 2 s {rms * MM:.3f} mm (sensed '
             f"{m['rms_sensed_tracking'] * MM:.3f} mm); tip states invalid while steering "
             f"{m['invalid_tip_states'] * 100:.1f} %")
     print(text)
