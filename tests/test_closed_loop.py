@@ -214,9 +214,12 @@ def test_trajectory_tracking(name, tmp_path, domain_id):
     rec, = run(name, tmp_path, domain_id)
     m = rec['metrics']
     rms = m['rms_true_tracking']
+    states = read_bag(tmp_path / 'trial_01' / 'bag')[topics.TIP_STATE]
+    stale = sum(not s.valid and s.measurement_age > 0.1 for s in states)   # max_prediction_time
     text = (f'{name}: RMS true tracking error after 2 s {rms * MM:.3f} mm (sensed '
             f"{m['rms_sensed_tracking'] * MM:.3f} mm); tip states invalid while steering "
-            f"{m['invalid_tip_states'] * 100:.1f} %")
+            f"{m['invalid_tip_states'] * 100:.1f} % ({stale} of the bag's {len(states)} with no "
+            'sample fused for 0.1 s)')
     print(text)
     assert rms <= 0.5e-3, text
 
