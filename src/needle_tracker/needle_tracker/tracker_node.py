@@ -298,7 +298,7 @@ class TrackerNode(Node):
                 c.last_stamp = stamp_to_sec(stamp)
                 if len(c.positions) >= c.wanted:
                     c.done.set()
-        self.clock.refit()                  # the frame clock's pass over its window, published
+        self.clock.refit()      # the frame clock takes this frame in, its samples out
 
     @staticmethod
     def sample(stamp, frame_id, position, tangent, coil, number) -> TrackerSample:
