@@ -168,3 +168,18 @@ def test_a_rig_override_that_leaves_the_safety_bounds_is_refused(fakes, tmp_path
     )
     assert bringup.main(['rig', str(user)]) == 2
     assert fakes == []
+
+
+def test_a_node_never_ready_is_named_with_what_its_threads_did_and_stopped(tmp_path, domain_id):
+    """A start that times out says which node, what it waited for, and its threads' state."""
+    with pytest.raises(TimeoutError) as failed:
+        launch.GraphProcesses('sim', domain_id,
+                              lambda spec: profiles.params_files('sim', spec.package),
+                              log=lambda spec: tmp_path / f'{spec.package}.log',
+                              only=['needle_estimator'], ready_timeout=3.0)
+    text = str(failed.value)
+    assert text.startswith('needle_estimator: not ready after 3 s: waiting for a ')
+    census = text.split('needle_estimator (pid ')[1]
+    pid = int(census.split(')')[0])
+    assert ' threads (OTHER) on core(s) [' in census and ' running; CPU in 0.5 s: ' in census
+    assert not Path(f'/proc/{pid}').exists()       # stopped and reaped: no half graph

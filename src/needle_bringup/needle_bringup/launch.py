@@ -11,7 +11,7 @@ from typing import Callable, Dict, Iterable, List, Optional
 from needle_common import topics
 from needle_common.param_files import merge
 
-from . import description
+from . import description, scheduling
 from .processes import INHERIT, NodeProcess
 from .profiles import file_params
 from .readiness import Readiness
@@ -100,9 +100,17 @@ class GraphProcesses:
 
     def _wait(self, readiness, spec, timeout, say):
         check = spec.ready_check(self.profile)
-        readiness.wait(check, self.node_params(spec.package), timeout,
-                       alive=lambda: not self.dead())
+        try:
+            readiness.wait(check, self.node_params(spec.package), timeout,
+                           alive=lambda: not self.dead())
+        except TimeoutError as exc:
+            raise TimeoutError(f'{spec.package}: {exc}; ' + self.census()) from None
         say(f'{spec.package} ready: {description.READY_CHECKS[check]}')
+
+    def census(self) -> str:
+        """Say what the threads of every running node do (``scheduling.census``)."""
+        return '; '.join(f'{name} (pid {p.proc.pid}): {scheduling.census(p.proc.pid)}'
+                         for name, p in self.procs.items() if p.alive())
 
     def dead(self) -> List[str]:
         """List the packages whose node exited."""

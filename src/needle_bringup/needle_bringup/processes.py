@@ -4,7 +4,8 @@ Start graph nodes as separate processes, ros2-run style, and stop them cleanly.
 Each node runs as ``ros2 run PKG EXE`` where ros2cli exists (a real Jazzy
 install), else as the installed executable ``lib/PKG/EXE`` that the ament
 index names (where ``ros2 run`` looks), with loopback DDS discovery and the
-caller's ``ROS_DOMAIN_ID``; parameter files are passed in the order given, as
+caller's ``ROS_DOMAIN_ID`` and one BLAS thread (:data:`ONE_BLAS_THREAD`);
+parameter files are passed in the order given, as
 ROS merges them, and a namespace other than the root as ``-r __ns:=NS``, as
 ROS starts a node in a namespace. Nothing is found through the checkout. No
 rclpy import: tests and the experiment runner share it.
@@ -19,11 +20,20 @@ import time
 from .profiles import executable
 
 
+#: The nodes' linear algebra runs on the calling thread only. Their matrices are 3x3 to
+#: 15x15, too small to gain from BLAS worker threads; and a BLAS call waits for its workers
+#: spinning: with the process at SCHED_FIFO on one core (``scheduling.own_core``) a worker
+#: of the same priority never runs, and the process hangs for good. OpenBLAS (numpy's and
+#: scipy's wheels) reads the first, an OpenMP build the second, before it starts its threads.
+ONE_BLAS_THREAD = {'OPENBLAS_NUM_THREADS': '1', 'OMP_NUM_THREADS': '1'}
+
+
 def ros_env(domain_id: int, base=None) -> dict:
-    """Environment for a node process: its domain, LOCALHOST discovery."""
+    """Environment for a node process: its domain, LOCALHOST discovery, one BLAS thread."""
     env = dict(os.environ if base is None else base)
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env.update(ONE_BLAS_THREAD)
     env.setdefault('PYTHONUNBUFFERED', '1')
     return env
 

@@ -15,6 +15,7 @@ policy, and the returned sentence says so, for the log.
 """
 
 import os
+import time
 
 #: SCHED_FIFO priority of the node whose heartbeat keeps the drives enabled (the driver):
 #: above the default threads, below the kernel's own real-time threads (50 for threaded IRQs).
@@ -143,6 +144,53 @@ def apply_ready(spec, pid: int) -> str:
     if why:
         return f'{spec.package}: {why}; keeps nice {RAISED_NICE}'
     return f'{spec.package}: SCHED_FIFO priority {priority} (graph ready)'
+
+
+_POLICIES = {os.SCHED_OTHER: 'OTHER', os.SCHED_FIFO: 'FIFO', os.SCHED_RR: 'RR',
+             os.SCHED_BATCH: 'BATCH', os.SCHED_IDLE: 'IDLE'}
+
+
+def _thread_stats(pid: int) -> dict:
+    """Map each live thread id to (state, CPU ticks, core, policy name, RT priority)."""
+    out = {}
+    try:
+        tasks = [f'/proc/{p}/task/{t}' for p in processes(pid)
+                 for t in os.listdir(f'/proc/{p}/task')]
+    except (FileNotFoundError, ProcessLookupError):
+        return out                  # the process ended meanwhile
+    for task in tasks:
+        try:
+            with open(f'{task}/stat') as f:
+                fields = f.read().rsplit(')', 1)[1].split()
+        except (FileNotFoundError, ProcessLookupError):
+            continue
+        # fields[0] is stat field 3 (state); utime 14, stime 15, processor 39, rt_priority 40,
+        # policy 41 (proc(5))
+        out[int(task.rsplit('/', 1)[1])] = (
+            fields[0], int(fields[11]) + int(fields[12]), int(fields[36]),
+            _POLICIES.get(int(fields[38]), fields[38]), int(fields[37]))
+    return out
+
+
+def census(pid: int, interval: float = 0.5) -> str:
+    """
+    Say what the threads of ``pid`` and its descendants do: one line for a hung node.
+
+    Their policies and cores, how many are running (R), and those that used CPU over
+    ``interval`` s: a thread that spins shows with about ``interval`` s.
+    """
+    tick = os.sysconf('SC_CLK_TCK')
+    before = _thread_stats(pid)
+    time.sleep(interval)
+    after = _thread_stats(pid)
+    kinds = sorted({f'{policy} {prio}' if prio else policy for _, _, _, policy, prio in
+                    after.values()})
+    cores = sorted({core for _, _, core, _, _ in after.values()})
+    running = sum(1 for state, *_ in after.values() if state == 'R')
+    busy = [f'{tid} {(after[tid][1] - before[tid][1]) / tick:.2f} s on core {after[tid][2]}'
+            for tid in after if tid in before and after[tid][1] - before[tid][1] > 0]
+    return (f'{len(after)} threads ({", ".join(kinds)}) on core(s) {cores}, {running} running;'
+            f' CPU in {interval:g} s: ' + (', '.join(busy) or 'none'))
 
 
 def run_when_idle(pid: int):

@@ -2,9 +2,10 @@
 
 import os
 import subprocess
+import sys
 import time
 
-from needle_bringup import description, scheduling
+from needle_bringup import description, processes, scheduling
 import pytest
 
 
@@ -165,3 +166,48 @@ def test_a_node_started_by_an_idle_process_gets_the_policy_of_its_description(
         pytest.skip(line)
     assert os.sched_getscheduler(child) == os.SCHED_OTHER
     assert os.getpriority(os.PRIO_PROCESS, child) == niceness
+
+
+def test_linear_algebra_of_a_node_process_completes_at_sched_fifo_on_one_core():
+    """
+    A node process's BLAS never waits for worker threads that its scheduling keeps from running.
+
+    numpy loaded first, then every thread at the hardware's SCHED_FIFO priority on one core,
+    as a process that imports numpy before bring-up schedules it ends up; then a product
+    large enough for OpenBLAS to split among its threads.
+    """
+    script = ('import sys, numpy; print("loaded", flush=True); sys.stdin.readline(); '
+              'a = numpy.ones((256, 256)); a @ a; print("done", flush=True)')
+    proc = subprocess.Popen([sys.executable, '-c', script], env=processes.ros_env(0),
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline() == 'loaded\n'
+        refused = scheduling.realtime(proc.pid, scheduling.HARDWARE_RT_PRIORITY)
+        pinned = scheduling.own_core(proc.pid)
+        if refused or not pinned.endswith('only'):
+            pytest.skip(f'needs SCHED_FIFO and two cores: {refused or pinned or "one core"}')
+        out, _ = proc.communicate('\n', timeout=20)
+        assert out == 'done\n'
+    except subprocess.TimeoutExpired:
+        pytest.fail('a 256x256 product did not complete in 20 s at SCHED_FIFO on one core')
+    finally:
+        proc.kill()
+        proc.wait()
+
+
+def test_the_census_of_a_process_names_the_thread_that_spins_and_not_those_that_sleep():
+    script = ('import threading, time\n'
+              'threading.Thread(target=time.sleep, args=(30,), daemon=True).start()\n'
+              'print(threading.get_native_id(), flush=True)\n'
+              'while True: pass\n')
+    proc = subprocess.Popen([sys.executable, '-c', script], stdout=subprocess.PIPE, text=True)
+    try:
+        spinner = int(proc.stdout.readline())
+        line = scheduling.census(proc.pid, interval=0.5)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert line.startswith('2 threads (OTHER) on core(s) [')
+    assert ', 1 running; CPU in 0.5 s: ' in line
+    busy = line.split('CPU in 0.5 s: ')[1].split(', ')
+    assert len(busy) == 1 and busy[0].startswith(f'{spinner} 0.')
