@@ -5,6 +5,7 @@ The clock runs at real rate from START, 1000 s after the epoch, so that an age j
 the wall clock (some 1.7e9 s later) would refuse every command and drop every sample.
 """
 from pathlib import Path
+import re
 import subprocess
 import sys
 import time
@@ -51,7 +52,7 @@ def command_path(bag):
             for s in d.status if s.name == 'robot_driver: command path'][-1]
 
 
-def test_on_sim_time_no_command_is_refused_and_the_goal_succeeds(sim_clock, table1_trial,
+def test_on_sim_time_commands_are_aged_on_the_clock_and_the_goal_succeeds(sim_clock, table1_trial,
                                                                  tmp_path):
     trial = table1_trial(target=TARGET, use_sim_time=True)      # on the running /clock
     result = trial.result(120.0)
@@ -67,9 +68,14 @@ def test_on_sim_time_no_command_is_refused_and_the_goal_succeeds(sim_clock, tabl
         assert stamps and START <= min(stamps) and max(stamps) <= ended, name   # on /clock
     assert {m.header.frame_id for m in bag[topics.NEEDLE_COMMAND]} == {topics.TIP_FRAME}
     values = command_path(bag)
-    print(f"driver: {values['received_total']} commands received, "
-          f"{values['refused_stale_total']} refused for their age")
-    assert int(values['received_total']) > 100 and int(values['refused_stale_total']) == 0
+    received, stale = int(values['received_total']), int(values['refused_stale_total'])
+    ages = [float(a) for a in re.findall(r'command stamped (\S+) s ago refused',
+                                         (trial.logs / 'robot_driver.log').read_text())]
+    print(f'driver: {received} commands received, {stale} refused for their age {ages} s')
+    # Ages judged against the wall clock would refuse every command, each some 1.7e9 s old; a
+    # host pause may delay one past command_timeout (0.1 s), which the driver rightly refuses.
+    assert received > 100 and stale <= 0.01 * received
+    assert all(abs(a) < 10.0 for a in ages)
     depth = [m.insertion_depth for m in bag[topics.GROUND_TRUTH]]
     assert depth[-1] - depth[0] > 0.05                      # the needle moved
     assert result.reason_code in SUCCEEDED and result.final_error_norm < 1e-3
