@@ -52,8 +52,8 @@ def command_path(bag):
             for s in d.status if s.name == 'robot_driver: command path'][-1]
 
 
-def test_on_sim_time_commands_are_aged_on_the_clock_and_the_goal_succeeds(sim_clock, table1_trial,
-                                                                 tmp_path):
+def test_on_sim_time_commands_are_aged_on_the_clock_and_the_goal_succeeds(
+        sim_clock, table1_trial, tmp_path):
     trial = table1_trial(target=TARGET, use_sim_time=True)      # on the running /clock
     result = trial.result(120.0)
     time.sleep(1.5)                             # the driver's next periodic diagnostics (1 s)
