@@ -11,6 +11,10 @@ The variances over a step follow from its insertion ``ds`` [m], axial rotation
 covariance grown does not depend on how a motion is cut into steps.  The
 default orientation walk, 0.02 rad/sqrt(m), is about the drift of a 1 %
 curvature error over an 85 mm insertion.
+
+The optional states walk too: the windup (windup.py) with the base rotation
+(the friction is not the same everywhere and may stick and slip), the
+curvature k with the insertion (tissue layers bend the needle more or less).
 """
 from dataclasses import dataclass
 
@@ -24,6 +28,8 @@ class ProcessNoise:
     rotation_angle: float = 0.02       # rad / sqrt(rad): roll walk per axial rotation
     time_position: float = 1e-5        # m / sqrt(s): position walk per second, each axis
     time_angle: float = 1e-4           # rad / sqrt(s): orientation walk per second, each axis
+    windup_angle: float = 0.1          # rad / sqrt(rad): twist walk per base rotation
+    curvature_walk: float = 0.5        # 1/m / sqrt(m): walk of k per insertion
 
     def variances(self, ds, dtheta, dt):
         """Variances of ``[n_rho (3), n_phi (3)]`` over one step (tip frame)."""
@@ -33,6 +39,14 @@ class ProcessNoise:
         angle = self.insertion_angle ** 2 * ds + self.time_angle ** 2 * dt
         roll = angle + self.rotation_angle ** 2 * dtheta
         return np.array([lateral, lateral, axial, angle, angle, roll])
+
+    def windup_variance(self, dtheta):
+        """Variance of the twist's walk over a base rotation ``dtheta`` [rad]."""
+        return self.windup_angle ** 2 * abs(dtheta)
+
+    def curvature_variance(self, ds):
+        """Variance of the walk of k over an insertion ``ds`` [m]."""
+        return self.curvature_walk ** 2 * abs(ds)
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,15 @@ vector-space residual, and the ``UnscentedKalmanFilter`` would need sigma
 points, mean and residual on SO(3) for no gain: the prediction is exact and
 the steps are small.
 
+Two optional states extend the pose (error_state.Layout), both off by
+default: the torsional windup ``w`` (``windup_at_100mm`` > 0), the twist that
+friction holds between the base the joints turn and the tip (windup.py), so
+that the tip turns in model (1) by the base's turn less the twist's change;
+and the curvature k of model (1) (``curvature_sigma`` > 0, its prior standard
+deviation around ``curvature``), so that no calibration insertion is needed.
+Neither is measured: the tracker sees where the tangent turns (the roll,
+hence the twist) and how fast it turns per insertion (k).
+
 Each sample is gated: a Mahalanobis distance (NIS) above the chi-square
 quantile of ``gate_probability`` (5 DOF) rejects it unfused, and the filter's
 time and state stay where they were.  Given the clock (``update(sample,
@@ -48,11 +57,12 @@ from needle_model.unicycle import propagate
 import numpy as np
 from scipy.stats import chi2
 
-from .error_state import inject, noise_jacobian, reset_jacobian, transition
+from .error_state import inject, Layout, POSE, reset_jacobian, step_jacobians
 from .joint_motion import JointMotion
 from .measurement import JACOBIAN, residual, tilt
 from .noise import ProcessNoise, TrackerNoise
 from .reacquisition import Reacquisition
+from .windup import wind, windup_limit
 
 UNKNOWN_ROLL_SIGMA = np.pi / np.sqrt(3.0)   # rad: the spread of a roll uniform on the circle
 
@@ -90,6 +100,8 @@ class _SavedState:
     time: float
     rotation: np.ndarray
     position: np.ndarray
+    windup: float
+    curvature: float
     kf: KalmanFilter
     diagnostics: FilterDiagnostics
     motion: tuple                     # JointMotion.state()
@@ -105,7 +117,10 @@ class TipFilter:
     """
     Tip pose ``(R, p)`` in needle_base from 5-DOF samples and the joint motion.
 
-    ``curvature`` [1/m] is k of model (1).  ``initial_rotation`` is the guess
+    ``curvature`` [1/m] is k of model (1), estimated from that prior with
+    standard deviation ``curvature_sigma`` [1/m] (0: not estimated).
+    ``windup_at_100mm`` [rad] is the twist limit of the windup state at 100 mm
+    (0: no windup state, the tip turns with the base).  ``initial_rotation`` is the guess
     the first sample's tangent tilts (its roll about the needle axis is kept,
     with standard deviation ``initial_roll_sigma`` [rad]; the default means
     unknown).  ``feedback_timeout`` [s]: joint states older than this are stale
@@ -121,8 +136,11 @@ class TipFilter:
                  gate_probability=0.999, feedback_timeout=0.1, initial_rotation=np.eye(3),
                  initial_roll_sigma=UNKNOWN_ROLL_SIGMA, command_horizon=np.inf,
                  future_tolerance=np.inf, max_sample_age=np.inf, max_consecutive_rejections=None,
-                 reinit_samples=8, reinit_span=0.15):
-        self.curvature = curvature
+                 reinit_samples=8, reinit_span=0.15, windup_at_100mm=0.0, curvature_sigma=0.0):
+        self.prior_curvature = self.curvature = curvature
+        self.curvature_sigma = curvature_sigma
+        self.windup_at_100mm = windup_at_100mm
+        self.layout = Layout(windup=bool(windup_at_100mm > 0), curvature=bool(curvature_sigma > 0))
         self.process_noise = process_noise
         self.tracker_noise = tracker_noise
         self.gate = chi2.ppf(gate_probability, JACOBIAN.shape[0])
@@ -136,8 +154,9 @@ class TipFilter:
                                            tracker_noise.tangent_sigma, reinit_samples,
                                            reinit_span)
         self.last_reinitialisation = ''         # why the filter last re-initialised
-        self._kf = KalmanFilter(dim_x=6, dim_z=5)
-        self._kf.H = JACOBIAN
+        self._kf = KalmanFilter(dim_x=self.layout.dim, dim_z=5)
+        self._kf.H = np.zeros((5, self.layout.dim))
+        self._kf.H[:, POSE] = JACOBIAN
         self._kf.R = tracker_noise.covariance()
         self.reset()
 
@@ -146,7 +165,8 @@ class TipFilter:
         self.time = np.nan
         self.rotation = np.full((3, 3), np.nan)
         self.position = np.full(3, np.nan)
-        self._kf.P = np.full((6, 6), np.nan)
+        self.windup, self.curvature = 0.0, self.prior_curvature
+        self._kf.P = np.full((self.layout.dim,) * 2, np.nan)
         self.diagnostics = FilterDiagnostics()
         self.reacquisition.clear()
         self._replay = collections.deque()   # (state before its step, sample) fused on commands
@@ -162,7 +182,7 @@ class TipFilter:
         return limit is not None and self.diagnostics.consecutive_rejections >= limit
 
     def covariance(self):
-        """6x6 error covariance, ordering ``[dp (needle_base), dphi (needle_tip)]``."""
+        """Error covariance, ordering ``[dp (needle_base), dphi (needle_tip), (dw), (dk)]``."""
         return self._kf.P.copy()
 
     @property
@@ -171,14 +191,20 @@ class TipFilter:
         return self.time - self.diagnostics.last_fused_stamp
 
     def initialise(self, sample):
-        """Start at a usable ``sample``: its position and tangent, the guessed roll."""
+        """
+        Start at a usable ``sample``: its position and tangent, the guessed roll.
+
+        The shaft is not wound (the depth counts from here) and k is its prior.
+        """
         sigma_p, sigma_t = self.tracker_noise.position_sigma, self.tracker_noise.tangent_sigma
         self.time = sample.stamp
         self.position = np.array(sample.position, dtype=float)
         self.rotation = align_tangent(self.initial_rotation, sample.tangent)
-        self._kf.x = np.zeros((6, 1))
+        self.windup, self.curvature = 0.0, self.prior_curvature
+        self._kf.x = np.zeros((self.layout.dim, 1))
         self._kf.P = np.diag([sigma_p ** 2] * 3 + [sigma_t ** 2] * 2
-                             + [self.initial_roll_sigma ** 2])
+                             + [self.initial_roll_sigma ** 2] + [0.0] * self.layout.windup
+                             + [self.curvature_sigma ** 2] * self.layout.curvature)
         self.motion.start(sample.stamp)
         self._replay = collections.deque()
         self.diagnostics.last_fused_stamp = sample.stamp
@@ -189,11 +215,22 @@ class TipFilter:
             return False
         dt = stamp - self.time
         u1, u2 = self.motion.advance(stamp)
-        r, p = propagate(self.rotation, self.position, u1, u2, self.curvature, dt)
-        f = transition(self.rotation, r, p - self.position)
+        tip_u2, held = u2, 1.0
+        if self.layout.windup:
+            limit = windup_limit(self.windup_at_100mm, self.motion.travelled[0])
+            w, held = wind(self.windup, u2 * dt, limit)
+            tip_u2 = u2 - (w - self.windup) / dt
+            self.windup = w
+        r, p = propagate(self.rotation, self.position, u1, tip_u2, self.curvature, dt)
+        f, g = step_jacobians(self.layout, self.rotation, r, p - self.position,
+                              (u1, tip_u2, self.curvature, dt), held)
+        noise, lay = self.process_noise, self.layout
+        v = noise.variances(u1 * dt, u2 * dt, dt)
+        if lay.dim > 6:
+            v = np.concatenate([v, [noise.windup_variance(u2 * dt)] * lay.windup,
+                                [noise.curvature_variance(u1 * dt)] * lay.curvature])
         self.rotation, self.position = r, p
-        g = noise_jacobian(r)
-        q = (g * self.process_noise.variances(u1 * dt, u2 * dt, dt)) @ g.T      # G diag(v) G^T
+        q = (g * v) @ g.T      # G diag(v) G^T
         self._kf.predict(F=f, Q=q)
         self._kf.P = 0.5 * (self._kf.P + self._kf.P.T)
         self.time = stamp
@@ -277,12 +314,14 @@ class TipFilter:
 
         ``predict`` and ``_fuse`` rebind what they change.
         """
-        return _SavedState(self.time, self.rotation, self.position, copy.copy(self._kf),
+        return _SavedState(self.time, self.rotation, self.position, self.windup, self.curvature,
+                           copy.copy(self._kf),
                            replace(self.diagnostics), self.motion.state())
 
     def _restore(self, saved):
         """Back to a ``saved`` state (its diagnostics are the caller's to take or leave)."""
         self.time, self.rotation, self.position = saved.time, saved.rotation, saved.position
+        self.windup, self.curvature = saved.windup, saved.curvature
         self._kf = saved.kf
         self.motion.restore(saved.motion)
 
@@ -309,7 +348,8 @@ class TipFilter:
         before = self._saved()
         self.predict(sample.stamp)
         y = residual(self.rotation, self.position, sample)
-        s = JACOBIAN @ self._kf.P @ JACOBIAN.T + self._kf.R
+        h = self._kf.H
+        s = h @ self._kf.P @ h.T + self._kf.R
         d.innovation = y
         d.nis = float(y @ np.linalg.solve(s, y))
         if d.nis > self.gate:
@@ -321,9 +361,22 @@ class TipFilter:
         dx = self._kf.x[:, 0]
         self.rotation, self.position = inject(self.rotation, self.position, dx)
         reset = reset_jacobian(dx)
+        if self.layout.dim > 6:
+            reset_pose, reset = reset, np.eye(self.layout.dim)
+            reset[POSE, POSE] = reset_pose
+            self._inject_states(dx)
         self._kf.P = reset @ self._kf.P @ reset.T
-        self._kf.x = np.zeros((6, 1))
+        self._kf.x = np.zeros((self.layout.dim, 1))
         d.fused += 1
         d.consecutive_rejections = 0
         d.last_fused_stamp = sample.stamp
         return SampleOutcome.FUSED
+
+    def _inject_states(self, dx):
+        """Add the correction of the optional states; the twist stays within its limit."""
+        lay = self.layout
+        if lay.windup:
+            limit = windup_limit(self.windup_at_100mm, self.motion.travelled[0])
+            self.windup = float(np.clip(self.windup + dx[lay.w], -limit, limit))
+        if lay.curvature:
+            self.curvature = float(self.curvature + dx[lay.k])
