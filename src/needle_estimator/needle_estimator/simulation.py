@@ -2,7 +2,10 @@
 Seeded closed-loop simulation of model (1) for the estimator study (no ROS).
 
 The truth is model (1) driven by the drives' joint motion plus the filter's
-own process-noise model (noise.py, error_state.py); the tracker adds its
+own process-noise model (noise.py, error_state.py); with ``disturbances`` the
+motion model (1) gives is that of the simulated rig's true needle
+(sim_plant.needle_truth: torsional windup, curvature along the path, at
+``true_curvature``) instead, the process noise on top; the tracker adds its
 noise model; a minimal steering law, the boundary-layer law (19) on
 sigma (4) with the paper's gains, steers on the filter's ESTIMATE, so the loop
 closes through the filter.  The drives are ideal: joint rates equal the latest
@@ -13,6 +16,7 @@ from dataclasses import dataclass, field
 from needle_model.so3 import exp_so3, rot_z
 from needle_model.unicycle import propagate, tip_error
 import numpy as np
+from sim_plant.needle_truth import TrueNeedle
 
 from .error_state import pose_error
 from .measurement import TrackerSample
@@ -44,7 +48,11 @@ class Scenario:
     target: tuple = (0.02, -0.02, 0.085)   # m, initial tip frame (Table I, trial 3)
     steer: bool = True                     # False: insert at lambda1 without rotation
     depth: float = 0.12                    # m of insertion at which to stop at the latest
-    curvature: float = 1 / 0.128           # 1/m, truth and filter
+    curvature: float = 1 / 0.128           # 1/m, filter (its prior), and truth but for:
+    true_curvature: float = None           # 1/m, the truth's (None: ``curvature``)
+    disturbances: object = None            # sim_plant NeedleDisturbances of the truth, or None
+    windup_at_100mm: float = 0.0           # rad, the filter's windup state (0: none)
+    curvature_sigma: float = 0.0           # 1/m, the filter's prior on k (0: k not estimated)
     initial_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))   # truth, needle_base
     initial_position: np.ndarray = field(default_factory=lambda: np.zeros(3))
     roll_offset: float = 0.0               # rad, the filter's roll guess minus the true roll
@@ -70,7 +78,11 @@ class InsertionLog:
     true_position: np.ndarray    # (N, 3)
     rotation: np.ndarray         # (N, 3, 3) estimate
     position: np.ndarray         # (N, 3)
-    covariance: np.ndarray       # (N, 6, 6)
+    covariance: np.ndarray       # (N, n, n), n the filter's state dimension
+    windup: np.ndarray           # (N,) rad, estimated twist (0 without the state)
+    true_windup: np.ndarray      # (N,) rad, true twist, base angle minus tip angle
+    curvature: np.ndarray        # (N,) 1/m, the filter's k
+    true_curvature: np.ndarray   # (N,) 1/m, the truth's k at its depth
     sample_time: np.ndarray      # (M,) s, delivered samples
     sample_position: np.ndarray  # (M, 3) m, measured
     sample_truth: np.ndarray     # (M, 3) m, true tip position at the sample
@@ -86,8 +98,13 @@ class InsertionLog:
         return pose_error(self.rotation, self.position, self.true_rotation, self.true_position)
 
     def nees(self):
-        x = self.pose_error()
-        return np.einsum('ni,ni->n', x, np.linalg.solve(self.covariance, x[..., None])[..., 0])
+        """(N,) normalised estimation error squared of the pose (6 DOF)."""
+        x, p = self.pose_error(), self.covariance[:, :6, :6]
+        return np.einsum('ni,ni->n', x, np.linalg.solve(p, x[..., None])[..., 0])
+
+    def curvature_error(self):
+        """(N,) relative error of the filter's k from the truth's."""
+        return self.curvature / self.true_curvature - 1.0
 
     def position_error(self):
         """(N,) m, 3-D distance of the estimate from the truth."""
@@ -108,8 +125,14 @@ def measure(r, p, noise, stamp, rng):
     return TrackerSample(stamp, position, r @ exp_so3(tilt)[:, 2])
 
 
-def _move_truth(r, p, u, dt, sc, rng):
-    r, p = propagate(r, p, u[0], u[1], sc.curvature, dt)
+def _move_truth(r, p, u, dt, sc, rng, needle):
+    """Truth over ``dt``: model (1), or the motion of ``needle`` (TrueNeedle), then the noise."""
+    if needle is None:
+        r, p = propagate(r, p, u[0], u[1], sc.curvature, dt)
+    elif dt > 0:
+        r0, p0 = needle.rotation, needle.position
+        needle.advance(dt, *u)
+        r, p = r @ r0.T @ needle.rotation, p + r @ r0.T @ (needle.position - p0)
     n = rng.normal(size=6) * np.sqrt(sc.process_noise.variances(u[0] * dt, u[1] * dt, dt))
     return r @ exp_so3(n[3:]), p + r @ n[:3]
 
@@ -120,7 +143,12 @@ def run_insertion(sc, seed):
     r, p = np.array(sc.initial_rotation, dtype=float), np.array(sc.initial_position, dtype=float)
     target = r @ np.asarray(sc.target) + p
     flt = TipFilter(sc.curvature, sc.process_noise, sc.tracker_noise,
-                    initial_rotation=r @ rot_z(sc.roll_offset), initial_roll_sigma=sc.roll_sigma)
+                    initial_rotation=r @ rot_z(sc.roll_offset), initial_roll_sigma=sc.roll_sigma,
+                    windup_at_100mm=sc.windup_at_100mm, curvature_sigma=sc.curvature_sigma)
+    needle = None
+    if sc.disturbances is not None:
+        needle = TrueNeedle(sc.curvature if sc.true_curvature is None else sc.true_curvature,
+                            sc.disturbances)
     joints, u = np.zeros(2), np.zeros(2)
     ticks = samples = 0
     t = 0.0
@@ -129,7 +157,7 @@ def run_insertion(sc, seed):
     while True:
         t_tick, t_sample = ticks / sc.predict_rate, samples / sc.tracker_rate
         t_next = min(t_tick, t_sample)
-        r, p = _move_truth(r, p, u, t_next - t, sc, rng)
+        r, p = _move_truth(r, p, u, t_next - t, sc, rng, needle)
         joints += u * (t_next - t)
         t = t_next
         if t_sample == t:
@@ -145,7 +173,10 @@ def run_insertion(sc, seed):
         if t_tick == t:
             ticks += 1
             flt.predict(t)
-            rows.append((t, joints[0], r, p, flt.rotation, flt.position, flt.covariance()))
+            twist, k = ((0.0, sc.curvature) if needle is None
+                        else (needle.base_angle - needle.tip_angle, needle.curvature()))
+            rows.append((t, joints[0], r, p, flt.rotation, flt.position, flt.covariance(),
+                         flt.windup, twist, flt.curvature, k))
             e = tip_error(flt.rotation, flt.position, target)
             if joints[0] >= sc.depth or (sc.steer and e[2] <= 0.0):
                 break
