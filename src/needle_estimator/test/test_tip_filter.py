@@ -261,3 +261,57 @@ def test_without_joint_feedback_nothing_reinitialises():
     outcomes = [flt.update(TrackerSample(t, np.array([0.02, 0, 0]), Z))
                 for t in (0.1, 0.125, 0.15, 0.175, 0.2)]
     assert SampleOutcome.REINITIALISED not in outcomes and flt.reacquiring
+
+
+def test_the_optional_states_are_off_by_default_and_start_from_their_priors():
+    assert started().covariance().shape == (6, 6) and started().layout.dim == 6
+    flt = started(windup_at_100mm=np.radians(45.0), curvature_sigma=2.0)
+    assert flt.covariance().shape == (8, 8) and (flt.windup, flt.curvature) == (0.0, K)
+    assert np.array_equal(np.diag(flt.covariance())[6:], [0.0, 4.0])   # the shaft not wound
+
+
+def test_the_windup_holds_the_tip_until_the_twist_reaches_the_limit():
+    """100 mm in, then the base turns: the tip turns only by the turn past 45 deg."""
+    flt = started(windup_at_100mm=np.radians(45.0), process_noise=QUIET)
+    flt.motion.set_command(0.005, 0.0)
+    flt.predict(20.0)                                    # 100 mm, no turn
+    inserted = flt.rotation.copy()
+    flt.motion.set_command(0.0, 1.0)
+    flt.predict(20.5)                                    # 0.5 rad: held
+    assert np.isclose(flt.windup, 0.5) and np.allclose(flt.rotation, inserted, atol=1e-12)
+    flt.predict(21.0)                                    # 1 rad: the tip follows at the limit
+    assert np.isclose(flt.windup, np.radians(45.0))
+    assert np.allclose(flt.rotation, inserted @ rot_z(1.0 - np.radians(45.0)), atol=1e-12)
+    plain = started(process_noise=QUIET)                 # without the state the tip turns at once
+    plain.motion.set_command(0.0, 1.0)
+    plain.predict(0.5)
+    assert np.allclose(plain.rotation, rot_z(0.5), atol=1e-12)
+
+
+@pytest.mark.parametrize('windup', [0.0, np.radians(45.0)])
+def test_curvature_20_percent_off_is_estimated_from_the_samples(windup):
+    """An arc of the true k, 40 mm, sampled with noise: the estimate ends within 1 % of it."""
+    rng = np.random.default_rng(9)
+    flt = started(curvature_sigma=2.0, windup_at_100mm=windup)
+    flt.motion.set_command(0.005, 0.0)
+    r, p, k_true = np.eye(3), np.zeros(3), 1.2 * K
+    for t in np.arange(1, 321) * 0.025:
+        r, p = propagate(r, p, 0.005, 0.0, k_true, 0.025)
+        tangent = r @ exp_so3(np.append(rng.normal(scale=NOISE.tangent_sigma, size=2), 0.0))[:, 2]
+        position = p + rng.normal(scale=NOISE.position_sigma, size=3)
+        flt.update(TrackerSample(t, position, tangent))
+    assert flt.diagnostics.fused >= 318                  # the 0.999 gate: a false alarm or so
+    sigma = np.sqrt(flt.covariance()[-1, -1])
+    assert abs(flt.curvature / k_true - 1.0) < 0.01 and sigma < 0.1 * 2.0   # a tenth of the prior
+    assert abs(flt.curvature - k_true) < 3 * sigma
+
+
+def test_a_rejected_sample_leaves_the_optional_states_alone():
+    flt = started(windup_at_100mm=np.radians(45.0), curvature_sigma=2.0)
+    flt.motion.set_command(0.005, 1.0)
+    flt.predict(2.0)
+    before = (flt.windup, flt.curvature, flt.covariance())
+    outlier = TrackerSample(2.0, flt.position + [0.01, 0, 0], flt.rotation[:, 2])
+    assert flt.update(outlier) is SampleOutcome.REJECTED
+    assert (flt.windup, flt.curvature) == before[:2]
+    assert np.array_equal(flt.covariance(), before[2])
