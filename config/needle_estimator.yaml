@@ -2,6 +2,8 @@
 needle_estimator:
   ros__parameters:
     curvature: 7.8125            # model (1) k [1/m]; the curvature calibration writes it
+    curvature_sigma: 0.0         # > 0: k estimated online from curvature, this prior std [1/m]
+    windup_at_100mm: 0.0         # > 0: windup state, twist friction holds at 100 mm [rad]
     position_noise: 0.00025      # tracker position noise, std per axis [m]
     tangent_noise: 0.005235987755982988  # tracker tangent noise, std per tilt axis [rad] (0.3 deg)
     insertion_slip: 0.001        # process noise [m/sqrt(m)]
@@ -9,6 +11,8 @@ needle_estimator:
     rotation_angle: 0.02         # process noise [rad/sqrt(rad)]
     time_position: 1.0e-05       # process noise [m/sqrt(s)]
     time_angle: 0.0001           # process noise [rad/sqrt(s)]
+    windup_angle: 0.1            # process noise of the windup state [rad/sqrt(rad)]
+    curvature_walk: 0.5          # process noise of the curvature state [1/m/sqrt(m)]
     gate_probability: 0.999      # innovation gate (chi-square, 5 DOF)
     feedback_timeout: 0.1        # joint states older than this: use the commands [s]
     initial_roll: 0.0            # roll guess [rad]; the needle starts in needle_base

@@ -39,6 +39,7 @@ from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
 
 from . import measurement
+from .error_state import POSE
 from .noise import ProcessNoise, TrackerNoise
 from .parameters import SPEC
 from .target_filter import TargetFilter
@@ -57,14 +58,16 @@ class EstimatorNode(Node):
             p['curvature'],
             process_noise=ProcessNoise(p['insertion_slip'], p['insertion_angle'],
                                        p['rotation_angle'],
-                                       p['time_position'], p['time_angle']),
+                                       p['time_position'], p['time_angle'],
+                                       p['windup_angle'], p['curvature_walk']),
             tracker_noise=TrackerNoise(p['position_noise'], p['tangent_noise']),
             gate_probability=p['gate_probability'], feedback_timeout=p['feedback_timeout'],
             initial_rotation=rot_z(p['initial_roll']), initial_roll_sigma=p['initial_roll_sigma'],
             command_horizon=p['max_prediction_time'], future_tolerance=p['future_tolerance'],
             max_sample_age=p['max_sample_age'],
             max_consecutive_rejections=p['max_consecutive_rejections'],
-            reinit_samples=p['reinit_samples'], reinit_span=p['reinit_span'])
+            reinit_samples=p['reinit_samples'], reinit_span=p['reinit_span'],
+            windup_at_100mm=p['windup_at_100mm'], curvature_sigma=p['curvature_sigma'])
         self.target = TargetFilter(p['position_noise'], p['target_acceleration_noise'],
                                    gate_probability=p['gate_probability'],
                                    max_consecutive_rejections=p['max_consecutive_rejections'],
@@ -151,14 +154,14 @@ class EstimatorNode(Node):
         msg = TipState()
         msg.header.stamp = sec_to_stamp(now)
         msg.header.frame_id = topics.BASE_FRAME
-        msg.curvature = float(self.filter.curvature)
+        msg.curvature = float(self.filter.curvature)         # the estimate, with the state on
         joints = self.filter.motion.joint_position(now)
         if joints is not None:
             msg.insertion_depth, msg.theta = float(joints[0]), float(joints[1])
         if self.filter.initialised:
             f = self.filter.predicted(now)
             msg.pose = pose(f.rotation, f.position)
-            msg.covariance = f.covariance().ravel()            # float64[36], row-major
+            msg.covariance = f.covariance()[POSE, POSE].ravel()    # float64[36], row-major
             msg.measurement_age = float(now - f.diagnostics.last_fused_stamp)
             horizon = self.params['max_prediction_time']
             msg.valid = (-self.params['future_tolerance'] <= msg.measurement_age <= horizon
@@ -194,7 +197,7 @@ class EstimatorNode(Node):
                   'joint_states_dropped': self.joint_states_dropped,
                   'reinitialisations': d.reinitialisations,
                   'target_restarts': self.target.restarts,
-                  'nis': d.nis,
+                  'nis': d.nis, 'curvature': f.curvature, 'windup': f.windup,
                   'innovation': ' '.join(f'{v:.3e}' for v in d.innovation),
                   'time_since_sample': age}
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]

@@ -10,8 +10,15 @@ _P, _T = ProcessNoise(), TrackerNoise()
 
 SPEC = [
     Param('curvature', 1 / 0.128,
-          'path curvature k of model (1) used for prediction (from the calibration)',
-          '1/m', min=0.0),
+          'path curvature k of model (1) used for prediction (from the calibration), '
+          'or the prior of its estimate', '1/m', min=0.0),
+    Param('curvature_sigma', 0.0,
+          'prior standard deviation of k, estimated online as a filter state '
+          '(0: k fixed at curvature)', '1/m', min=0.0),
+    Param('windup_at_100mm', 0.0,
+          'torsional windup as a filter state: the twist between base and tip that friction '
+          'holds at 100 mm of insertion (0: no windup state, the tip turns with the base)',
+          'rad', min=0.0, max=2 * math.pi),
     Param('position_noise', _T.position_sigma,
           'tracker position noise, standard deviation per axis', 'm',
           min=0.0, min_exclusive=True),
@@ -31,6 +38,10 @@ SPEC = [
           'm/sqrt(s)', min=0.0),
     Param('time_angle', _P.time_angle, 'process noise: orientation walk per second', 'rad/sqrt(s)',
           min=0.0),
+    Param('windup_angle', _P.windup_angle,
+          'process noise: walk of the windup state per base rotation', 'rad/sqrt(rad)', min=0.0),
+    Param('curvature_walk', _P.curvature_walk,
+          'process noise: walk of the curvature state per insertion', '1/m/sqrt(m)', min=0.0),
     Param('gate_probability', 0.999,
           'innovation gate: chi-square probability (5 DOF) of a sample accepted',
           min=0.5, max=1.0, min_exclusive=True),
