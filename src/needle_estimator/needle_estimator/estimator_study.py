@@ -4,13 +4,17 @@ Acceptance study of the tip filter on seeded closed-loop simulations.
 Each function returns the figures the tests assert on; ``main()`` prints them
 all (``python -m needle_estimator.estimator_study``).  Tracker noise: per-axis
 0.25 mm (3-D RMS 0.43 mm) and per-axis 0.3 deg of tangent tilt, 40 Hz; the
-filter predicts at 100 Hz; steering is law (19) on the estimate.
+filter predicts at 100 Hz; steering is law (19) on the estimate.  The
+effects study's truth is the simulated rig's needle (sim_plant.needle_truth)
+with torsional windup and a curvature away from the filter's.
 """
 from dataclasses import dataclass
 
 from needle_model.so3 import exp_so3, rot_z
 import numpy as np
 from scipy.stats import chi2
+
+from sim_plant.needle_truth import NeedleDisturbances
 
 from .curvature_calibration import calibrate_curvature
 from .noise import ProcessNoise
@@ -27,6 +31,10 @@ ORIENTATIONS = {                        # true initial tip frames in needle_base
     'random': exp_so3(np.array([2.1, -1.3, 0.7])),
 }
 EXACT_MODEL = ProcessNoise(0.0, 0.0, 0.0, 0.0, 0.0)   # truth exactly on model (1)
+WINDUP = np.radians(45.0)      # rad at 100 mm: what some phantoms reach
+CURVATURE_OFFSET = 0.2         # the true k relative to the configured one, less 1
+CURVATURE_SIGMA = 2.0          # 1/m: the filter's prior on k (26 % of the default k)
+KNOWN_ROLL_SIGMA = 0.05        # rad: the node's initial_roll_sigma (starting in needle_base)
 
 
 def _rms(x):
@@ -73,12 +81,60 @@ def monte_carlo(runs=50, seed=3, depth=0.12):
     logs = [run_insertion(Scenario(target=tuple(TABLE_I[i % len(TABLE_I)]), depth=depth,
                                    roll_offset=rng.uniform(-np.pi, np.pi)), seed * 1000 + i)
             for i in range(runs)]
-    n = min(len(log.time) for log in logs)
+    return MonteCarlo(*average_nees(logs), np.array([roll_after(log)[0] for log in logs]))
+
+
+def average_nees(logs):
+    """(fraction inside, two-sided 95 % band, average pose NEES per tick) of ``logs``."""
+    runs, n = len(logs), min(len(log.time) for log in logs)
     average = np.mean([log.nees()[:n] for log in logs], axis=0)
     band = chi2.ppf([0.025, 0.975], 6 * runs) / runs
     inside = (average >= band[0]) & (average <= band[1])
-    return MonteCarlo(float(inside.mean()), band, average,
-                      np.array([roll_after(log)[0] for log in logs]))
+    return float(inside.mean()), band, average
+
+
+@dataclass(frozen=True)
+class EffectsStudy:
+    targets: np.ndarray            # (runs, 3) m, Table I targets of the runs
+    roll_p95: float                # rad, 95th percentile of |roll error|, all ticks of all runs
+    curvature_at_40mm: np.ndarray  # relative k error at 40 mm of insertion, per run
+    curvature_after_40mm: np.ndarray   # worst relative k error from 40 mm on, per run
+    nees: tuple                    # average_nees of the runs
+
+
+def effects_study(runs=18, seed=9, depth=0.12, windup=WINDUP, slip_ratio=1.0,
+                  curvature_offset=CURVATURE_OFFSET, variation=0.0, filter_windup=None,
+                  curvature_sigma=CURVATURE_SIGMA, process_noise=ProcessNoise()):
+    """
+    Steered insertions to Table I's targets whose truth has windup and a k off the filter's.
+
+    The truth: ``windup`` [rad] at 100 mm with ``slip_ratio``, k = (1 +
+    ``curvature_offset``) times the filter's prior, varying along the path
+    by ``variation`` (RMS, seeded per run).  The filter: a windup state with
+    the limit ``filter_windup`` (None: the truth's; 0: no state) and k
+    estimated from the prior sigma ``curvature_sigma`` (0: k fixed); its roll
+    is known at the start.  Curvature errors are against the truth's k at
+    the tip's depth.  ``process_noise`` is the truth's walk and the filter's model.
+    """
+    rng = np.random.default_rng(seed)
+    logs = []
+    for i in range(runs):
+        scenario = Scenario(
+            target=tuple(TABLE_I[i % len(TABLE_I)]), depth=depth,
+            roll_offset=rng.normal(scale=KNOWN_ROLL_SIGMA), roll_sigma=KNOWN_ROLL_SIGMA,
+            true_curvature=(1.0 + curvature_offset) * Scenario.curvature,
+            disturbances=NeedleDisturbances(windup_at_100mm=windup, windup_slip_ratio=slip_ratio,
+                                            curvature_variation=variation, curvature_seed=i),
+            windup_at_100mm=windup if filter_windup is None else filter_windup,
+            curvature_sigma=curvature_sigma, process_noise=process_noise)
+        logs.append(run_insertion(scenario, seed * 1000 + i))
+    roll = np.concatenate([log.roll_error() for log in logs])
+    at = [log.index_at_depth(0.04) for log in logs]
+    return EffectsStudy(TABLE_I[np.arange(runs) % len(TABLE_I)], float(np.percentile(roll, 95)),
+                        np.array([log.curvature_error()[i] for log, i in zip(logs, at)]),
+                        np.array([np.abs(log.curvature_error()[i:]).max()
+                                  for log, i in zip(logs, at)]),
+                        average_nees(logs))
 
 
 def outlier_rejection(seed=4, time=3.0, depth=0.03):
@@ -129,6 +185,30 @@ def orientation_cases(seed=7, depth=0.025):
     return out
 
 
+EFFECT_CASES = {
+    'windup 45 deg at 100 mm, true k 20 % over the prior; both states': {},
+    'the same truth, neither state (the filter with its defaults)':
+        {'filter_windup': 0.0, 'curvature_sigma': 0.0},
+    'the same, with stick-slip (slip ratio 0.5)': {'slip_ratio': 0.5},
+    'the same, stick-slip, the filter limit at the mean twist (0.75 of the limit)':
+        {'slip_ratio': 0.5, 'filter_windup': 0.75 * WINDUP},
+    'the same, k varying along the path (RMS 10 %, 30 mm)': {'variation': 0.1},
+    'no effects in the truth; curvature state on': {'windup': 0.0, 'curvature_offset': 0.0},
+}
+
+
+def print_effects(name, study):
+    """Print the figures of one :func:`effects_study`."""
+    off_axis = np.any(study.targets[:, :2] != 0, axis=1)
+    fraction, band, average = study.nees
+    at, after = 100 * np.abs(study.curvature_at_40mm), 100 * study.curvature_after_40mm
+    print(f'{name}: roll error p95 {np.degrees(study.roll_p95):.2f} deg (need <= 10); '
+          f'|k error| at 40 mm worst {at[off_axis].max():.2f} % off-axis targets, '
+          f'{at[~off_axis].max():.2f} % on-axis; worst from 40 mm on {after[off_axis].max():.2f} '
+          f'% / {after[~off_axis].max():.2f} % (need <= 3); average NEES {average.mean():.2f}, '
+          f'inside [{band[0]:.2f}, {band[1]:.2f}] {100 * fraction:.0f} % of {len(average)} ticks')
+
+
 def main():
     estimate, measurement = position_accuracy()
     print(f'position RMS: estimate {1e3 * estimate:.3f} mm, samples {1e3 * measurement:.3f} mm, '
@@ -160,6 +240,8 @@ def main():
     for name, (roll, ratio) in orientation_cases().items():
         print(f'initial pose {name}: roll error at 20 mm {np.degrees(roll):.2f} deg, '
               f'RMS ratio {ratio:.2f}')
+    for name, kwargs in EFFECT_CASES.items():
+        print_effects(name, effects_study(**kwargs))
 
 
 if __name__ == '__main__':

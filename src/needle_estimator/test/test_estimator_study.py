@@ -1,7 +1,7 @@
 """Acceptance figures of the tip filter on seeded closed-loop simulations."""
 from needle_estimator.estimator_study import (
-    calibration_error, dropout_recovery, monte_carlo, orientation_cases, outlier_rejection,
-    position_accuracy, roll_convergence)
+    calibration_error, dropout_recovery, effects_study, monte_carlo, orientation_cases,
+    outlier_rejection, position_accuracy, roll_convergence)
 from needle_estimator.simulation import run_insertion, Scenario
 from needle_estimator.tip_filter import SampleOutcome
 import numpy as np
@@ -59,3 +59,21 @@ def test_commands_only_fallback_matches_feedback_with_ideal_drives():
             for feedback in (True, False)]
     assert np.allclose(logs[0].position, logs[1].position, atol=1e-12)
     assert np.allclose(logs[0].rotation, logs[1].rotation, atol=1e-12)
+
+
+def test_windup_and_curvature_states_keep_the_pose_under_both_effects():
+    """Windup 45 deg at 100 mm, k 20 % over the prior: roll p95 <= 10 deg, k within 3 %."""
+    study = effects_study(runs=9)
+    assert study.roll_p95 < np.radians(10.0)
+    off_axis = np.any(study.targets[:, :2] != 0, axis=1)   # on axis the path bends too little
+    assert np.all(study.curvature_after_40mm[off_axis] < 0.03)
+    fraction, band, average = study.nees
+    assert fraction > 0.8 and band[0] < np.median(average) < band[1]
+
+
+def test_without_the_states_the_same_effects_break_the_filter():
+    study = effects_study(runs=9, filter_windup=0.0, curvature_sigma=0.0)
+    assert study.roll_p95 > np.radians(10.0)
+    assert np.all(np.abs(study.curvature_at_40mm) > 0.1)
+    fraction, band, average = study.nees
+    assert np.median(average) > band[1]
