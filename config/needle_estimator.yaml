@@ -11,7 +11,7 @@ needle_estimator:
     rotation_angle: 0.02         # process noise [rad/sqrt(rad)]
     time_position: 1.0e-05       # process noise [m/sqrt(s)]
     time_angle: 0.0001           # process noise [rad/sqrt(s)]
-    windup_angle: 0.1            # process noise of the windup state [rad/sqrt(rad)]
+    windup_angle: 0.2            # process noise of the windup state [rad/sqrt(rad)]
     curvature_walk: 0.5          # process noise of the curvature state [1/m/sqrt(m)]
     gate_probability: 0.999      # innovation gate (chi-square, 5 DOF)
     feedback_timeout: 0.1        # joint states older than this: use the commands [s]

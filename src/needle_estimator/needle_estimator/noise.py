@@ -28,7 +28,7 @@ class ProcessNoise:
     rotation_angle: float = 0.02       # rad / sqrt(rad): roll walk per axial rotation
     time_position: float = 1e-5        # m / sqrt(s): position walk per second, each axis
     time_angle: float = 1e-4           # rad / sqrt(s): orientation walk per second, each axis
-    windup_angle: float = 0.1          # rad / sqrt(rad): twist walk per base rotation
+    windup_angle: float = 0.2          # rad / sqrt(rad): twist walk per base rotation
     curvature_walk: float = 0.5        # 1/m / sqrt(m): walk of k per insertion
 
     def variances(self, ds, dtheta, dt):
