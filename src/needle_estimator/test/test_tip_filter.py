@@ -311,7 +311,7 @@ def test_a_rejected_sample_leaves_the_optional_states_alone():
     flt.motion.set_command(0.005, 1.0)
     flt.predict(2.0)
     before = (flt.windup, flt.curvature, flt.covariance())
-    outlier = TrackerSample(2.0, flt.position + [0.01, 0, 0], flt.rotation[:, 2])
-    assert flt.update(outlier) is SampleOutcome.REJECTED
-    assert (flt.windup, flt.curvature) == before[:2]
+    outlier = TrackerSample(2.1, flt.position + [0.01, 0, 0], flt.rotation[:, 2])
+    assert flt.update(outlier) is SampleOutcome.REJECTED           # predicted to 2.1 s, and back
+    assert (flt.windup, flt.curvature) == before[:2] and flt.time == 2.0
     assert np.array_equal(flt.covariance(), before[2])
