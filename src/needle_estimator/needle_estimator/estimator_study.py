@@ -194,6 +194,8 @@ EFFECT_CASES = {
         {'slip_ratio': 0.5, 'filter_windup': 0.75 * WINDUP},
     'the same, k varying along the path (RMS 10 %, 30 mm)': {'variation': 0.1},
     'no effects in the truth; curvature state on': {'windup': 0.0, 'curvature_offset': 0.0},
+    'no effects in the truth; neither state':
+        {'windup': 0.0, 'curvature_offset': 0.0, 'curvature_sigma': 0.0},
 }
 
 
