@@ -2,10 +2,10 @@
 Seeded closed-loop simulation of model (1) for the estimator study (no ROS).
 
 The truth is model (1) driven by the drives' joint motion plus the filter's
-own process-noise model (noise.py, error_state.py); with ``disturbances`` the
-motion model (1) gives is that of the simulated rig's true needle
-(sim_plant.needle_truth: torsional windup, curvature along the path, at
-``true_curvature``) instead, the process noise on top; the tracker adds its
+own process-noise model (noise.py, error_state.py), at ``true_curvature``;
+with ``disturbances`` the motion model (1) gives is that of the simulated
+rig's true needle (sim_plant.needle_truth: torsional windup, curvature along
+the path) instead, the process noise on top; the tracker adds its
 noise model; a minimal steering law, the boundary-layer law (19) on
 sigma (4) with the paper's gains, steers on the filter's ESTIMATE, so the loop
 closes through the filter.  The drives are ideal: joint rates equal the latest
@@ -48,7 +48,7 @@ class Scenario:
     target: tuple = (0.02, -0.02, 0.085)   # m, initial tip frame (Table I, trial 3)
     steer: bool = True                     # False: insert at lambda1 without rotation
     depth: float = 0.12                    # m of insertion at which to stop at the latest
-    curvature: float = 1 / 0.128           # 1/m, filter (its prior), and truth but for:
+    curvature: float = 1 / 0.128           # 1/m, the filter's (its prior when estimated)
     true_curvature: float = None           # 1/m, the truth's (None: ``curvature``)
     disturbances: object = None            # sim_plant NeedleDisturbances of the truth, or None
     windup_at_100mm: float = 0.0           # rad, the filter's windup state (0: none)
@@ -66,6 +66,11 @@ class Scenario:
     outlier_offset: float = 0.01           # m, in a random direction
     dropout: tuple = None                  # (start, end) s: no samples delivered in between
     gains: SteeringGains = SteeringGains()
+
+    @property
+    def k_true(self):
+        """Return the truth's k [1/m]."""
+        return self.curvature if self.true_curvature is None else self.true_curvature
 
 
 @dataclass
@@ -128,7 +133,7 @@ def measure(r, p, noise, stamp, rng):
 def _move_truth(r, p, u, dt, sc, rng, needle):
     """Truth over ``dt``: model (1), or the motion of ``needle`` (TrueNeedle), then the noise."""
     if needle is None:
-        r, p = propagate(r, p, u[0], u[1], sc.curvature, dt)
+        r, p = propagate(r, p, u[0], u[1], sc.k_true, dt)
     elif dt > 0:
         r0, p0 = needle.rotation, needle.position
         needle.advance(dt, *u)
@@ -147,8 +152,7 @@ def run_insertion(sc, seed):
                     windup_at_100mm=sc.windup_at_100mm, curvature_sigma=sc.curvature_sigma)
     needle = None
     if sc.disturbances is not None:
-        needle = TrueNeedle(sc.curvature if sc.true_curvature is None else sc.true_curvature,
-                            sc.disturbances)
+        needle = TrueNeedle(sc.k_true, sc.disturbances)
     joints, u = np.zeros(2), np.zeros(2)
     ticks = samples = 0
     t = 0.0
@@ -173,7 +177,7 @@ def run_insertion(sc, seed):
         if t_tick == t:
             ticks += 1
             flt.predict(t)
-            twist, k = ((0.0, sc.curvature) if needle is None
+            twist, k = ((0.0, sc.k_true) if needle is None
                         else (needle.base_angle - needle.tip_angle, needle.curvature()))
             rows.append((t, joints[0], r, p, flt.rotation, flt.position, flt.covariance(),
                          flt.windup, twist, flt.curvature, k))
