@@ -116,8 +116,8 @@ def step_jacobians(layout, r, r_new, dp, step, held=1.0):
     ``F`` and ``G`` of a step ``(R, p) -> (R_new, p + dp)`` of model (1) with ``layout``'s states.
 
     ``step`` is ``(u1, u2, k, t)`` as integrated, u2 the tip's.  ``G`` maps the
-    noise ``[n_rho, n_phi, (n_w), (n_k)]``.  A twist error that the friction
-    does not hold (``held`` = 0, windup.py) turns the tip about its z axis; a
+    noise ``[n_rho, n_phi, (n_w), (n_k)]``.  The part of a twist error that
+    the step does not keep (``held``, windup.py) turns the tip about z; a
     curvature error turns it about x by ``dk u1 t`` (eq. (1)); the twist's walk
     ``n_w`` turns the tip against it.
     """

@@ -104,14 +104,16 @@ class EffectsStudy:
 
 def effects_study(runs=18, seed=9, depth=0.12, windup=WINDUP, slip_ratio=1.0,
                   curvature_offset=CURVATURE_OFFSET, variation=0.0, filter_windup=None,
-                  curvature_sigma=CURVATURE_SIGMA, process_noise=ProcessNoise()):
+                  filter_slip_ratio=None, curvature_sigma=CURVATURE_SIGMA,
+                  process_noise=ProcessNoise()):
     """
     Steered insertions to Table I's targets whose truth has windup and a k off the filter's.
 
     The truth: ``windup`` [rad] at 100 mm with ``slip_ratio``, k = (1 +
     ``curvature_offset``) times the filter's prior, varying along the path
     by ``variation`` (RMS, seeded per run).  The filter: a windup state with
-    the limit ``filter_windup`` (None: the truth's; 0: no state) and k
+    the limit ``filter_windup`` and ``filter_slip_ratio`` (None: the truth's;
+    a limit 0: no state) and k
     estimated from the prior sigma ``curvature_sigma`` (0: k fixed); its roll
     is known at the start.  Curvature errors are against the truth's k at
     the tip's depth.  ``process_noise`` is the truth's walk and the filter's model.
@@ -126,6 +128,7 @@ def effects_study(runs=18, seed=9, depth=0.12, windup=WINDUP, slip_ratio=1.0,
             disturbances=NeedleDisturbances(windup_at_100mm=windup, windup_slip_ratio=slip_ratio,
                                             curvature_variation=variation, curvature_seed=i),
             windup_at_100mm=windup if filter_windup is None else filter_windup,
+            windup_slip_ratio=slip_ratio if filter_slip_ratio is None else filter_slip_ratio,
             curvature_sigma=curvature_sigma, process_noise=process_noise)
         logs.append(run_insertion(scenario, seed * 1000 + i))
     roll = np.concatenate([log.roll_error() for log in logs])
@@ -190,8 +193,8 @@ EFFECT_CASES = {
     'the same truth, neither state (the filter with its defaults)':
         {'filter_windup': 0.0, 'curvature_sigma': 0.0},
     'the same, with stick-slip (slip ratio 0.5)': {'slip_ratio': 0.5},
-    'the same, stick-slip, the filter limit at the mean twist (0.75 of the limit)':
-        {'slip_ratio': 0.5, 'filter_windup': 0.75 * WINDUP},
+    'the same, stick-slip, the filter without it (slip ratio 1)':
+        {'slip_ratio': 0.5, 'filter_slip_ratio': 1.0},
     'the same, k varying along the path (RMS 10 %, 30 mm)': {'variation': 0.1},
     'no effects in the truth; curvature state on': {'windup': 0.0, 'curvature_offset': 0.0},
     'no effects in the truth; neither state':

@@ -13,7 +13,7 @@ default orientation walk, 0.02 rad/sqrt(m), is about the drift of a 1 %
 curvature error over an 85 mm insertion.
 
 The optional states walk too: the windup (windup.py) with the base rotation
-(the friction is not the same everywhere and may stick and slip), the
+(the friction is not the same everywhere), the
 curvature k with the insertion (tissue layers bend the needle more or less).
 """
 from dataclasses import dataclass

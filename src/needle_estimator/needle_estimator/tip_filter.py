@@ -120,10 +120,12 @@ class TipFilter:
     ``curvature`` [1/m] is k of model (1), estimated from that prior with
     standard deviation ``curvature_sigma`` [1/m] (0: not estimated).
     ``windup_at_100mm`` [rad] is the twist limit of the windup state at 100 mm
-    (0: no windup state, the tip turns with the base).  ``initial_rotation`` is the guess
-    the first sample's tangent tilts (its roll about the needle axis is kept,
-    with standard deviation ``initial_roll_sigma`` [rad]; the default means
-    unknown).  ``feedback_timeout`` [s]: joint states older than this are stale
+    (0: no windup state, the tip turns with the base), ``windup_slip_ratio``
+    the twist after a slip as a fraction of it (1: no stick-slip).
+    ``initial_rotation`` is the guess the first sample's tangent tilts (its
+    roll about the needle axis is kept, with standard deviation
+    ``initial_roll_sigma`` [rad]; the default means unknown).
+    ``feedback_timeout`` [s]: joint states older than this are stale
     and the commanded rates are used instead, for at most ``command_horizon``
     [s] past the latest joint state.  ``future_tolerance`` and
     ``max_sample_age`` [s] judge sample stamps against the clock;
@@ -136,10 +138,11 @@ class TipFilter:
                  gate_probability=0.999, feedback_timeout=0.1, initial_rotation=np.eye(3),
                  initial_roll_sigma=UNKNOWN_ROLL_SIGMA, command_horizon=np.inf,
                  future_tolerance=np.inf, max_sample_age=np.inf, max_consecutive_rejections=None,
-                 reinit_samples=8, reinit_span=0.15, windup_at_100mm=0.0, curvature_sigma=0.0):
+                 reinit_samples=8, reinit_span=0.15, windup_at_100mm=0.0, windup_slip_ratio=1.0,
+                 curvature_sigma=0.0):
         self.prior_curvature = self.curvature = curvature
         self.curvature_sigma = curvature_sigma
-        self.windup_at_100mm = windup_at_100mm
+        self.windup_at_100mm, self.windup_slip_ratio = windup_at_100mm, windup_slip_ratio
         self.layout = Layout(windup=bool(windup_at_100mm > 0), curvature=bool(curvature_sigma > 0))
         self.process_noise = process_noise
         self.tracker_noise = tracker_noise
@@ -215,10 +218,10 @@ class TipFilter:
             return False
         dt = stamp - self.time
         u1, u2 = self.motion.advance(stamp)
-        tip_u2, held = u2, 1.0
+        tip_u2, held, slip_variance = u2, 1.0, 0.0
         if self.layout.windup:
             limit = windup_limit(self.windup_at_100mm, self.motion.travelled[0])
-            w, held = wind(self.windup, u2 * dt, limit)
+            w, held, slip_variance = wind(self.windup, u2 * dt, limit, self.windup_slip_ratio)
             tip_u2 = u2 - (w - self.windup) / dt
             self.windup = w
         r, p = propagate(self.rotation, self.position, u1, tip_u2, self.curvature, dt)
@@ -227,7 +230,7 @@ class TipFilter:
         noise, lay = self.process_noise, self.layout
         v = noise.variances(u1 * dt, u2 * dt, dt)
         if lay.dim > 6:
-            v = np.concatenate([v, [noise.windup_variance(u2 * dt)] * lay.windup,
+            v = np.concatenate([v, [noise.windup_variance(u2 * dt) + slip_variance] * lay.windup,
                                 [noise.curvature_variance(u1 * dt)] * lay.curvature])
         self.rotation, self.position = r, p
         q = (g * v) @ g.T      # G diag(v) G^T

@@ -8,7 +8,16 @@ inserted length, the shaft quasi-static: Reed, Okamura and Cowan, IEEE TBME
 2009).  A turn of the base first winds the shaft up; only the turn past the
 limit reaches the tip, whose rate u2 in model (1) is the base rate less the
 rate of the twist.
+
+With stick-slip the tip jumps each time the twist reaches the limit, back to
+``slip_ratio`` of it, so while the tip follows, the twist runs in a sawtooth
+between the two.  The filter takes its mean, ``(1 + slip_ratio) / 2`` of the
+limit, as the play operator's limit, and the sawtooth's spread (variance
+``((1 - slip_ratio) limit)^2 / 12``) as an error that is forgotten over the
+base turn of one slip, ``(1 - slip_ratio) limit`` (first order, Gauss-Markov).
 """
+import math
+
 WINDUP_DEPTH = 0.1   # m: the inserted length at which ``windup_at_100mm`` is the limit
 
 
@@ -17,14 +26,18 @@ def windup_limit(windup_at_100mm, depth):
     return windup_at_100mm * max(depth, 0.0) / WINDUP_DEPTH
 
 
-def wind(w, dtheta, limit):
+def wind(w, dtheta, limit, slip_ratio=1.0):
     """
-    Twist after the base turns by ``dtheta`` [rad], and its derivative in ``w``.
+    Twist after the base turns by ``dtheta`` [rad], the part of its error kept, the variance added.
 
-    The derivative is 1 while the friction holds the tip, 0 once the tip
-    follows at the limit.
+    The part kept is 1 while the friction holds the tip; once the tip follows,
+    0 without stick-slip (the twist is the limit), and the Gauss-Markov
+    factor of the turn past the mean limit with it.
     """
+    mean_limit = 0.5 * (1.0 + slip_ratio) * limit
     wound = w + dtheta
-    if abs(wound) <= limit:
-        return wound, 1.0
-    return limit if wound > 0 else -limit, 0.0
+    if abs(wound) <= mean_limit:
+        return wound, 1.0, 0.0
+    spread = (1.0 - slip_ratio) * limit
+    kept = math.exp(-(abs(wound) - mean_limit) / spread) if spread > 0 else 0.0
+    return math.copysign(mean_limit, wound), kept, spread ** 2 / 12.0 * (1.0 - kept ** 2)

@@ -59,7 +59,7 @@ def test_without_optional_states_the_step_jacobians_are_the_pose_ones():
 
 def windup_step(r, p, w, k, u1, u2, dt, limit):
     """Model (1) with the tip turned by the base's turn less the twist's change (windup.py)."""
-    w_new, held = wind(w, u2 * dt, limit)
+    w_new, held, _ = wind(w, u2 * dt, limit)
     tip_u2 = u2 - (w_new - w) / dt
     return (*propagate(r, p, u1, tip_u2, k, dt), w_new, held, tip_u2)
 
