@@ -4,6 +4,7 @@ needle_estimator:
     curvature: 7.8125            # model (1) k [1/m]; the curvature calibration writes it
     curvature_sigma: 0.0         # > 0: k estimated online from curvature, this prior std [1/m]
     windup_at_100mm: 0.0         # > 0: windup state, twist friction holds at 100 mm [rad]
+    windup_limit_sigma: 0.0      # > 0: the limit estimated online, this prior std [rad]
     windup_slip_ratio: 1.0       # twist after a slip / the limit; 1 no stick-slip
     position_noise: 0.00025      # tracker position noise, std per axis [m]
     tangent_noise: 0.005235987755982988  # tracker tangent noise, std per tilt axis [rad] (0.3 deg)

@@ -12,9 +12,9 @@ and ``dphi_y`` tilt the tangent (the tracker sees them); ``dphi_z`` is the roll
 about the needle axis (the tracker does not see it).
 
 Optional states follow, in this order (``Layout``): the windup ``dw = w_true -
-w_est`` [rad], the twist base angle minus tip angle (windup.py), then the
-curvature ``dk = k_true - k_est`` [1/m] of model (1).  Both are plain scalars:
-they are injected by addition.
+w_est`` [rad], the twist base angle minus tip angle (windup.py), its limit at
+100 mm ``dc`` [rad], then the curvature ``dk = k_true - k_est`` [1/m] of model
+(1).  All are plain scalars: they are injected by addition.
 
 Process noise ``n = [n_rho, n_phi]`` perturbs the tip at the end of a step in
 its own frame, ``g_true <- g_true (exp(hat(n_phi)), n_rho)``.
@@ -36,18 +36,23 @@ class Layout:
 
     windup: bool = False
     curvature: bool = False
+    limit: bool = False          # the windup's limit, with the windup
 
     @property
     def dim(self):
-        return 6 + self.windup + self.curvature
+        return 6 + self.windup + self.limit + self.curvature
 
     @property
     def w(self):
         return 6 if self.windup else None
 
     @property
+    def c(self):
+        return 6 + self.windup if self.limit else None
+
+    @property
     def k(self):
-        return 6 + self.windup if self.curvature else None
+        return 6 + self.windup + self.limit if self.curvature else None
 
 
 def pose_error(r_est, p_est, r_true, p_true):
@@ -111,13 +116,14 @@ def twist_jacobian(r_new, u1, u2, k, t):
     return noise_jacobian(r_new) @ expm(ad)[:6, 6:]
 
 
-def step_jacobians(layout, r, r_new, dp, step, held=1.0):
+def step_jacobians(layout, r, r_new, dp, step, held=1.0, by_limit=0.0):
     """
     ``F`` and ``G`` of a step ``(R, p) -> (R_new, p + dp)`` of model (1) with ``layout``'s states.
 
     ``step`` is ``(u1, u2, k, t)`` as integrated, u2 the tip's.  ``G`` maps the
     noise ``[n_rho, n_phi, (n_w), (n_k)]``.  The part of a twist error that
-    the step does not keep (``held``, windup.py) turns the tip about z; a
+    the step does not keep (``held``, windup.py) turns the tip about z, as
+    does the twist ``by_limit`` per error of its limit, against it; a
     curvature error turns it about x by ``dk u1 t`` (eq. (1)); the twist's walk
     ``n_w`` turns the tip against it.
     """
@@ -132,6 +138,9 @@ def step_jacobians(layout, r, r_new, dp, step, held=1.0):
         f_full[POSE, layout.w] = (1.0 - held) * by_twist[:, 5]
         f_full[layout.w, layout.w] = held
         g_full[POSE, layout.w] = -by_twist[:, 5]
+    if layout.limit:
+        f_full[layout.w, layout.c] = by_limit
+        f_full[POSE, layout.c] = -by_limit * by_twist[:, 5]
     if layout.curvature:
         f_full[POSE, layout.k] = u1 * t * by_twist[:, 3]
     return f_full, g_full

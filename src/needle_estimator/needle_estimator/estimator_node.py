@@ -68,7 +68,7 @@ class EstimatorNode(Node):
             max_consecutive_rejections=p['max_consecutive_rejections'],
             reinit_samples=p['reinit_samples'], reinit_span=p['reinit_span'],
             windup_at_100mm=p['windup_at_100mm'], windup_slip_ratio=p['windup_slip_ratio'],
-            curvature_sigma=p['curvature_sigma'])
+            windup_limit_sigma=p['windup_limit_sigma'], curvature_sigma=p['curvature_sigma'])
         self.target = TargetFilter(p['position_noise'], p['target_acceleration_noise'],
                                    gate_probability=p['gate_probability'],
                                    max_consecutive_rejections=p['max_consecutive_rejections'],

@@ -104,7 +104,7 @@ class EffectsStudy:
 
 def effects_study(runs=18, seed=9, depth=0.12, windup=WINDUP, slip_ratio=1.0,
                   curvature_offset=CURVATURE_OFFSET, variation=0.0, filter_windup=None,
-                  filter_slip_ratio=None, curvature_sigma=CURVATURE_SIGMA,
+                  filter_slip_ratio=None, windup_limit_sigma=0.0, curvature_sigma=CURVATURE_SIGMA,
                   process_noise=ProcessNoise()):
     """
     Steered insertions to Table I's targets whose truth has windup and a k off the filter's.
@@ -113,7 +113,8 @@ def effects_study(runs=18, seed=9, depth=0.12, windup=WINDUP, slip_ratio=1.0,
     ``curvature_offset``) times the filter's prior, varying along the path
     by ``variation`` (RMS, seeded per run).  The filter: a windup state with
     the limit ``filter_windup`` and ``filter_slip_ratio`` (None: the truth's;
-    a limit 0: no state) and k
+    a limit 0: no state), the limit estimated from the prior sigma
+    ``windup_limit_sigma`` (0: fixed), and k
     estimated from the prior sigma ``curvature_sigma`` (0: k fixed); its roll
     is known at the start.  Curvature errors are against the truth's k at
     the tip's depth.  ``process_noise`` is the truth's walk and the filter's model.
@@ -129,6 +130,7 @@ def effects_study(runs=18, seed=9, depth=0.12, windup=WINDUP, slip_ratio=1.0,
                                             curvature_variation=variation, curvature_seed=i),
             windup_at_100mm=windup if filter_windup is None else filter_windup,
             windup_slip_ratio=slip_ratio if filter_slip_ratio is None else filter_slip_ratio,
+            windup_limit_sigma=windup_limit_sigma,
             curvature_sigma=curvature_sigma, process_noise=process_noise)
         logs.append(run_insertion(scenario, seed * 1000 + i))
     roll = np.concatenate([log.roll_error() for log in logs])

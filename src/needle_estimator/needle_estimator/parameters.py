@@ -19,6 +19,9 @@ SPEC = [
           'torsional windup as a filter state: the twist between base and tip that friction '
           'holds at 100 mm of insertion (0: no windup state, the tip turns with the base)',
           'rad', min=0.0, max=2 * math.pi),
+    Param('windup_limit_sigma', 0.0,
+          'windup state: prior standard deviation of windup_at_100mm, estimated online '
+          '(0: the limit fixed)', 'rad', min=0.0),
     Param('windup_slip_ratio', 1.0,
           'windup state: the twist after a slip as a fraction of the limit (1: no stick-slip)',
           min=0.0, max=1.0, min_exclusive=True),

@@ -53,6 +53,7 @@ class Scenario:
     disturbances: object = None            # sim_plant NeedleDisturbances of the truth, or None
     windup_at_100mm: float = 0.0           # rad, the filter's windup state (0: none)
     windup_slip_ratio: float = 1.0         # the filter's stick-slip (1: none)
+    windup_limit_sigma: float = 0.0        # rad, the filter's prior on the limit (0: fixed)
     curvature_sigma: float = 0.0           # 1/m, the filter's prior on k (0: k not estimated)
     initial_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))   # truth, needle_base
     initial_position: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -151,7 +152,7 @@ def run_insertion(sc, seed):
     flt = TipFilter(sc.curvature, sc.process_noise, sc.tracker_noise,
                     initial_rotation=r @ rot_z(sc.roll_offset), initial_roll_sigma=sc.roll_sigma,
                     windup_at_100mm=sc.windup_at_100mm, windup_slip_ratio=sc.windup_slip_ratio,
-                    curvature_sigma=sc.curvature_sigma)
+                    windup_limit_sigma=sc.windup_limit_sigma, curvature_sigma=sc.curvature_sigma)
     needle = None
     if sc.disturbances is not None:
         needle = TrueNeedle(sc.k_true, sc.disturbances)

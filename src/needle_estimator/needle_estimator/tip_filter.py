@@ -101,6 +101,7 @@ class _SavedState:
     rotation: np.ndarray
     position: np.ndarray
     windup: float
+    windup_at_100mm: float
     curvature: float
     kf: KalmanFilter
     diagnostics: FilterDiagnostics
@@ -121,7 +122,8 @@ class TipFilter:
     standard deviation ``curvature_sigma`` [1/m] (0: not estimated).
     ``windup_at_100mm`` [rad] is the twist limit of the windup state at 100 mm
     (0: no windup state, the tip turns with the base), ``windup_slip_ratio``
-    the twist after a slip as a fraction of it (1: no stick-slip).
+    the twist after a slip as a fraction of it (1: no stick-slip), estimated
+    with the prior standard deviation ``windup_limit_sigma`` [rad] (0: fixed).
     ``initial_rotation`` is the guess the first sample's tangent tilts (its
     roll about the needle axis is kept, with standard deviation
     ``initial_roll_sigma`` [rad]; the default means unknown).
@@ -139,11 +141,13 @@ class TipFilter:
                  initial_roll_sigma=UNKNOWN_ROLL_SIGMA, command_horizon=np.inf,
                  future_tolerance=np.inf, max_sample_age=np.inf, max_consecutive_rejections=None,
                  reinit_samples=8, reinit_span=0.15, windup_at_100mm=0.0, windup_slip_ratio=1.0,
-                 curvature_sigma=0.0):
+                 windup_limit_sigma=0.0, curvature_sigma=0.0):
         self.prior_curvature = self.curvature = curvature
         self.curvature_sigma = curvature_sigma
-        self.windup_at_100mm, self.windup_slip_ratio = windup_at_100mm, windup_slip_ratio
-        self.layout = Layout(windup=bool(windup_at_100mm > 0), curvature=bool(curvature_sigma > 0))
+        self.prior_windup_limit, self.windup_slip_ratio = windup_at_100mm, windup_slip_ratio
+        self.windup_limit_sigma = windup_limit_sigma
+        self.layout = Layout(windup=bool(windup_at_100mm > 0), curvature=bool(curvature_sigma > 0),
+                             limit=bool(windup_at_100mm > 0 and windup_limit_sigma > 0))
         self.process_noise = process_noise
         self.tracker_noise = tracker_noise
         self.gate = chi2.ppf(gate_probability, JACOBIAN.shape[0])
@@ -168,7 +172,8 @@ class TipFilter:
         self.time = np.nan
         self.rotation = np.full((3, 3), np.nan)
         self.position = np.full(3, np.nan)
-        self.windup, self.curvature = 0.0, self.prior_curvature
+        self.windup, self.windup_at_100mm = 0.0, self.prior_windup_limit
+        self.curvature = self.prior_curvature
         self._kf.P = np.full((self.layout.dim,) * 2, np.nan)
         self.diagnostics = FilterDiagnostics()
         self.reacquisition.clear()
@@ -197,16 +202,18 @@ class TipFilter:
         """
         Start at a usable ``sample``: its position and tangent, the guessed roll.
 
-        The shaft is not wound (the depth counts from here) and k is its prior.
+        The shaft is not wound (the depth counts from here); its limit and k are their priors.
         """
         sigma_p, sigma_t = self.tracker_noise.position_sigma, self.tracker_noise.tangent_sigma
         self.time = sample.stamp
         self.position = np.array(sample.position, dtype=float)
         self.rotation = align_tangent(self.initial_rotation, sample.tangent)
-        self.windup, self.curvature = 0.0, self.prior_curvature
+        self.windup, self.windup_at_100mm = 0.0, self.prior_windup_limit
+        self.curvature = self.prior_curvature
         self._kf.x = np.zeros((self.layout.dim, 1))
         self._kf.P = np.diag([sigma_p ** 2] * 3 + [sigma_t ** 2] * 2
                              + [self.initial_roll_sigma ** 2] + [0.0] * self.layout.windup
+                             + [self.windup_limit_sigma ** 2] * self.layout.limit
                              + [self.curvature_sigma ** 2] * self.layout.curvature)
         self.motion.start(sample.stamp)
         self._replay = collections.deque()
@@ -218,19 +225,23 @@ class TipFilter:
             return False
         dt = stamp - self.time
         u1, u2 = self.motion.advance(stamp)
-        tip_u2, held, slip_variance = u2, 1.0, 0.0
+        tip_u2, held, by_limit, slip_variance = u2, 1.0, 0.0, 0.0
         if self.layout.windup:
-            limit = windup_limit(self.windup_at_100mm, self.motion.travelled[0])
-            w, held, slip_variance = wind(self.windup, u2 * dt, limit, self.windup_slip_ratio)
+            depth = self.motion.travelled[0]
+            w, held, by_limit, slip_variance = wind(
+                self.windup, u2 * dt, windup_limit(self.windup_at_100mm, depth),
+                self.windup_slip_ratio)
+            by_limit *= windup_limit(1.0, depth)           # per error of windup_at_100mm
             tip_u2 = u2 - (w - self.windup) / dt
             self.windup = w
         r, p = propagate(self.rotation, self.position, u1, tip_u2, self.curvature, dt)
         f, g = step_jacobians(self.layout, self.rotation, r, p - self.position,
-                              (u1, tip_u2, self.curvature, dt), held)
+                              (u1, tip_u2, self.curvature, dt), held, by_limit)
         noise, lay = self.process_noise, self.layout
         v = noise.variances(u1 * dt, u2 * dt, dt)
         if lay.dim > 6:
             v = np.concatenate([v, [noise.windup_variance(u2 * dt) + slip_variance] * lay.windup,
+                                [0.0] * lay.limit,
                                 [noise.curvature_variance(u1 * dt)] * lay.curvature])
         self.rotation, self.position = r, p
         q = (g * v) @ g.T      # G diag(v) G^T
@@ -317,14 +328,15 @@ class TipFilter:
 
         ``predict`` and ``_fuse`` rebind what they change.
         """
-        return _SavedState(self.time, self.rotation, self.position, self.windup, self.curvature,
-                           copy.copy(self._kf),
+        return _SavedState(self.time, self.rotation, self.position, self.windup,
+                           self.windup_at_100mm, self.curvature, copy.copy(self._kf),
                            replace(self.diagnostics), self.motion.state())
 
     def _restore(self, saved):
         """Back to a ``saved`` state (its diagnostics are the caller's to take or leave)."""
         self.time, self.rotation, self.position = saved.time, saved.rotation, saved.position
-        self.windup, self.curvature = saved.windup, saved.curvature
+        self.windup, self.windup_at_100mm = saved.windup, saved.windup_at_100mm
+        self.curvature = saved.curvature
         self._kf = saved.kf
         self.motion.restore(saved.motion)
 
@@ -378,6 +390,8 @@ class TipFilter:
     def _inject_states(self, dx):
         """Add the correction of the optional states; the twist stays within its limit."""
         lay = self.layout
+        if lay.limit:
+            self.windup_at_100mm = max(float(self.windup_at_100mm + dx[lay.c]), 0.0)
         if lay.windup:
             limit = windup_limit(self.windup_at_100mm, self.motion.travelled[0])
             self.windup = float(np.clip(self.windup + dx[lay.w], -limit, limit))

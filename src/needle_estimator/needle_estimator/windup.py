@@ -28,16 +28,19 @@ def windup_limit(windup_at_100mm, depth):
 
 def wind(w, dtheta, limit, slip_ratio=1.0):
     """
-    Twist after the base turns by ``dtheta`` [rad], the part of its error kept, the variance added.
+    Twist after the base turns by ``dtheta`` [rad], and how its error moves.
 
-    The part kept is 1 while the friction holds the tip; once the tip follows,
-    0 without stick-slip (the twist is the limit), and the Gauss-Markov
-    factor of the turn past the mean limit with it.
+    Returns the twist, the part of its error kept, its change per error of
+    the limit, and the variance added.  The part kept is 1 while the friction
+    holds the tip; once the tip follows, 0 without stick-slip (the twist is
+    the limit), and the Gauss-Markov factor of the turn past the mean limit
+    with it.
     """
-    mean_limit = 0.5 * (1.0 + slip_ratio) * limit
+    mean = 0.5 * (1.0 + slip_ratio)
     wound = w + dtheta
-    if abs(wound) <= mean_limit:
-        return wound, 1.0, 0.0
+    if abs(wound) <= mean * limit:
+        return wound, 1.0, 0.0, 0.0
     spread = (1.0 - slip_ratio) * limit
-    kept = math.exp(-(abs(wound) - mean_limit) / spread) if spread > 0 else 0.0
-    return math.copysign(mean_limit, wound), kept, spread ** 2 / 12.0 * (1.0 - kept ** 2)
+    kept = math.exp(-(abs(wound) - mean * limit) / spread) if spread > 0 else 0.0
+    return (math.copysign(mean * limit, wound), kept, math.copysign((1.0 - kept) * mean, wound),
+            spread ** 2 / 12.0 * (1.0 - kept ** 2))

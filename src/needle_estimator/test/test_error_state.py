@@ -47,6 +47,8 @@ def test_layout_orders_the_optional_states_after_the_pose():
     assert (Layout(windup=True).dim, Layout(windup=True).w) == (7, 6)
     assert (Layout(curvature=True).dim, Layout(curvature=True).k) == (7, 6)
     assert (Layout(True, True).dim, Layout(True, True).w, Layout(True, True).k) == (8, 6, 7)
+    full = Layout(windup=True, curvature=True, limit=True)
+    assert (full.dim, full.w, full.c, full.k) == (9, 6, 7, 8)
 
 
 def test_without_optional_states_the_step_jacobians_are_the_pose_ones():
@@ -59,27 +61,28 @@ def test_without_optional_states_the_step_jacobians_are_the_pose_ones():
 
 def windup_step(r, p, w, k, u1, u2, dt, limit):
     """Model (1) with the tip turned by the base's turn less the twist's change (windup.py)."""
-    w_new, held, _ = wind(w, u2 * dt, limit)
+    w_new, held, by_limit, _ = wind(w, u2 * dt, limit)
     tip_u2 = u2 - (w_new - w) / dt
-    return (*propagate(r, p, u1, tip_u2, k, dt), w_new, held, tip_u2)
+    return (*propagate(r, p, u1, tip_u2, k, dt), w_new, held, by_limit, tip_u2)
 
 
 def test_transition_with_windup_and_curvature_matches_exact_propagation():
-    """Errors of the pose, the twist and k pushed through the motion follow F to first order."""
+    """Errors of the pose, the twist, its limit and k pushed through the motion follow F."""
     rng = np.random.default_rng(5)
-    layout, helds = Layout(windup=True, curvature=True), set()
+    layout, helds = Layout(windup=True, curvature=True, limit=True), set()
     for _ in range(40):
         r, p = random_pose(rng)
         u1, u2 = rng.uniform(0, 0.01), rng.uniform(-7, 7)
         k, dt, limit = rng.uniform(1, 20), rng.uniform(0.001, 0.5), rng.uniform(0, 0.5)
         w = rng.uniform(-limit, limit)
-        r1, p1, w1, held, tip_u2 = windup_step(r, p, w, k, u1, u2, dt, limit)
+        r1, p1, w1, held, by_limit, tip_u2 = windup_step(r, p, w, k, u1, u2, dt, limit)
         helds.add(held)
-        f, _ = step_jacobians(layout, r, r1, p1 - p, (u1, tip_u2, k, dt), held)
-        dx = rng.normal(size=8) * 1e-6
+        f, _ = step_jacobians(layout, r, r1, p1 - p, (u1, tip_u2, k, dt), held, by_limit)
+        dx = rng.normal(size=9) * 1e-6
         rt, pt = inject(r, p, dx)
-        rt1, pt1, wt1, *_ = windup_step(rt, pt, w + dx[6], k + dx[7], u1, u2, dt, limit)
-        moved = np.concatenate([pose_error(r1, p1, rt1, pt1), [wt1 - w1, dx[7]]])
+        rt1, pt1, wt1, *_ = windup_step(rt, pt, w + dx[6], k + dx[8], u1, u2, dt,
+                                        limit + dx[7])
+        moved = np.concatenate([pose_error(r1, p1, rt1, pt1), [wt1 - w1, dx[7], dx[8]]])
         assert np.allclose(moved, f @ dx, atol=1e-11)
     assert helds == {0.0, 1.0}                       # the tip held, and following
 

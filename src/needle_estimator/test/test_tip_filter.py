@@ -315,3 +315,19 @@ def test_a_rejected_sample_leaves_the_optional_states_alone():
     assert flt.update(outlier) is SampleOutcome.REJECTED           # predicted to 2.1 s, and back
     assert (flt.windup, flt.curvature) == before[:2] and flt.time == 2.0
     assert np.array_equal(flt.covariance(), before[2])
+
+
+def test_a_windup_limit_the_needle_does_not_have_is_unlearnt():
+    """Prior 45 +- 20 deg at 100 mm; the true tip turns with the base: the limit falls to ~0."""
+    rng = np.random.default_rng(10)
+    flt = started(windup_at_100mm=np.radians(45.0), windup_limit_sigma=np.radians(20.0),
+                  initial_roll_sigma=0.05)
+    assert flt.layout.c == 7 and np.isclose(flt.covariance()[7, 7], np.radians(20.0) ** 2)
+    flt.motion.set_command(0.005, 1.0)
+    r, p = np.eye(3), np.zeros(3)
+    for t in np.arange(1, 481) * 0.025:                    # 60 mm, turning at 1 rad/s
+        r, p = propagate(r, p, 0.005, 1.0, K, 0.025)
+        tangent = r @ exp_so3(np.append(rng.normal(scale=NOISE.tangent_sigma, size=2), 0.0))[:, 2]
+        flt.update(TrackerSample(t, p + rng.normal(scale=NOISE.position_sigma, size=3), tangent))
+    assert flt.windup_at_100mm < np.radians(10.0)
+    assert abs(log_so3(flt.rotation.T @ r)[2]) < np.radians(2.0)     # the roll followed
