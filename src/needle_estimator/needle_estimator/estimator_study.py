@@ -34,6 +34,7 @@ EXACT_MODEL = ProcessNoise(0.0, 0.0, 0.0, 0.0, 0.0)   # truth exactly on model (
 WINDUP = np.radians(45.0)      # rad at 100 mm: what some phantoms reach
 CURVATURE_OFFSET = 0.2         # the true k relative to the configured one, less 1
 CURVATURE_SIGMA = 2.0          # 1/m: the filter's prior on k (26 % of the default k)
+LIMIT_SIGMA = np.radians(20.0)  # rad: the filter's prior on the windup limit, when estimated
 KNOWN_ROLL_SIGMA = 0.05        # rad: the node's initial_roll_sigma (starting in needle_base)
 
 
@@ -197,6 +198,14 @@ EFFECT_CASES = {
     'the same, with stick-slip (slip ratio 0.5)': {'slip_ratio': 0.5},
     'the same, stick-slip, the filter without it (slip ratio 1)':
         {'slip_ratio': 0.5, 'filter_slip_ratio': 1.0},
+    'the same, the limit estimated from 45 +- 20 deg': {'windup_limit_sigma': LIMIT_SIGMA},
+    'the same, the limit configured 30 deg': {'filter_windup': np.radians(30.0)},
+    'the same, the limit estimated from 30 +- 20 deg':
+        {'filter_windup': np.radians(30.0), 'windup_limit_sigma': LIMIT_SIGMA},
+    'no windup in the truth, the limit configured 45 deg':
+        {'windup': 0.0, 'filter_windup': WINDUP},
+    'no windup in the truth, the limit estimated from 45 +- 20 deg':
+        {'windup': 0.0, 'filter_windup': WINDUP, 'windup_limit_sigma': LIMIT_SIGMA},
     'the same, k varying along the path (RMS 10 %, 30 mm)': {'variation': 0.1},
     'no effects in the truth; curvature state on': {'windup': 0.0, 'curvature_offset': 0.0},
     'no effects in the truth; neither state':
