@@ -21,9 +21,10 @@ the steps are small.
 Two optional states extend the pose (error_state.Layout), both off by
 default: the torsional windup ``w`` (``windup_at_100mm`` > 0), the twist that
 friction holds between the base the joints turn and the tip (windup.py), so
-that the tip turns in model (1) by the base's turn less the twist's change;
-and the curvature k of model (1) (``curvature_sigma`` > 0, its prior standard
-deviation around ``curvature``), so that no calibration insertion is needed.
+that the tip turns in model (1) by the base's turn less the twist's change,
+its limit a state too with ``windup_limit_sigma`` > 0; and the curvature k of
+model (1) (``curvature_sigma`` > 0, its prior standard deviation around
+``curvature``), so that no calibration insertion is needed.
 Neither is measured: the tracker sees where the tangent turns (the roll,
 hence the twist) and how fast it turns per insertion (k).
 
