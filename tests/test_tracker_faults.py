@@ -102,9 +102,11 @@ class Campaign:
 @pytest.fixture(scope='module')
 def campaign(tmp_path_factory, module_trial):
     tmp = tmp_path_factory.mktemp('tracker_faults')
-    # no outliers of the sim's own (5 mm, gated by the estimator): a far sample is the faults'
+    # no outliers or dropouts of the sim's own: a far sample or a missing coil is the faults'
+    # (the 1 Hz diagnostic names the latest frame's state: a dropout there hides a fault)
     c = Campaign(module_trial(tmp, needle_controller={'lambda1': 0.0025},
-                              sim_plant={'tracker.outlier_probability': 0.0}), tmp / 'bag')
+                              sim_plant={'tracker.outlier_probability': 0.0,
+                                         'tracker.dropout_probability': 0.0}), tmp / 'bag')
     c.run()
     return c
 
