@@ -132,6 +132,20 @@ def test_estimator_tracks_and_marks_silence(test_node, domain_id, tmp_path):
         rig.silent.clear()
         wait_for(lambda: states[-1].valid, 2.0, what='valid states once samples resume')
 
+        # joint states 0.3 s late (a stalled driver process) while the drives move on: the
+        # valid states' joints go on with the drives, never held where the feedback stopped
+        rig.joints_on.clear()
+        t_late, n_late = time.time(), len(states)
+        time.sleep(0.3)
+        rig.joints_on.set()
+        late = [s for s in states[n_late:]
+                if s.valid and t_late + 0.1 < stamp_to_sec(s.header.stamp) < t_late + 0.3]
+        worst = max(abs(s.insertion_depth - U1 * (stamp_to_sec(s.header.stamp) - rig.t0))
+                    for s in late)
+        print(f'joint states 0.3 s late: {len(late)} valid states past 0.1 s, worst depth '
+              f'error {worst * 1e3:.4f} mm')
+        assert len(late) > 10 and worst < 0.05e-3
+
         wait_for(lambda: any(s.values for d in diags for s in d.status), 3.0, what='diagnostics')
         values = {kv.key: kv.value for kv in diags[-1].status[0].values}
         assert int(values['fused']) > 50 and int(values['rejected']) == 0

@@ -11,8 +11,9 @@ only with a sample fused within ``max_prediction_time`` and a joint state
 within ``max_joint_age``, and not while the filter reacquires after a run of
 rejected samples: a graph whose DDS discovery is not complete, or whose driver
 stalled, must not steer on motion it cannot see.  ``insertion_depth`` and
-``theta`` are the drives' joints at the state's stamp, so that a restart of
-this node or a re-initialisation of its filter changes neither.
+``theta`` are the drives' joints at the state's stamp (while joint states are
+late, extrapolated with the latest one's velocity), so that a restart of this
+node or a re-initialisation of its filter changes neither.
 Target coil samples (``/tracker/target``) go through TargetFilter; each fused
 one publishes the filtered target on ``/controller/target``.
 Each tip state with a pose (the filter initialised) also goes on ``tf`` as the
@@ -156,7 +157,7 @@ class EstimatorNode(Node):
         msg.header.stamp = sec_to_stamp(now)
         msg.header.frame_id = topics.BASE_FRAME
         msg.curvature = float(self.filter.curvature)         # the estimate, with the state on
-        joints = self.filter.motion.joint_position(now)
+        joints = self.filter.motion.joint_position(now, self.params['max_joint_age'])
         if joints is not None:
             msg.insertion_depth, msg.theta = float(joints[0]), float(joints[1])
         if self.filter.initialised:

@@ -104,16 +104,20 @@ class JointMotion:
         """Whether joint feedback has come, but none newer than ``stamp - feedback_timeout``."""
         return self._joint is not None and not self.fresh(stamp)
 
-    def joint_position(self, stamp):
+    def joint_position(self, stamp, horizon=None):
         """
         Return the measured joints (insertion [m], rotation [rad]) at ``stamp``.
 
         None without feedback. Past the latest joint state it extrapolates with that state's
-        velocity for at most ``feedback_timeout``: beyond that the joints are not known.
+        velocity for at most ``horizon`` [s] (``feedback_timeout`` when None), and holds the
+        position reached there. A tip state valid up to ``max_joint_age`` passes that: the
+        drives hold their velocity while their feedback is late (a stalled driver process or
+        bus), so a held position would claim a stop they did not make.
         """
         if self._joint is None:
             return None
-        return self._position(min(stamp, self._joint[0] + self.feedback_timeout))
+        reach = self.feedback_timeout if horizon is None else horizon
+        return self._position(min(stamp, self._joint[0] + reach))
 
     def covers(self, stamp):
         """Whether the kept joint states reach back to ``stamp``."""

@@ -87,6 +87,15 @@ def test_joint_position_is_measured_and_not_extrapolated_past_the_timeout():
     assert np.allclose(m.joint_position(5.0), [0.05005 + 0.0005, 1.02 + 0.2])
 
 
+def test_joint_position_goes_on_with_the_drives_velocity_up_to_a_longer_horizon():
+    """Joint states 0.3 s late: the drives still move, so the position must not stop at 0.1 s."""
+    m = JointMotion(feedback_timeout=0.1)
+    m.add_joint_state(0.0, 0.010, 1.0, 0.005, -2.0)
+    assert np.allclose(m.joint_position(0.3, horizon=0.5), [0.010 + 0.0015, 1.0 - 0.6])
+    assert np.allclose(m.joint_position(2.0, horizon=0.5), [0.010 + 0.0025, 1.0 - 1.0])
+    assert np.allclose(m.joint_position(0.3), [0.010 + 0.0005, 1.0 - 0.2])
+
+
 def test_out_of_order_joint_states_are_ignored():
     m = JointMotion()
     m.add_joint_state(1.0, 0.02, 0.0, 0.001, 0.0)
