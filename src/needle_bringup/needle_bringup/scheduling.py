@@ -6,7 +6,7 @@ must not delay its heartbeat or a command), the rest of the latency path a
 raised nice level while it starts and SCHED_FIFO below the driver once the
 graph is ready, the tracker above the estimator and controller (see
 :func:`apply` and :func:`apply_ready`); processes that stand for hardware
-(the sim plant's drives, bus and Aurora) get SCHED_FIFO above them and one
+(the sim plant's drives, bus and Aurora) get SCHED_RR above them and one
 core, as real hardware keeps its timing whatever the PC does, on processors of
 its own (starved, it misses heartbeats and the graph measures the simulator,
 not itself). Where the system refuses (no
@@ -20,8 +20,13 @@ import time
 #: SCHED_FIFO priority of the node whose heartbeat keeps the drives enabled (the driver):
 #: above the default threads, below the kernel's own real-time threads (50 for threaded IRQs).
 MOTION_GUARD_RT_PRIORITY = 25
-#: SCHED_FIFO priority of the processes that stand for hardware: above the latency path.
+#: Real-time priority of the processes that stand for hardware: above the latency path.
 HARDWARE_RT_PRIORITY = 30
+#: Their policy. Every thread of such a process is at that priority on one core
+#: (:func:`own_core`), where under SCHED_FIFO a thread that spins keeps every sibling off the
+#: core for good (the process falls silent); SCHED_RR gives each of them a turn once the
+#: spinner's time slice (``sched_rr_timeslice_ms``, 100 ms) is over.
+HARDWARE_RT_POLICY = os.SCHED_RR
 #: SCHED_FIFO priority of the rest of the latency path (tracker, estimator, controller) once
 #: the graph is ready: below the driver, so that none of them can delay its heartbeat.
 LATENCY_RT_PRIORITY = 20
@@ -67,17 +72,18 @@ def renice(pid: int, niceness: int) -> str:
     return ''
 
 
-def realtime(pid: int, priority: int) -> str:
+def realtime(pid: int, priority: int, policy: int = os.SCHED_FIFO) -> str:
     """
-    SCHED_FIFO at ``priority`` for every thread of ``pid``; '' or why not.
+    Real-time ``policy`` at ``priority`` for every thread of ``pid``; '' or why not.
 
     Threads started later inherit the policy of the thread that starts them.
     """
     try:
         for tid in threads(pid):
-            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+            os.sched_setscheduler(tid, policy, os.sched_param(priority))
     except (PermissionError, FileNotFoundError, ProcessLookupError, OSError) as exc:
-        return f'SCHED_FIFO {priority} refused ({exc.__class__.__name__}: {exc})'
+        return (f'SCHED_{_POLICIES[policy]} {priority} refused '
+                f'({exc.__class__.__name__}: {exc})')
     return ''
 
 
@@ -117,11 +123,13 @@ def apply(spec, pid: int) -> str:
         why = renice(pid, RAISED_NICE)
         return f'{spec.package}: nice {RAISED_NICE}' if not why else \
             f'{spec.package}: {why}; default scheduling'
-    priority = HARDWARE_RT_PRIORITY if spec.stands_for_hardware else MOTION_GUARD_RT_PRIORITY
-    why = realtime(pid, priority)
+    priority, policy = ((HARDWARE_RT_PRIORITY, HARDWARE_RT_POLICY) if spec.stands_for_hardware
+                        else (MOTION_GUARD_RT_PRIORITY, os.SCHED_FIFO))
+    why = realtime(pid, priority, policy)
     if not why:
         core = own_core(pid) if spec.stands_for_hardware else ''
-        return f'{spec.package}: SCHED_FIFO priority {priority}' + (f', {core}' if core else '')
+        return (f'{spec.package}: SCHED_{_POLICIES[policy]} priority {priority}'
+                + (f', {core}' if core else ''))
     fallback = renice(pid, RAISED_NICE)
     if not fallback:
         return f'{spec.package}: {why}; nice {RAISED_NICE} instead'
@@ -151,7 +159,7 @@ _POLICIES = {os.SCHED_OTHER: 'OTHER', os.SCHED_FIFO: 'FIFO', os.SCHED_RR: 'RR',
 
 
 def _thread_stats(pid: int) -> dict:
-    """Map each live thread id to (state, CPU ticks, core, policy name, RT priority)."""
+    """Map each live thread id to (state, CPU ticks, core, policy name, RT priority, name)."""
     out = {}
     try:
         tasks = [f'/proc/{p}/task/{t}' for p in processes(pid)
@@ -161,14 +169,16 @@ def _thread_stats(pid: int) -> dict:
     for task in tasks:
         try:
             with open(f'{task}/stat') as f:
-                fields = f.read().rsplit(')', 1)[1].split()
+                stat = f.read()
         except (FileNotFoundError, ProcessLookupError):
             continue
+        name, fields = stat.split('(', 1)[1].rsplit(')', 1)
+        fields = fields.split()
         # fields[0] is stat field 3 (state); utime 14, stime 15, processor 39, rt_priority 40,
-        # policy 41 (proc(5))
+        # policy 41 (proc(5)); the name is the thread's (DDS and BLAS threads name theirs)
         out[int(task.rsplit('/', 1)[1])] = (
             fields[0], int(fields[11]) + int(fields[12]), int(fields[36]),
-            _POLICIES.get(int(fields[38]), fields[38]), int(fields[37]))
+            _POLICIES.get(int(fields[38]), fields[38]), int(fields[37]), name)
     return out
 
 
@@ -177,17 +187,18 @@ def census(pid: int, interval: float = 0.5) -> str:
     Say what the threads of ``pid`` and its descendants do: one line for a hung node.
 
     Their policies and cores, how many are running (R), and those that used CPU over
-    ``interval`` s: a thread that spins shows with about ``interval`` s.
+    ``interval`` s, with their names: a thread that spins shows with about ``interval`` s.
     """
     tick = os.sysconf('SC_CLK_TCK')
     before = _thread_stats(pid)
     time.sleep(interval)
     after = _thread_stats(pid)
-    kinds = sorted({f'{policy} {prio}' if prio else policy for _, _, _, policy, prio in
+    kinds = sorted({f'{policy} {prio}' if prio else policy for _, _, _, policy, prio, _ in
                     after.values()})
-    cores = sorted({core for _, _, core, _, _ in after.values()})
+    cores = sorted({core for _, _, core, *_ in after.values()})
     running = sum(1 for state, *_ in after.values() if state == 'R')
-    busy = [f'{tid} {(after[tid][1] - before[tid][1]) / tick:.2f} s on core {after[tid][2]}'
+    busy = [f"{tid} '{after[tid][5]}' {(after[tid][1] - before[tid][1]) / tick:.2f} s on core "
+            f'{after[tid][2]}'
             for tid in after if tid in before and after[tid][1] - before[tid][1] > 0]
     return (f'{len(after)} threads ({", ".join(kinds)}) on core(s) {cores}, {running} running;'
             f' CPU in {interval:g} s: ' + (', '.join(busy) or 'none'))

@@ -66,7 +66,7 @@ def test_a_refused_real_time_policy_falls_back_to_a_raised_nice_level_and_says_s
 
 def test_the_simulated_hardware_runs_above_the_latency_path_where_allowed(child):
     line = scheduling.apply(description.node('sim_plant'), child)
-    if os.sched_getscheduler(child) == os.SCHED_FIFO:
+    if os.sched_getscheduler(child) == scheduling.HARDWARE_RT_POLICY:
         assert os.sched_getparam(child).sched_priority > scheduling.MOTION_GUARD_RT_PRIORITY
     else:
         assert 'refused' in line
@@ -76,7 +76,7 @@ def test_the_simulated_hardware_keeps_to_one_core_where_the_host_has_more(child)
     """Real drives and a real tracker have processors of their own: one core, not the graph's."""
     cores = sorted(os.sched_getaffinity(child))
     line = scheduling.apply(description.node('sim_plant'), child)
-    if len(cores) < 2 or os.sched_getscheduler(child) != os.SCHED_FIFO:
+    if len(cores) < 2 or os.sched_getscheduler(child) != scheduling.HARDWARE_RT_POLICY:
         assert os.sched_getaffinity(child) == set(cores)
     else:
         assert os.sched_getaffinity(child) == {cores[-1]}
@@ -168,6 +168,31 @@ def test_a_node_started_by_an_idle_process_gets_the_policy_of_its_description(
     assert os.getpriority(os.PRIO_PROCESS, child) == niceness
 
 
+def test_a_thread_that_spins_on_the_simulated_hardwares_core_leaves_the_others_a_turn():
+    """
+    Under the hardware's scheduling a spinner never keeps the threads beside it off for good.
+
+    Two processes scheduled as the sim plant (one priority, one core): one spins, the other
+    wakes from a sleep and must get the core (under SCHED_FIFO it never would).
+    """
+    spinner = subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+    waker = subprocess.Popen([sys.executable, '-c', 'import sys, time; sys.stdin.readline(); '
+                              'time.sleep(0.2); print("ran", flush=True)'],
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        lines = [scheduling.apply(description.node('sim_plant'), p.pid) for p in (waker, spinner)]
+        if any('refused' in line or not line.endswith('only') for line in lines):
+            pytest.skip(f'needs real time and two cores: {lines}')
+        out, _ = waker.communicate('\n', timeout=5)
+        assert out == 'ran\n'
+    except subprocess.TimeoutExpired:
+        pytest.fail('the sleeper beside a spinner on its core did not run within 5 s')
+    finally:
+        for p in (spinner, waker):
+            p.kill()
+            p.wait()
+
+
 def test_linear_algebra_of_a_node_process_completes_at_sched_fifo_on_one_core():
     """
     A node process's BLAS never waits for worker threads that its scheduling keeps from running.
@@ -203,6 +228,8 @@ def test_the_census_of_a_process_names_the_thread_that_spins_and_not_those_that_
     proc = subprocess.Popen([sys.executable, '-c', script], stdout=subprocess.PIPE, text=True)
     try:
         spinner = int(proc.stdout.readline())
+        with open(f'/proc/{proc.pid}/task/{spinner}/comm') as f:
+            name = f.read().strip()
         line = scheduling.census(proc.pid, interval=0.5)
     finally:
         proc.kill()
@@ -210,4 +237,4 @@ def test_the_census_of_a_process_names_the_thread_that_spins_and_not_those_that_
     assert line.startswith('2 threads (OTHER) on core(s) [')
     assert ', 1 running; CPU in 0.5 s: ' in line
     busy = line.split('CPU in 0.5 s: ')[1].split(', ')
-    assert len(busy) == 1 and busy[0].startswith(f'{spinner} 0.')
+    assert len(busy) == 1 and busy[0].startswith(f"{spinner} '{name}' 0.")
