@@ -9,6 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>needle_common</exec_depend>
+  <exec_depend>needle_model</exec_depend>
   <exec_depend>needle_bag_tools</exec_depend>
   <exec_depend>needle_steering_msgs</exec_depend>
   <exec_depend>action_msgs</exec_depend>

@@ -17,6 +17,7 @@ setup(
     license='Apache-2.0',
     entry_points={'console_scripts': [
         'calibrate_curvature = needle_experiments.calibrate_curvature:main',
+        'effects_experiment = needle_experiments.effects_experiment:main',
         'latency_benchmark = needle_experiments.latency_benchmark:main',
         'experiment_report = needle_experiments.run_experiment:report_main',
         'run_experiment = needle_experiments.run_experiment:main',

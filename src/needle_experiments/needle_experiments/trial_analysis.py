@@ -15,7 +15,8 @@ from typing import Optional
 
 from needle_bag_tools.interface_types import import_message_class
 from needle_common import topics
-from needle_common.conversions import stamp_to_sec, xyz
+from needle_common.conversions import frame, stamp_to_sec, xyz
+from needle_model.so3 import log_so3
 from needle_steering_msgs.msg import ControllerStatus
 import numpy as np
 from rclpy.serialization import deserialize_message
@@ -116,6 +117,33 @@ def _insertion_window(bag):
     if not len(moving):
         raise ValueError('the bag has no insertion command')
     return moving[0], moving[-1]
+
+
+def estimate_errors(bag, from_depth=0.04):
+    """
+    (roll errors [rad], relative curvature errors) of the valid tip states while inserting.
+
+    Each state is held against the ground truth at its stamp (the first truth not before it).
+    The roll error is the rotation from the estimated tip frame to the true one about the
+    needle axis (the part a 5-DOF sample does not measure); the curvature errors, k of the
+    state over the truth's local k less 1, are those from ``from_depth`` [m] of true insertion
+    on (an online k needs insertion to converge).
+    """
+    truth = bag[topics.GROUND_TRUTH]
+    if not truth:
+        raise ValueError('the bag has no ground truth')
+    start, end = _insertion_window(bag)
+    t = np.array([stamp_to_sec(m.header.stamp) for m in truth])
+    roll, curvature = [], []
+    for m in bag[topics.TIP_STATE]:
+        stamp = stamp_to_sec(m.header.stamp)
+        if not (m.valid and start <= stamp <= end):
+            continue
+        true = truth[min(int(np.searchsorted(t, stamp)), len(t) - 1)]
+        roll.append(abs(log_so3(frame(m.pose)[0].T @ frame(true.pose)[0])[2]))
+        if true.insertion_depth >= from_depth:
+            curvature.append(m.curvature / true.curvature - 1.0)
+    return np.array(roll), np.array(curvature)
 
 
 def target_motion(bag):

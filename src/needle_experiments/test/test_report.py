@@ -4,10 +4,11 @@ from types import SimpleNamespace
 
 from geometry_msgs.msg import PointStamped
 from needle_common import topics
-from needle_common.conversions import point, pose, sec_to_stamp
+from needle_common.conversions import point, pose, sec_to_stamp, xyz
 from needle_experiments import report
-from needle_experiments.trial_analysis import (invalid_while_steering, point_errors,
-                                               point_metrics, target_motion)
+from needle_experiments.trial_analysis import (estimate_errors, invalid_while_steering,
+                                               point_errors, point_metrics, target_motion)
+from needle_model.so3 import rot_z
 from needle_steering_msgs.msg import ControllerStatus, NeedleCommand, TipState
 import numpy as np
 from PIL import Image
@@ -66,6 +67,23 @@ def test_invalid_tip_states_are_counted_while_the_controller_steers_only(bag):
                                       for k, s in enumerate(bag[topics.TIP_STATE])]}
     # steering from k = 0 to 999 (10 s at 100 Hz): every fourth state there is invalid
     assert invalid_while_steering(held) == pytest.approx(0.25, abs=1e-9)
+
+
+def test_estimate_errors_are_the_roll_and_the_curvature_of_valid_states_while_inserting(bag):
+    """States rolled 3 deg (5 deg once the needle stopped), k 2 % high; every fifth invalid."""
+    true_k = 7.8
+    truth = [TipState(header=m.header, pose=m.pose, insertion_depth=m.insertion_depth,
+                      curvature=true_k, valid=True) for m in bag[topics.GROUND_TRUTH]]
+    states = [TipState(header=m.header, insertion_depth=m.insertion_depth,
+                       pose=pose(rot_z(np.radians(3.0 if k < 1000 else 5.0)),
+                                 xyz(m.pose.position)),
+                       curvature=true_k * 1.02, valid=k % 5 != 0)
+              for k, m in enumerate(bag[topics.TIP_STATE])]
+    roll, curvature = estimate_errors({**bag, topics.GROUND_TRUTH: truth,
+                                       topics.TIP_STATE: states}, from_depth=0.04)
+    # inserting from k = 0 to 999; 800 of those valid, 200 of them from 40 mm (k >= 800) on
+    assert len(roll) == 800 and np.allclose(roll, np.radians(3.0))
+    assert len(curvature) == 160 and np.allclose(curvature, 0.02)
 
 
 def test_the_error_series_end_at_the_last_insertion_command(bag):

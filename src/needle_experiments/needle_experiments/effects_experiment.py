@@ -1,0 +1,99 @@
+"""
+Table I through the whole graph, needle effects off and on, estimator states off and on.
+
+Effects (sim plant): torsional windup reaching 45 deg at 100 mm and a true
+curvature 20 % over the one the controller and the estimator are configured
+with. States (estimator): the windup state with that limit and the curvature
+state (prior sigma 2 1/m), as the offline effects study has them
+(estimator_study.py). The same targets and tracker seeds run in each of the
+four variants; the table gives per variant the mean and worst true final
+error, the roll error p95 of the valid tip states over the insertions, and
+the curvature estimate's worst relative error from 40 mm of insertion on.
+Trials already recorded in the results folder are kept, so an interrupted
+run goes on where it stopped when started again with the same ``--out``.
+
+    effects_experiment [--out DIR] [--trials 1,3-5]
+"""
+import argparse
+import dataclasses
+from pathlib import Path
+import time
+
+from needle_estimator.estimator_study import CURVATURE_OFFSET, CURVATURE_SIGMA, WINDUP
+import numpy as np
+import yaml
+
+from .experiment_config import load
+from .run_experiment import experiment_path, parse_trials, run_trial, trial_line
+from .trial_analysis import estimate_errors, read_bag
+
+EFFECTS = {'disturbance.windup_at_100mm': float(WINDUP)}
+STATES = {'windup_at_100mm': float(WINDUP), 'curvature_sigma': float(CURVATURE_SIGMA)}
+VARIANTS = (('effects off', 'states off'), ('effects off', 'states on'),
+            ('effects on', 'states off'), ('effects on', 'states on'))
+
+
+def variant(exp, effects: bool, states: bool):
+    """Return the experiment ``exp`` with the plant's effects and the estimator's states on/off."""
+    plant = dict(exp.plant)
+    if effects:
+        plant.update(EFFECTS,
+                     true_curvature=float((1.0 + CURVATURE_OFFSET) * plant['true_curvature']))
+    estimator = dict(exp.estimator, **(STATES if states else {}))
+    return dataclasses.replace(exp, plant=plant, estimator=estimator)
+
+
+def summary(records, folders) -> dict:
+    """Return one variant's figures from its trial records and bags (the module's docstring)."""
+    errors = np.array([r['metrics']['true_error'] for r in records])
+    rolls, curvatures = zip(*(estimate_errors(read_bag(f / 'bag')) for f in folders))
+    roll = np.concatenate(rolls)
+    curvature = np.concatenate(curvatures)
+    return {'mean': float(errors.mean()), 'worst': float(errors.max()),
+            'roll_p95': float(np.percentile(roll, 95)) if len(roll) else float('nan'),
+            'curvature_worst': float(np.abs(curvature).max()) if len(curvature) else float('nan'),
+            'trials': len(records)}
+
+
+def table(rows) -> str:
+    """Return the variants side by side as Markdown, in millimetres and degrees for the reader."""
+    lines = ['| variant | trials | mean true error [mm] | worst [mm] | roll error p95 [deg] '
+             '| worst k error from 40 mm [%] |', '|---|---|---|---|---|---|']
+    for name, s in rows:
+        lines.append(f"| {name} | {s['trials']} | {s['mean'] * 1e3:.3f} | {s['worst'] * 1e3:.3f} "
+                     f"| {np.degrees(s['roll_p95']):.2f} | {s['curvature_worst'] * 100:.2f} |")
+    return '\n'.join(lines)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog='effects_experiment', description=__doc__.split('\n\n')[0])
+    ap.add_argument('--experiment', default='table1', help='name in config/experiments/ or file')
+    ap.add_argument('--out', type=Path, help='results folder (default ./results/effects-DATE)')
+    ap.add_argument('--trials', help='which trials, e.g. 1,3-5 (default all)')
+    ap.add_argument('--domain', type=int, default=42)
+    args = ap.parse_args(argv)
+    base = load(experiment_path(args.experiment))
+    out = args.out or Path('results') / f"effects-{time.strftime('%Y%m%d-%H%M%S')}"
+    trials = list(base.trials())
+    chosen = parse_trials(args.trials, len(trials))
+    started = time.monotonic()
+    rows = []
+    for effects, states in VARIANTS:
+        name = f'{effects}, {states}'
+        exp = variant(base, effects == 'effects on', states == 'states on')
+        records, folders = [], []
+        for number, goal, _, seed in trials:
+            if number not in chosen:
+                continue
+            folder = out / name.replace(', ', '_').replace(' ', '-') / f'trial_{number:02d}'
+            done = folder / 'trial.yaml'       # a run started again keeps the trials it has
+            records.append(yaml.safe_load(done.read_text()) if done.exists() else
+                           run_trial(exp, number, goal, seed, folder, args.domain, len(trials),
+                                     started))
+            folders.append(folder)
+            print(f'{name}: {trial_line(records[-1])}', flush=True)
+        rows.append((name, summary(records, folders)))
+    text = table(rows)
+    (out / 'effects.md').write_text(text + '\n')
+    print(text, flush=True)
+    return 0
