@@ -168,6 +168,15 @@ def test_a_node_started_by_an_idle_process_gets_the_policy_of_its_description(
     assert os.getpriority(os.PRIO_PROCESS, child) == niceness
 
 
+def _answers(proc, expected, timeout, failure):
+    """Send ``proc`` a line: it must print ``expected`` within ``timeout`` s, else ``failure``."""
+    try:
+        out, _ = proc.communicate('\n', timeout=timeout)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f'{failure} within {timeout} s')
+    assert out == expected
+
+
 def test_a_thread_that_spins_on_the_simulated_hardwares_core_leaves_the_others_a_turn():
     """
     Under the hardware's scheduling a spinner never keeps the threads beside it off for good.
@@ -183,10 +192,7 @@ def test_a_thread_that_spins_on_the_simulated_hardwares_core_leaves_the_others_a
         lines = [scheduling.apply(description.node('sim_plant'), p.pid) for p in (waker, spinner)]
         if any('refused' in line or not line.endswith('only') for line in lines):
             pytest.skip(f'needs real time and two cores: {lines}')
-        out, _ = waker.communicate('\n', timeout=5)
-        assert out == 'ran\n'
-    except subprocess.TimeoutExpired:
-        pytest.fail('the sleeper beside a spinner on its core did not run within 5 s')
+        _answers(waker, 'ran\n', 5, 'the sleeper beside a spinner on its core did not run')
     finally:
         for p in (spinner, waker):
             p.kill()
@@ -211,10 +217,7 @@ def test_linear_algebra_of_a_node_process_completes_at_sched_fifo_on_one_core():
         pinned = scheduling.own_core(proc.pid)
         if refused or not pinned.endswith('only'):
             pytest.skip(f'needs SCHED_FIFO and two cores: {refused or pinned or "one core"}')
-        out, _ = proc.communicate('\n', timeout=20)
-        assert out == 'done\n'
-    except subprocess.TimeoutExpired:
-        pytest.fail('a 256x256 product did not complete in 20 s at SCHED_FIFO on one core')
+        _answers(proc, 'done\n', 20, 'a 256x256 product did not complete, SCHED_FIFO, one core')
     finally:
         proc.kill()
         proc.wait()

@@ -1,12 +1,12 @@
 """
 Table I through the whole graph, needle effects off and on, estimator states off and on.
 
-Effects (sim plant): torsional windup reaching 45 deg at 100 mm and a true
+Effects (sim plant): torsional windup reaching 45 deg at 100 mm, a true
 curvature 20 % over the one the controller and the estimator are configured
-with. States (estimator): the windup state with that limit and the curvature
-state (prior sigma 2 1/m), as the offline effects study has them
-(estimator_study.py). The same targets and tracker seeds run in each of the
-four variants; the table gives per variant the mean and worst true final
+with, each alone and both. States (estimator): the windup state with that
+limit and the curvature state (prior sigma 2 1/m), as the offline effects
+study has them (estimator_study.py). The same targets and tracker seeds run in each of the
+eight variants; the table gives per variant the mean and worst true final
 error, the roll error p95 of the valid tip states over the insertions, and
 the curvature estimate's worst relative error from 40 mm of insertion on.
 Trials already recorded in the results folder are kept, so an interrupted
@@ -17,6 +17,7 @@ run goes on where it stopped when started again with the same ``--out``.
 import argparse
 import dataclasses
 from pathlib import Path
+import shutil
 import time
 
 from needle_estimator.estimator_study import CURVATURE_OFFSET, CURVATURE_SIGMA, WINDUP
@@ -27,18 +28,21 @@ from .experiment_config import load
 from .run_experiment import experiment_path, parse_trials, run_trial, trial_line
 from .trial_analysis import estimate_errors, read_bag
 
-EFFECTS = {'disturbance.windup_at_100mm': float(WINDUP)}
+#: The plant's effects of each variant: windup, the true k off the configured one, or both.
+EFFECTS = {'effects off': (), 'windup only': ('windup',), 'k 20 % over only': ('curvature',),
+           'effects on': ('windup', 'curvature')}
 STATES = {'windup_at_100mm': float(WINDUP), 'curvature_sigma': float(CURVATURE_SIGMA)}
-VARIANTS = (('effects off', 'states off'), ('effects off', 'states on'),
-            ('effects on', 'states off'), ('effects on', 'states on'))
+VARIANTS = tuple((effects, states) for effects in EFFECTS
+                 for states in ('states off', 'states on'))
 
 
-def variant(exp, effects: bool, states: bool):
-    """Return the experiment ``exp`` with the plant's effects and the estimator's states on/off."""
+def variant(exp, effects: str, states: bool):
+    """Return the experiment ``exp`` with the plant's ``effects`` and the estimator's states."""
     plant = dict(exp.plant)
-    if effects:
-        plant.update(EFFECTS,
-                     true_curvature=float((1.0 + CURVATURE_OFFSET) * plant['true_curvature']))
+    if 'windup' in EFFECTS[effects]:
+        plant['disturbance.windup_at_100mm'] = float(WINDUP)
+    if 'curvature' in EFFECTS[effects]:
+        plant['true_curvature'] = float((1.0 + CURVATURE_OFFSET) * plant['true_curvature'])
     estimator = dict(exp.estimator, **(STATES if states else {}))
     return dataclasses.replace(exp, plant=plant, estimator=estimator)
 
@@ -80,13 +84,15 @@ def main(argv=None):
     rows = []
     for effects, states in VARIANTS:
         name = f'{effects}, {states}'
-        exp = variant(base, effects == 'effects on', states == 'states on')
+        exp = variant(base, effects, states == 'states on')
         records, folders = [], []
         for number, goal, _, seed in trials:
             if number not in chosen:
                 continue
             folder = out / name.replace(', ', '_').replace(' ', '-') / f'trial_{number:02d}'
             done = folder / 'trial.yaml'       # a run started again keeps the trials it has
+            if not done.exists():
+                shutil.rmtree(folder, ignore_errors=True)   # and runs a cut trial afresh
             records.append(yaml.safe_load(done.read_text()) if done.exists() else
                            run_trial(exp, number, goal, seed, folder, args.domain, len(trials),
                                      started))
