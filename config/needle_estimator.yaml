@@ -20,7 +20,7 @@ needle_estimator:
     initial_roll: 0.0            # roll guess [rad]; the needle starts in needle_base
     initial_roll_sigma: 0.05     # [rad]; 1.8138 = roll unknown
     max_prediction_time: 0.1     # no fused sample for longer: state invalid; commands extrapolated no further [s]
-    max_joint_age: 0.5           # no joint state for longer: state invalid (driver silent) [s]
+    max_joint_age: 0.1           # no joint state for longer: joints unknown, state invalid [s]
     future_tolerance: 0.05       # samples stamped further ahead of the clock are dropped [s]
     max_sample_age: 1.0          # samples older than this at the clock are dropped [s]
     max_consecutive_rejections: 20  # then reacquiring: state invalid until a sample gates again

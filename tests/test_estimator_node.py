@@ -133,18 +133,23 @@ def test_estimator_tracks_and_marks_silence(test_node, domain_id, tmp_path):
         wait_for(lambda: states[-1].valid, 2.0, what='valid states once samples resume')
 
         # joint states 0.3 s late (a stalled driver process) while the drives move on: the
-        # valid states' joints go on with the drives, never held where the feedback stopped
+        # joints go on with the drives up to max_joint_age (0.1 s), never held where the
+        # feedback stopped; past it they are not known and no state is valid
         rig.joints_on.clear()
         t_late, n_late = time.time(), len(states)
         time.sleep(0.3)
         rig.joints_on.set()
-        late = [s for s in states[n_late:]
-                if s.valid and t_late + 0.1 < stamp_to_sec(s.header.stamp) < t_late + 0.3]
+        wait_for(lambda: states[-1].valid, 2.0, what='valid states once joint states resume')
+        late = [(stamp_to_sec(s.header.stamp) - t_late, s) for s in states[n_late:]
+                if t_late < stamp_to_sec(s.header.stamp) < t_late + 0.3]
+        known = [s for age, s in late if age < 0.08]
         worst = max(abs(s.insertion_depth - U1 * (stamp_to_sec(s.header.stamp) - rig.t0))
-                    for s in late)
-        print(f'joint states 0.3 s late: {len(late)} valid states past 0.1 s, worst depth '
-              f'error {worst * 1e3:.4f} mm')
-        assert len(late) > 10 and worst < 0.05e-3
+                    for s in known)
+        valid_past = [age for age, s in late if s.valid and age > 0.13]
+        print(f'joint states 0.3 s late: {len(known)} states within 0.08 s, worst depth error '
+              f'{worst * 1e3:.4f} mm; valid states past 0.13 s: {len(valid_past)}')
+        assert len(known) > 4 and all(s.valid for s in known) and worst < 0.05e-3
+        assert not valid_past
 
         wait_for(lambda: any(s.values for d in diags for s in d.status), 3.0, what='diagnostics')
         values = {kv.key: kv.value for kv in diags[-1].status[0].values}

@@ -64,8 +64,9 @@ SPEC = [
           'state invalid when no sample fused for longer (tracker silent); '
           'commands are extrapolated no further past the latest joint state', 's',
           min=0.0, min_exclusive=True),
-    Param('max_joint_age', 0.5,
-          'state invalid when the latest joint state is older (driver silent)', 's',
+    Param('max_joint_age', 0.1,
+          'state invalid when the latest joint state is older (driver silent): past it the '
+          'joints are not known', 's',
           min=0.0, min_exclusive=True),
     Param('future_tolerance', 0.05, 'samples stamped further ahead of the node clock are dropped',
           's',
