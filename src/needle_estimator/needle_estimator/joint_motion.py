@@ -110,9 +110,8 @@ class JointMotion:
 
         None without feedback. Past the latest joint state it extrapolates with that state's
         velocity for at most ``horizon`` [s] (``feedback_timeout`` when None), and holds the
-        position reached there. A tip state valid up to ``max_joint_age`` passes that: the
-        drives hold their velocity while their feedback is late (a stalled driver process or
-        bus), so a held position would claim a stop they did not make.
+        position reached there. The node passes ``max_joint_age``, past which its state is
+        invalid: a valid state's joints go on with the drives, never held short of them.
         """
         if self._joint is None:
             return None
