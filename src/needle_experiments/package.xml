@@ -23,6 +23,7 @@
   <exec_depend>robot_driver</exec_depend>
   <exec_depend>sim_plant</exec_depend>
   <exec_depend>needle_estimator</exec_depend>
+  <exec_depend>needle_controller</exec_depend>
   <exec_depend>needle_bringup</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
