@@ -10,7 +10,6 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>needle_common</exec_depend>
   <exec_depend>needle_model</exec_depend>
-  <exec_depend>sim_plant</exec_depend>
   <exec_depend>needle_steering_msgs</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

@@ -5,7 +5,7 @@ Each function returns the figures the tests assert on; ``main()`` prints them
 all (``python -m needle_estimator.estimator_study``).  Tracker noise: per-axis
 0.25 mm (3-D RMS 0.43 mm) and per-axis 0.3 deg of tangent tilt, 40 Hz; the
 filter predicts at 100 Hz; steering is law (19) on the estimate.  The
-effects study's truth is the simulated rig's needle (sim_plant.needle_truth)
+effects study's truth is the simulated rig's needle (needle_model.needle_truth)
 with torsional windup and a curvature away from the filter's.
 """
 from dataclasses import dataclass
@@ -14,7 +14,7 @@ from needle_model.so3 import exp_so3, rot_z
 import numpy as np
 from scipy.stats import chi2
 
-from sim_plant.needle_truth import NeedleDisturbances
+from needle_model.needle_truth import NeedleDisturbances
 
 from .curvature_calibration import calibrate_curvature
 from .noise import ProcessNoise

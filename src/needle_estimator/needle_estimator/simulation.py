@@ -4,7 +4,7 @@ Seeded closed-loop simulation of model (1) for the estimator study (no ROS).
 The truth is model (1) driven by the drives' joint motion plus the filter's
 own process-noise model (noise.py, error_state.py), at ``true_curvature``;
 with ``disturbances`` the motion model (1) gives is that of the simulated
-rig's true needle (sim_plant.needle_truth: torsional windup, curvature along
+rig's true needle (needle_model.needle_truth: torsional windup, curvature along
 the path) instead, the process noise on top; the tracker adds its
 noise model; a minimal steering law, the boundary-layer law (19) on
 sigma (4) with the paper's gains, steers on the filter's ESTIMATE, so the loop
@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from needle_model.so3 import exp_so3, rot_z
 from needle_model.unicycle import propagate, tip_error
 import numpy as np
-from sim_plant.needle_truth import TrueNeedle
+from needle_model.needle_truth import TrueNeedle
 
 from .error_state import pose_error
 from .measurement import TrackerSample

@@ -47,7 +47,7 @@ from .aurora_pty import AuroraPty
 from .aurora_tracker import TrackerModel
 from .can_server import serve, url
 from .drive_runner import DriveRunner
-from .needle_truth import NeedleDisturbances
+from needle_model.needle_truth import NeedleDisturbances
 from .parameters import SPEC
 from .sim_drive import EMCY_GENERIC, SimDrive
 from .sim_rig import SimRig, TargetCoil

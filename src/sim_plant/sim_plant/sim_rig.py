@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .aurora_tracker import AuroraTracker, Sample, TrackerModel
-from .needle_truth import NeedleDisturbances, TrueNeedle
+from needle_model.needle_truth import NeedleDisturbances, TrueNeedle
 from .tissue_motion import TargetMotion
 
 STARTED_DEPTH = 1e-4   # m of carriage travel that marks the start of the insertion

@@ -1,5 +1,5 @@
 """
-The true needle of the simulated rig: model (1) driven by the drives' shaft motion.
+The true needle of the simulated rig and the offline studies: model (1) driven by the shaft.
 
 The tip frame integrates exactly (eq. (7)-(8), needle_model.relative_motion,
 one vectorised call per batch) over sub-steps of constant shaft velocity, at
@@ -26,7 +26,7 @@ insertion are optional and off by default:
 """
 from dataclasses import dataclass
 
-from needle_model.unicycle import relative_motion
+from .unicycle import relative_motion
 import numpy as np
 
 MAX_STEP = 1e-3  # s

@@ -2,7 +2,7 @@
 from needle_model.unicycle import propagate
 import numpy as np
 import pytest
-from sim_plant.needle_truth import NeedleDisturbances, TrueNeedle
+from needle_model.needle_truth import NeedleDisturbances, TrueNeedle
 
 K = 1 / 0.128
 
