@@ -175,6 +175,7 @@ class TipFilter:
         self.position = np.full(3, np.nan)
         self.windup, self.windup_at_100mm = 0.0, self.prior_windup_limit
         self.curvature = self.prior_curvature
+        self.depth_at_start = 0.0    # m inserted when the filter (re-)initialised
         self._kf.P = np.full((self.layout.dim,) * 2, np.nan)
         self.diagnostics = FilterDiagnostics()
         self.reacquisition.clear()
@@ -216,9 +217,15 @@ class TipFilter:
                              + [self.initial_roll_sigma ** 2] + [0.0] * self.layout.windup
                              + [self.windup_limit_sigma ** 2] * self.layout.limit
                              + [self.curvature_sigma ** 2] * self.layout.curvature)
+        self.depth_at_start = 0.0
         self.motion.start(sample.stamp)
         self._replay = collections.deque()
         self.diagnostics.last_fused_stamp = sample.stamp
+
+    @property
+    def depth(self):
+        """Insertion [m] since the first initialisation: the shaft length friction acts on."""
+        return self.depth_at_start + float(self.motion.travelled[0])
 
     def predict(self, stamp):
         """Integrate model (1) from the state time to ``stamp``; False if not later."""
@@ -228,7 +235,7 @@ class TipFilter:
         u1, u2 = self.motion.advance(stamp)
         tip_u2, held, by_limit, slip_variance = u2, 1.0, 0.0, 0.0
         if self.layout.windup:
-            depth = self.motion.travelled[0]
+            depth = self.depth
             w, held, by_limit, slip_variance = wind(
                 self.windup, u2 * dt, windup_limit(self.windup_at_100mm, depth),
                 self.windup_slip_ratio)
@@ -311,13 +318,20 @@ class TipFilter:
 
     def _reinitialise(self, sample, why):
         """
-        Start again at ``sample``.
+        Start again at ``sample``, in the same insertion.
 
-        The orientation is kept as the roll guess, and the counters are kept.
+        The orientation is kept as the roll guess, and the counters are kept. The
+        needle did not leave the tissue: the depth goes on, and the twist, its
+        limit and k keep their estimates and variances.
         """
         d = self.diagnostics
         self.initial_rotation = self.rotation
+        depth, states = self.depth, (self.windup, self.windup_at_100mm, self.curvature)
+        variances = np.diag(self._kf.P)[6:].copy()
         self.initialise(sample)
+        self.depth_at_start = depth
+        self.windup, self.windup_at_100mm, self.curvature = states
+        self._kf.P[6:, 6:] = np.diag(variances)
         d.reinitialisations += 1
         d.consecutive_rejections = 0
         self.reacquisition.clear()
@@ -394,7 +408,7 @@ class TipFilter:
         if lay.limit:
             self.windup_at_100mm = max(float(self.windup_at_100mm + dx[lay.c]), 0.0)
         if lay.windup:
-            limit = windup_limit(self.windup_at_100mm, self.motion.travelled[0])
+            limit = windup_limit(self.windup_at_100mm, self.depth)
             self.windup = float(np.clip(self.windup + dx[lay.w], -limit, limit))
         if lay.curvature:
             self.curvature = float(self.curvature + dx[lay.k])

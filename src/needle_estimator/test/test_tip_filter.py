@@ -331,3 +331,35 @@ def test_a_windup_limit_the_needle_does_not_have_is_unlearnt():
         flt.update(TrackerSample(t, p + rng.normal(scale=NOISE.position_sigma, size=3), tangent))
     assert flt.windup_at_100mm < np.radians(10.0)
     assert abs(log_so3(flt.rotation.T @ r)[2]) < np.radians(2.0)     # the roll followed
+
+
+def test_a_reinitialisation_mid_insertion_keeps_the_depth_the_twist_and_k():
+    """100 mm in, wound to the 45 deg limit, k learnt: reacquired, the shaft is still wound."""
+    limit = np.radians(45.0)
+    flt = started(windup_at_100mm=limit, curvature_sigma=2.0, process_noise=QUIET,
+                  max_consecutive_rejections=3, reinit_samples=4, reinit_span=0.07)
+    t, joints = 0.0, np.zeros(2)
+
+    def move(duration, rates):
+        nonlocal t, joints
+        for _ in range(int(round(duration / 0.025))):
+            t, joints = t + 0.025, joints + 0.025 * np.asarray(rates)
+            flt.motion.add_joint_state(t, *joints, *rates)
+            flt.predict(t)
+    move(20.0, (0.005, 0.0))                                # 100 mm
+    move(1.0, (0.0, 1.0))                                   # 1 rad: the twist at its limit
+    flt.curvature = 1.1 * K                                 # as if learnt
+    kept = (flt.depth, flt.windup, flt.windup_at_100mm, flt.curvature)
+    variances = np.diag(flt.covariance())[6:]
+    assert np.isclose(kept[0], 0.1) and np.isclose(kept[1], limit)
+    moved = flt.position + [0.005, 0.0, 0.0]               # the tracker's frame jumped 5 mm
+    for position in [[10.0, 0, 0]] * 3 + [moved] * 4:
+        move(0.025, (0.0, 0.0))
+        outcome = flt.update(TrackerSample(t, np.array(position), flt.rotation[:, 2]))
+    assert outcome is SampleOutcome.REINITIALISED
+    assert (flt.depth, flt.windup, flt.windup_at_100mm, flt.curvature) == pytest.approx(kept)
+    assert np.allclose(np.diag(flt.covariance())[6:], variances)
+    before = flt.rotation.copy()
+    move(0.5, (0.0, -1.0))                                  # turning back unwinds: tip held
+    assert np.isclose(flt.windup, limit - 0.5)
+    assert abs(log_so3(before.T @ flt.rotation)[2]) < 1e-9
