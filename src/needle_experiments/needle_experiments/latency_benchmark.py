@@ -134,16 +134,18 @@ class Probe:
 
     def tracker_delays(self):
         """
-        Return the tracker node's last (p50, p99) [s].
+        Return the tracker node's last (p50, p99, link p99) [s].
 
-        From reading a reply to publishing its sample.
+        From reading a reply to publishing its sample; link: to the report's arrival in the
+        node (the link process's decode and report, the pipe).
         """
         for _, msg in reversed(self.decoded('diagnostics')):
             for status in msg.status:
                 values = {kv.key: kv.value for kv in status.values}
                 if status.name.startswith('needle_tracker') and 'publish_delay_p99' in values:
-                    return float(values['publish_delay_p50']), float(values['publish_delay_p99'])
-        return math.nan, math.nan
+                    return tuple(float(values[k]) for k in (
+                        'publish_delay_p50', 'publish_delay_p99', 'link_delay_p99'))
+        return math.nan, math.nan, math.nan
 
 
 def traced_frames(path, node_ids, start, end):
@@ -292,7 +294,8 @@ def insertion(exp, trial, domain_id, out, settle):
           f'{len(lat)} followed to the CAN bus (p99 {np.percentile(lat[:, 3], 99) * 1e3:.2f} ms); '
           f'CAN {frame_rate:.0f} frames/s; benchmark CPU '
           f'{cpu["benchmark (probe, client)"] * 100:.0f} %; tracker reply -> sample p50 '
-          f'{tracker[0] * 1e3:.3f} ms, p99 {tracker[1] * 1e3:.3f} ms', flush=True)
+          f'{tracker[0] * 1e3:.3f} ms, p99 {tracker[1] * 1e3:.3f} ms (link process -> node p99 '
+          f'{tracker[2] * 1e3:.3f} ms)', flush=True)
     return published, lat * 1e3, cpu, wall, first * 1e3, np.array(tracker) * 1e3
 
 

@@ -135,7 +135,11 @@ class TrackerNode(Node):
         self.new_frame_at = math.nan        # monotonic time of the last new frame
         self.reply_at = math.nan            # ... of the last reply (a new frame or a repeat)
         self.bad_replies = 0                # with a bad CRC, since the last diagnostics
-        self.publish_delays = collections.deque(maxlen=DELAY_WINDOW)   # s
+        # from reading a reply (in the link process) to publishing its raw sample, and the part
+        # of it up to the report's arrival here (decode, pickle, pipe) [s]
+        self.publish_delays = collections.deque(maxlen=DELAY_WINDOW)
+        self.link_delays = collections.deque(maxlen=DELAY_WINDOW)
+        self.report_at = math.nan           # monotonic time the report in hand was read
 
         self.raw_pub = self.create_publisher(TrackerSample, topics.TRACKER_RAW_SAMPLE, SENSOR)
         self.raw_target_pub = self.create_publisher(PointStamped, topics.TRACKER_RAW_TARGET,
@@ -192,6 +196,7 @@ class TrackerNode(Node):
                 self.worker.start()
             report = self.worker.read()
             while report is not None:
+                self.report_at = time.monotonic()
                 handlers[report[0]](*report[1:])
                 report = self.worker.read()
             self.awaited = None
@@ -281,6 +286,7 @@ class TrackerNode(Node):
         self.raw_pub.publish(self.sample(stamp, topics.TRACKER_FRAME, tip.position, tip.axis,
                                          tip, number))
         self.publish_delays.append(time.monotonic() - frame.receive_monotonic)
+        self.link_delays.append(self.report_at - frame.receive_monotonic)
         if target:
             self.raw_target_pub.publish(self.target_point(stamp, topics.TRACKER_FRAME,
                                                           target.position))
@@ -471,9 +477,11 @@ class TrackerNode(Node):
                   'frame_clock_resets': self.clock.resets,
                   'frame_period': self.clock.period, 'last_frame_number': self.last_number,
                   'reply_time_max': slowest}
-        if self.publish_delays:
-            p50, p99 = np.percentile(self.publish_delays, [50, 99])
-            values.update(publish_delay_p50=p50, publish_delay_p99=p99)
+        for name, delays in (('publish_delay', self.publish_delays),
+                             ('link_delay', self.link_delays)):
+            if delays:
+                p50, p99 = np.percentile(delays, [50, 99])
+                values.update({f'{name}_p50': p50, f'{name}_p99': p99})
         if frame:
             values['system_status'] = ts.system_text(frame.system_status)
             for handle, coil in frame.coils.items():

@@ -156,6 +156,9 @@ def test_tracker_node(fed_aurora, test_node, domain_id, tmp_path):
         assert int(values['device_errors']) >= 1 and values['registered'] == 'True'
         assert values['link_pid'] != str(os.getpid()) and values['reconnections'] == '2'
         assert got['tip'][-1].header.frame_id == topics.BASE_FRAME    # still registered
+        # the link hop is a part of the delay from a reply to its sample, both measured
+        assert 0.0 < float(values['link_delay_p50']) < float(values['publish_delay_p50'])
+        assert float(values['link_delay_p99']) <= float(values['publish_delay_p99'])
         print({k: values[k] for k in ('frames', 'repeated_frames', 'device_errors',
                                       'crc_errors', 'timeouts', 'reconnections',
                                       'link_process_restarts')})
