@@ -26,7 +26,8 @@ the steady clock):
 ``~/register`` (std_srvs/Trigger; served by the node ``needle_tracker_registrar``
 on an executor of its own, as it waits for samples) averages the next ``registration.samples``
 visible tip samples (Sec. IX-B), with the latest joints of
-``/joint_states``, and publishes the Registration on
+``/joint_states`` (taken from their subscription's queue then: no callback per joint
+state), and publishes the Registration on
 ``/tracker/registration`` (transient local) and, as the frame ``needle_base`` in
 ``aurora``, on ``tf_static`` (the latest registration only: a new one replaces the
 frame, as a static broadcaster's newer transform does); it answers with the figures, or
@@ -35,7 +36,9 @@ too few samples in ``registration.duration``, a spread above its limit).
 ``/diagnostics`` at 1 Hz: connected or why not, slow replies, status bits by
 name, counts of frames, repeats, failures by kind, reconnections and link
 process restarts, the longest reply time of the period, and the p50 and p99
-of the delay from reading a reply (in the child) to publishing its sample.
+of the delay from reading a reply (in the child) to publishing its sample
+(``publish_delay``) and of its part up to the report's arrival in the node
+(``link_delay``: decode, pickle, pipe).
 """
 import collections
 import math
@@ -51,7 +54,7 @@ from needle_common.conversions import (
 from needle_common.node_clock import on_node_clock
 from needle_common.node_main import EVENTS, main_for
 from needle_common.param_spec import ConfigError
-from needle_common.qos import LATCHED, SENSOR, STREAM, TF_STATIC
+from needle_common.qos import COMMAND, LATCHED, SENSOR, STREAM, TF_STATIC
 from needle_common.ros_params import declare
 from needle_model.so3 import quat_from_matrix
 from needle_steering_msgs.msg import Registration, TrackerSample
@@ -150,11 +153,14 @@ class TrackerNode(Node):
                                                       LATCHED)
         self.tf_static_pub = self.create_publisher(TFMessage, topics.TF_STATIC, TF_STATIC)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STREAM)
-        # The joints matter only to a registration: the joint states (100 Hz) are kept as they
-        # come, serialized, and decoded when a registration asks for them, so that their
-        # callback holds the GIL, which the frame reader waits for, for microseconds only.
-        self.create_subscription(JointState, topics.JOINT_STATES, self.on_joints, STREAM,
-                                 raw=True)
+        # The joints matter only to a registration: the joint states (100 Hz) wait in their
+        # subscription's queue (the latest only) on a node no executor spins, and a
+        # registration takes them, so that no callback per joint state holds the GIL that the
+        # frame reader waits for.
+        self.joint_reader = Node(f'{NODE_NAME}_joints', namespace=self.get_namespace(),
+                                 context=self.context, start_parameter_services=False)
+        self.joint_sub = self.joint_reader.create_subscription(   # COMMAND: the newest only
+            JointState, topics.JOINT_STATES, lambda _msg: None, COMMAND, raw=True)
         self.create_timer(1.0, self.publish_diagnostics)
         self.create_timer(0.05, self.watch_link)
         # A registration waits seconds for its samples, while the joint states, the link's
@@ -325,12 +331,17 @@ class TrackerNode(Node):
     def now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def on_joints(self, data: bytes):
-        self.joints = data
+    def take_joints(self):
+        """Keep the latest joint state that came since the last call (serialized)."""
+        handle = self.joint_sub.handle
+        with handle:
+            while (taken := handle.take_message(JointState, True)) is not None:
+                self.joints = taken[0]
 
     def fresh_joints(self):
         """Return the latest (insertion, rotation) joints; Refusal when there is none fresh."""
         limit = self.params['registration.max_joint_age']
+        self.take_joints()
         if self.joints is None:
             raise Refusal(f'no joint state on {topics.JOINT_STATES}')
         msg = deserialize_message(self.joints, JointState)
@@ -500,6 +511,7 @@ class TrackerNode(Node):
                 self.collection.done.set()      # a registration being taken ends now
         self.registrar_executor.shutdown(timeout_sec=1.0)
         self.registrar.destroy_node()
+        self.joint_reader.destroy_node()
         with self.worker_lock:
             self.worker.stop()
         self.reader.join(timeout=2.0)
