@@ -3,7 +3,7 @@
 <package format="3">
   <name>needle_model</name>
   <version>0.1.0</version>
-  <description>Pure kinematic model of a bevel-tipped needle: unicycle model (1), closed form (7)-(9), tip error (2)-(3).</description>
+  <description>Pure kinematic model of a bevel-tipped needle: unicycle model (1), closed form (7)-(9), tip error (2)-(3); the true needle of the sim and studies (windup, curvature along the path).</description>
   <maintainer email="needle-steering@example.invalid">Needle steering team</maintainer>
   <license>Apache-2.0</license>
 

@@ -13,7 +13,7 @@ setup(
     install_requires=['setuptools'],
     zip_safe=True,
     description='Pure kinematic model of a bevel-tipped needle: unicycle model (1), closed form '
-                '(7)-(9), tip error (2)-(3).',
+                '(7)-(9), tip error (2)-(3); the true needle of the sim and studies.',
     license='Apache-2.0',
     entry_points={'console_scripts': [
     ]},

@@ -10,11 +10,10 @@ with torsional windup and a curvature away from the filter's.
 """
 from dataclasses import dataclass
 
+from needle_model.needle_truth import NeedleDisturbances
 from needle_model.so3 import exp_so3, rot_z
 import numpy as np
 from scipy.stats import chi2
-
-from needle_model.needle_truth import NeedleDisturbances
 
 from .curvature_calibration import calibrate_curvature
 from .noise import ProcessNoise

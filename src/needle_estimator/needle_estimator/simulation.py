@@ -13,10 +13,10 @@ command, reported with the joint states at every filter tick.
 """
 from dataclasses import dataclass, field
 
+from needle_model.needle_truth import TrueNeedle
 from needle_model.so3 import exp_so3, rot_z
 from needle_model.unicycle import propagate, tip_error
 import numpy as np
-from needle_model.needle_truth import TrueNeedle
 
 from .error_state import pose_error
 from .measurement import TrackerSample
@@ -50,7 +50,7 @@ class Scenario:
     depth: float = 0.12                    # m of insertion at which to stop at the latest
     curvature: float = 1 / 0.128           # 1/m, the filter's (its prior when estimated)
     true_curvature: float = None           # 1/m, the truth's (None: ``curvature``)
-    disturbances: object = None            # sim_plant NeedleDisturbances of the truth, or None
+    disturbances: object = None            # needle_truth NeedleDisturbances of the truth, or None
     windup_at_100mm: float = 0.0           # rad, the filter's windup state (0: none)
     windup_slip_ratio: float = 1.0         # the filter's stick-slip (1: none)
     windup_limit_sigma: float = 0.0        # rad, the filter's prior on the limit (0: fixed)

@@ -192,7 +192,7 @@ class TipFilter:
         return limit is not None and self.diagnostics.consecutive_rejections >= limit
 
     def covariance(self):
-        """Error covariance, ordering ``[dp (needle_base), dphi (needle_tip), (dw), (dk)]``."""
+        """Error covariance: ``[dp (needle_base), dphi (needle_tip)]``, then dw, dc, dk if on."""
         return self._kf.P.copy()
 
     @property
@@ -224,7 +224,7 @@ class TipFilter:
 
     @property
     def depth(self):
-        """Insertion [m] since the first initialisation: the shaft length friction acts on."""
+        """Return the insertion [m] since the first initialisation: the shaft friction acts on."""
         return self.depth_at_start + float(self.motion.travelled[0])
 
     def predict(self, stamp):
@@ -320,18 +320,22 @@ class TipFilter:
         """
         Start again at ``sample``, in the same insertion.
 
-        The orientation is kept as the roll guess, and the counters are kept. The
-        needle did not leave the tissue: the depth goes on, and the twist, its
-        limit and k keep their estimates and variances.
+        The state, predicted to the sample (the motion while the samples were
+        rejected), gives the roll guess; the counters are kept. The needle did not
+        leave the tissue: the depth goes on, and the twist, its limit and k keep
+        their estimates and covariance.
         """
         d = self.diagnostics
+        self.predict(sample.stamp)
         self.initial_rotation = self.rotation
         depth, states = self.depth, (self.windup, self.windup_at_100mm, self.curvature)
-        variances = np.diag(self._kf.P)[6:].copy()
+        kept = self._kf.P[6:, 6:].copy()
         self.initialise(sample)
         self.depth_at_start = depth
         self.windup, self.windup_at_100mm, self.curvature = states
-        self._kf.P[6:, 6:] = np.diag(variances)
+        p = self._kf.P.copy()
+        p[6:, 6:] = kept
+        self._kf.P = p
         d.reinitialisations += 1
         d.consecutive_rejections = 0
         self.reacquisition.clear()

@@ -1,4 +1,6 @@
 """TipFilter bookkeeping: initialisation, time handling, gating, counters, covariance."""
+import copy
+
 from needle_estimator.measurement import TrackerSample
 from needle_estimator.noise import ProcessNoise, TrackerNoise
 from needle_estimator.tip_filter import align_tangent, SampleOutcome, TipFilter, UNKNOWN_ROLL_SIGMA
@@ -334,32 +336,44 @@ def test_a_windup_limit_the_needle_does_not_have_is_unlearnt():
 
 
 def test_a_reinitialisation_mid_insertion_keeps_the_depth_the_twist_and_k():
-    """100 mm in, wound to the 45 deg limit, k learnt: reacquired, the shaft is still wound."""
+    """100 mm in, wound to the 45 deg limit, k learnt, samples lost while the joints move."""
     limit = np.radians(45.0)
     flt = started(windup_at_100mm=limit, curvature_sigma=2.0, process_noise=QUIET,
                   max_consecutive_rejections=3, reinit_samples=4, reinit_span=0.07)
     t, joints = 0.0, np.zeros(2)
 
-    def move(duration, rates):
+    def move(duration, rates, samples=None):
+        """Joint states every 25 ms; with ``samples`` (cycled) a tracker sample at each."""
         nonlocal t, joints
-        for _ in range(int(round(duration / 0.025))):
+        outcomes = []
+        for i in range(int(round(duration / 0.025))):
             t, joints = t + 0.025, joints + 0.025 * np.asarray(rates)
             flt.motion.add_joint_state(t, *joints, *rates)
-            flt.predict(t)
+            if samples is None:
+                flt.predict(t)
+            else:
+                position = np.array(samples[i % len(samples)])
+                outcomes.append(flt.update(TrackerSample(t, position, flt.rotation[:, 2])))
+        return outcomes
     move(20.0, (0.005, 0.0))                                # 100 mm
     move(1.0, (0.0, 1.0))                                   # 1 rad: the twist at its limit
     flt.curvature = 1.1 * K                                 # as if learnt
-    kept = (flt.depth, flt.windup, flt.windup_at_100mm, flt.curvature)
-    variances = np.diag(flt.covariance())[6:]
-    assert np.isclose(kept[0], 0.1) and np.isclose(kept[1], limit)
-    moved = flt.position + [0.005, 0.0, 0.0]               # the tracker's frame jumped 5 mm
-    for position in [[10.0, 0, 0]] * 3 + [moved] * 4:
-        move(0.025, (0.0, 0.0))
-        outcome = flt.update(TrackerSample(t, np.array(position), flt.rotation[:, 2]))
-    assert outcome is SampleOutcome.REINITIALISED
-    assert (flt.depth, flt.windup, flt.windup_at_100mm, flt.curvature) == pytest.approx(kept)
-    assert np.allclose(np.diag(flt.covariance())[6:], variances)
+    assert np.isclose(flt.depth, 0.1) and np.isclose(flt.windup, limit)
+    moved = flt.position + [0.005, 0.0, 0.0]                # the tracker's frame jumps 5 mm
+    # 1 s of rejected samples while inserting 5 mm and turning back 0.3 rad (the state is
+    # not predicted meanwhile, as in the node), then agreeing samples at rest
+    bogus = [[10.0, 0, 0], [-10.0, 0, 0]]                   # never a consistent set
+    assert set(move(1.0, (0.005, -0.3), bogus)) == {SampleOutcome.REJECTED}
+    assert SampleOutcome.REINITIALISED not in move(0.075, (0.0, 0.0), [moved])
+    t += 0.025
+    flt.motion.add_joint_state(t, *joints, 0.0, 0.0)
+    expected = copy.deepcopy(flt).predicted(t).covariance()[6:, 6:]
+    assert flt.update(TrackerSample(t, moved, flt.rotation[:, 2])) \
+        is SampleOutcome.REINITIALISED
+    assert np.isclose(flt.depth, 0.105) and np.isclose(flt.windup, limit - 0.3)
+    assert (flt.windup_at_100mm, flt.curvature) == (limit, 1.1 * K)
+    assert np.allclose(flt.covariance()[6:, 6:], expected)
     before = flt.rotation.copy()
-    move(0.5, (0.0, -1.0))                                  # turning back unwinds: tip held
-    assert np.isclose(flt.windup, limit - 0.5)
+    move(0.5, (0.0, -1.0))                                  # unwinding further: tip held
+    assert np.isclose(flt.windup, limit - 0.8)
     assert abs(log_so3(before.T @ flt.rotation)[2]) < 1e-9

@@ -11,8 +11,8 @@ its tissue's windup would run. The same targets and tracker seeds run in
 each variant; the table gives per variant the mean and worst true final
 error, the roll error p95 of the valid tip states over the insertions, and
 the curvature estimate's worst relative error from 40 mm of insertion on.
-``--targets seeded`` replaces Table I's targets with ``--count`` drawn by
-``--target-seed`` (seeded_targets.py), the plant and gains kept. Trials
+``--targets seeded`` replaces the experiment's targets with ``--count`` drawn
+by ``--target-seed`` (seeded_targets.py), its plant and gains kept. Trials
 already recorded in the results folder are kept, so an interrupted run goes
 on where it stopped when started again with the same ``--out``.
 
@@ -63,15 +63,32 @@ def variant(exp, effects: str, states: str):
 def with_seeded_targets(exp, count: int, seed: int):
     """Return ``exp`` with ``count`` seeded targets for its controller's k and law (19) gains."""
     c = exp.controller
-    law = SlidingModeLaw(c['lambda1'], c['lambda2'], c['epsilon'])
+    sign = c.get('law') == 'sign'                   # law (5): no boundary layer
+    missing = {'lambda1', 'lambda2', 'curvature', *(() if sign else ('epsilon',))} - set(c)
+    if missing:
+        raise SystemExit(f"{exp.name}: seeded targets need the controller's "
+                         f"{', '.join(sorted(missing))} in the experiment file")
+    law = SlidingModeLaw(c['lambda1'], c['lambda2'], 0.0 if sign else c['epsilon'])
     goals = tuple(Goal(target=tuple(float(v) for v in e))
                   for e in seeded_targets(count, seed, c['curvature'], law))
     return dataclasses.replace(exp, name=f'{exp.name}-seeded-{seed}', goals=goals)
 
 
 def folder_name(name: str) -> str:
-    """Return a variant's folder name: its words joined by '-', lower case."""
-    return '-'.join(''.join(c if c.isalnum() else ' ' for c in name.lower()).split())
+    """Return a variant's folder name: its parts joined by '_', words by '-'."""
+    return name.replace(', ', '_').replace(' ', '-')
+
+
+def recorded(folder: Path, goal):
+    """Return the trial record in ``folder`` (None if cut or absent); a goal changed is refused."""
+    done = folder / 'trial.yaml'
+    if not done.exists():
+        return None
+    record = yaml.safe_load(done.read_text())
+    if record['goal'].get('target') != list(goal.target):
+        raise SystemExit(f"{done}: recorded for target {record['goal'].get('target')} m, not "
+                         f'{list(goal.target)} m: another --out for other targets')
+    return record
 
 
 def summary(records, folders) -> dict:
@@ -110,6 +127,9 @@ def main(argv=None):
     ap.add_argument('--target-seed', type=int, default=18, help='their seed (default 18)')
     ap.add_argument('--domain', type=int, default=42)
     args = ap.parse_args(argv)
+    variants = parse_trials(args.variants, len(VARIANTS))
+    if not all(1 <= v <= len(VARIANTS) for v in variants):
+        ap.error(f'--variants {args.variants}: each must be in 1-{len(VARIANTS)}')
     base = load(experiment_path(args.experiment))
     if args.targets == 'seeded':
         base = with_seeded_targets(base, args.count, args.target_seed)
@@ -120,7 +140,7 @@ def main(argv=None):
     chosen = parse_trials(args.trials, len(trials))
     started = time.monotonic()
     rows = []
-    for v in parse_trials(args.variants, len(VARIANTS)):
+    for v in variants:
         effects, states = VARIANTS[v - 1]
         name = f'{effects}, {states}'
         exp = variant(base, effects, states)
@@ -129,12 +149,12 @@ def main(argv=None):
             if number not in chosen:
                 continue
             folder = out / folder_name(name) / f'trial_{number:02d}'
-            done = folder / 'trial.yaml'       # a run started again keeps the trials it has
-            if not done.exists():
+            record = recorded(folder, goal)     # a run started again keeps the trials it has
+            if record is None:
                 shutil.rmtree(folder, ignore_errors=True)   # and runs a cut trial afresh
-            records.append(yaml.safe_load(done.read_text()) if done.exists() else
-                           run_trial(exp, number, goal, seed, folder, args.domain, len(trials),
-                                     started))
+                record = run_trial(exp, number, goal, seed, folder, args.domain, len(trials),
+                                   started)
+            records.append(record)
             folders.append(folder)
             print(f'{name}: {trial_line(records[-1])}', flush=True)
         rows.append((name, summary(records, folders)))

@@ -19,7 +19,8 @@ insertions (and writes every sample's figures to latency.csv), the CPU time of
 every node process and of the benchmark's own process over the insertions, as
 a share of one core (a node's with its child processes: the tracker's link),
 the CAN frame rate, and the tracker node's delay from reading a reply to
-publishing its sample (p50 and p99 of its last diagnostics); last, the figures
+publishing its sample (p50 and p99 of its last diagnostics, and the p99 of its
+part up to the report's arrival from the link process); last, the figures
 against the targets (p99 <= 5 ms, graph under 50 % of one core,
 tracker delay p99 <= 1 ms).
 """
@@ -143,7 +144,7 @@ class Probe:
             for status in msg.status:
                 values = {kv.key: kv.value for kv in status.values}
                 if status.name.startswith('needle_tracker') and 'publish_delay_p99' in values:
-                    return tuple(float(values[k]) for k in (
+                    return tuple(float(values.get(k, 'nan')) for k in (
                         'publish_delay_p50', 'publish_delay_p99', 'link_delay_p99'))
         return math.nan, math.nan, math.nan
 
@@ -356,7 +357,8 @@ def main(argv=None):
           f'core; with the sim plant {sum(cpu[n] for n in rig + ("sim_plant",)) * 100:.1f} %')
     tracker_p99 = max(r[5][1] for r in runs)
     print(f'  tracker node, reply read -> sample published: p99 {tracker_p99:.3f} ms at worst '
-          f'over the insertions ({", ".join(f"{r[5][1]:.2f}" for r in runs)} ms)')
+          f'over the insertions ({", ".join(f"{r[5][1]:.2f}" for r in runs)} ms; of it, link '
+          f'process -> node p99 {", ".join(f"{r[5][2]:.2f}" for r in runs)} ms)')
     p99 = np.percentile(lat[:, 3], 99)
     print(f'targets: first command -> CAN frame <= {TARGET_FIRST_MS:g} ms '
           f'{"met" if worst <= TARGET_FIRST_MS else "NOT met"} ({worst:.2f}); '

@@ -7,7 +7,7 @@ by seed over a wider volume in front of the tip: depth (``e_z``) uniform in
 (any azimuth). A draw is kept only when the controller would accept it
 (:func:`needle_controller.reachability.check_target` with the goal's law,
 its alignment turn included, within ``max_insertion``) and it lies at least
-``clearance`` outside the torus (6): targets at its surface are the torus
+``min_clearance`` outside the torus (6): targets at its surface are the torus
 study's, not these.
 """
 from needle_controller.laws import SlidingModeLaw

@@ -26,8 +26,9 @@ insertion are optional and off by default:
 """
 from dataclasses import dataclass
 
-from .unicycle import relative_motion
 import numpy as np
+
+from .unicycle import relative_motion
 
 MAX_STEP = 1e-3  # s
 #: Depth at which ``windup_at_100mm`` is the twist limit [m].

@@ -1,8 +1,8 @@
 """The true needle: model (1) from shaft motion, and its disturbances."""
+from needle_model.needle_truth import NeedleDisturbances, TrueNeedle
 from needle_model.unicycle import propagate
 import numpy as np
 import pytest
-from needle_model.needle_truth import NeedleDisturbances, TrueNeedle
 
 K = 1 / 0.128
 

@@ -59,8 +59,10 @@ from needle_common.ros_params import declare
 from needle_model.so3 import quat_from_matrix
 from needle_steering_msgs.msg import Registration, TrackerSample
 import numpy as np
+from rclpy.exceptions import InvalidHandle
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -90,6 +92,8 @@ SWITCH_INTERVAL = 0.0005
 #: Frames whose read-to-publish delays are summarised in diagnostics: the last 10 s at 40 Hz,
 #: so that a figure taken at the end of an insertion covers it and not the node's start-up.
 DELAY_WINDOW = 400
+#: The joint states' node serves no type descriptions: no executor spins it to answer.
+NO_TYPE_SERVICE = Parameter('start_type_description_service', value=False)
 
 
 class Refusal(Exception):
@@ -158,13 +162,14 @@ class TrackerNode(Node):
         # registration takes them, so that no callback per joint state holds the GIL that the
         # frame reader waits for.
         self.joint_reader = Node(f'{NODE_NAME}_joints', namespace=self.get_namespace(),
-                                 context=self.context, start_parameter_services=False)
+                                 context=self.context, start_parameter_services=False,
+                                 parameter_overrides=[NO_TYPE_SERVICE])
         self.joint_sub = self.joint_reader.create_subscription(   # COMMAND: the newest only
             JointState, topics.JOINT_STATES, lambda _msg: None, COMMAND, raw=True)
         self.create_timer(1.0, self.publish_diagnostics)
         self.create_timer(0.05, self.watch_link)
-        # A registration waits seconds for its samples, while the joint states, the link's
-        # watchdog and diagnostics must go on: ~/register (this node's name) and the
+        # A registration waits seconds for its samples, while the link's watchdog and
+        # diagnostics must go on: ~/register (this node's name) and the
         # registration on start are served by a node and an executor of their own. This
         # node then runs on the EventsExecutor, which costs a quarter of the CPU of
         # rclpy's multi-threaded one (docs/figures.md, "Where the time goes").
@@ -334,9 +339,12 @@ class TrackerNode(Node):
     def take_joints(self):
         """Keep the latest joint state that came since the last call (serialized)."""
         handle = self.joint_sub.handle
-        with handle:
-            while (taken := handle.take_message(JointState, True)) is not None:
-                self.joints = taken[0]
+        try:
+            with handle:
+                while (taken := handle.take_message(JointState, True)) is not None:
+                    self.joints = taken[0]
+        except InvalidHandle:
+            raise Refusal('the node is shutting down') from None
 
     def fresh_joints(self):
         """Return the latest (insertion, rotation) joints; Refusal when there is none fresh."""

@@ -33,6 +33,7 @@ from needle_common.node_clock import on_node_clock
 from needle_common.node_main import EVENTS, main_for
 from needle_common.qos import STREAM, TF
 from needle_common.ros_params import declare
+from needle_model.needle_truth import NeedleDisturbances
 from needle_steering_msgs.msg import TipState
 from needle_steering_msgs.srv import InjectAuroraFault
 import numpy as np
@@ -47,7 +48,6 @@ from .aurora_pty import AuroraPty
 from .aurora_tracker import TrackerModel
 from .can_server import serve, url
 from .drive_runner import DriveRunner
-from needle_model.needle_truth import NeedleDisturbances
 from .parameters import SPEC
 from .sim_drive import EMCY_GENERIC, SimDrive
 from .sim_rig import SimRig, TargetCoil

@@ -11,10 +11,10 @@ when enabled, is sampled with the same frames and noise (Sec. IX-D).
 from collections import deque
 from dataclasses import dataclass
 
+from needle_model.needle_truth import NeedleDisturbances, TrueNeedle
 import numpy as np
 
 from .aurora_tracker import AuroraTracker, Sample, TrackerModel
-from needle_model.needle_truth import NeedleDisturbances, TrueNeedle
 from .tissue_motion import TargetMotion
 
 STARTED_DEPTH = 1e-4   # m of carriage travel that marks the start of the insertion
