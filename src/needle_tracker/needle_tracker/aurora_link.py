@@ -36,7 +36,6 @@ import math
 import time
 from typing import Dict, Optional, Sequence
 
-from needle_model.so3 import matrix_from_quat
 import numpy as np
 
 from . import tracker_status as ts
@@ -124,6 +123,20 @@ class Frame:
         """Return a time of the monotonic clock on the wall clock, as the two were at receipt."""
         return monotonic + self.receive_wall - self.receive_monotonic
 
+    def plain(self) -> tuple:
+        """Return the frame as nested tuples of Python numbers and strings (for marshal)."""
+        return (self.receive_monotonic, self.receive_wall, self.system_status, self.frame_number,
+                tuple((c.handle, c.state, c.position.tolist(), c.axis.tolist(), c.rms_error,
+                       c.port_status, c.frame_number) for c in self.coils.values()))
+
+    @classmethod
+    def from_plain(cls, plain: tuple) -> 'Frame':
+        """Return the frame that :meth:`plain` gave ``plain`` of."""
+        mono, wall, system, number, coils = plain
+        return cls(mono, wall, system, number,
+                   {c[0]: Coil(c[0], c[1], np.array(c[2]), np.array(c[3]), *c[4:])
+                    for c in coils})
+
 
 def unextend(raw: int, nbytes: int) -> int:
     """
@@ -155,22 +168,38 @@ def decode_coil(handle: int, transform, port_status: int, frame_number: Optional
     Decode one coil into a :class:`Coil`.
 
     ``transform`` is ndicapy's (q0 qx qy qz, x y z [mm], error [mm]) or its
-    string ``MISSING``/``DISABLED``; the port and system status void it.
+    string ``MISSING``/``DISABLED``; the port and system status void it. Scalar
+    arithmetic, not numpy: on 3-vectors it costs a fifth of the time, and this runs
+    between reading a reply and publishing its sample.
     """
-    nan3 = np.full(3, np.nan)
     if isinstance(transform, str):
         state = MISSING if transform == 'MISSING' else DISABLED
-        return Coil(handle, state, nan3, nan3, math.nan, port_status, frame_number)
-    values = np.asarray(transform, dtype=float)
-    q, p, err = values[:4], values[4:7], values[7]
+        return Coil(handle, state, np.full(3, np.nan), np.full(3, np.nan), math.nan,
+                    port_status, frame_number)
+    w, x, y, z, px, py, pz, err = map(float, transform)
     why = _void_reason(port_status, system_status)
-    if why is None and not (np.isfinite(values).all() and 0.5 < np.linalg.norm(q) < 1.5):
+    n2 = w * w + x * x + y * y + z * z
+    if why is None and not (all(map(math.isfinite, (w, x, y, z, px, py, pz, err)))
+                            and 0.25 < n2 < 2.25):
         why = 'transform not finite or not a rotation'
     if why:
-        return Coil(handle, why, nan3, nan3, math.nan, port_status, frame_number)
-    axis = matrix_from_quat([q[1], q[2], q[3], q[0]]) @ np.asarray(coil_axis, dtype=float)
-    return Coil(handle, VISIBLE, p * 1e-3, axis / np.linalg.norm(axis), float(err) * 1e-3,
-                port_status, frame_number)
+        return Coil(handle, why, np.full(3, np.nan), np.full(3, np.nan), math.nan,
+                    port_status, frame_number)
+    return Coil(handle, VISIBLE, np.array((px * 1e-3, py * 1e-3, pz * 1e-3)),
+                _rotated(w, x, y, z, *coil_axis), err * 1e-3, port_status, frame_number)
+
+
+def _rotated(w, x, y, z, vx, vy, vz):
+    """
+    Return v rotated by the quaternion (w, x, y, z), which need not be of unit norm.
+
+    The matrix with ``s = 2 / |q|^2`` is orthogonal for any q != 0: a unit v stays unit.
+    """
+    s = 2.0 / (w * w + x * x + y * y + z * z)
+    return np.array((
+        (1 - s * (y * y + z * z)) * vx + s * (x * y - w * z) * vy + s * (x * z + w * y) * vz,
+        s * (x * y + w * z) * vx + (1 - s * (x * x + z * z)) * vy + s * (y * z - w * x) * vz,
+        s * (x * z - w * y) * vx + s * (y * z + w * x) * vy + (1 - s * (x * x + y * y)) * vz))
 
 
 class AuroraLink:

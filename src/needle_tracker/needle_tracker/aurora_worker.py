@@ -22,24 +22,48 @@ reply) and may kill the process. Receive times are time.monotonic(), one
 clock for every process of the host.
 
 ``python -m needle_tracker.aurora_worker`` serves with the WorkerConfig
-pickled on its stdin, the reports pickled on its stdout, until its stdin
-closes; :class:`LinkProcess` is the parent's side.
+pickled on its stdin, the reports on its stdout, until its stdin closes;
+:class:`LinkProcess` is the parent's side. A report goes as marshal bytes
+after their length (4 bytes, little endian), a Frame as its plain tuples:
+marshal takes a twentieth of pickle's time on a report, and it lies between
+reading a reply and publishing its sample; both ends are one interpreter.
 """
 from dataclasses import dataclass
+import marshal
 import pickle
 import random
 import signal
+import struct
 import subprocess
 import sys
 import threading
 import time
 from typing import Optional
 
-from .aurora_link import AuroraLink, CrcError, LinkConfig, LinkError
+from .aurora_link import AuroraLink, CrcError, Frame, LinkConfig, LinkError
 from .frame_clock import poll_wait
 
 #: Longest the worker stays quiet while polls are answered (with repeated frames) [s].
 KEEPALIVE = 0.1
+#: The reports that carry a Frame (second), and a report's length prefix.
+WITH_FRAME = ('connected', 'frame')
+LENGTH = struct.Struct('<I')
+
+
+def encode(report) -> bytes:
+    """Return a report as its length and marshal bytes (a Frame as :meth:`Frame.plain`)."""
+    if report[0] in WITH_FRAME:
+        report = (report[0], report[1].plain(), *report[2:])
+    payload = marshal.dumps(report)
+    return LENGTH.pack(len(payload)) + payload
+
+
+def decode(payload: bytes):
+    """Return the report of marshal bytes :func:`encode` made."""
+    report = marshal.loads(payload)
+    if report[0] in WITH_FRAME:
+        report = (report[0], Frame.from_plain(report[1]), *report[2:])
+    return report
 
 
 @dataclass(frozen=True)
@@ -142,9 +166,13 @@ class LinkProcess:
 
     def read(self):
         """Return the next report, or None once the worker has ended."""
+        head = self.proc.stdout.read(LENGTH.size)
+        if len(head) < LENGTH.size:
+            return None
+        payload = self.proc.stdout.read(LENGTH.unpack(head)[0])
         try:
-            return pickle.load(self.proc.stdout)
-        except (EOFError, pickle.UnpicklingError):
+            return decode(payload)
+        except (EOFError, ValueError, TypeError):       # cut short: the worker died writing
             return None
 
     def ended(self) -> str:
@@ -176,7 +204,7 @@ class LinkProcess:
 
 
 def main() -> None:
-    """Serve the WorkerConfig pickled on stdin, reports pickled on stdout, until stdin closes."""
+    """Serve the WorkerConfig pickled on stdin, reports on stdout (:func:`encode`), to EOF."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)    # the parent ends it by closing stdin
     import ndicapy  # noqa: F401 - imported before the configuration comes, for a spare
     try:
@@ -193,7 +221,7 @@ def main() -> None:
 
     def report(message):
         try:
-            pickle.dump(message, out, protocol=pickle.HIGHEST_PROTOCOL)
+            out.write(encode(message))
             out.flush()
         except BrokenPipeError:
             stopped.set()

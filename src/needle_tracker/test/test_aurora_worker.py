@@ -1,10 +1,11 @@
 """The link process against the emulator: reports, reopening by itself, a crash seen."""
+import io
 import os
 import signal
 import time
 
-from needle_tracker.aurora_link import LinkConfig
-from needle_tracker.aurora_worker import LinkProcess, WorkerConfig
+from needle_tracker.aurora_link import Coil, Frame, LinkConfig, MISSING, VISIBLE
+from needle_tracker.aurora_worker import decode, encode, LENGTH, LinkProcess, WorkerConfig
 import numpy as np
 from sim_plant.aurora_emulator import AuroraFault
 
@@ -21,6 +22,37 @@ def reports_until(worker, done, timeout=10.0):
         if done(out[-1]):
             return out
     raise AssertionError(f'no such report within {timeout} s: {out[-3:]}')
+
+
+def test_a_report_and_its_frame_come_through_the_encoding_whole():
+    frame = Frame(12.5, 1.7e9, 0x0100, 4711, {
+        TIP: Coil(TIP, VISIBLE, np.array([0.01, -0.02, 0.3]), np.array([0.0, 0.6, 0.8]), 2e-4,
+                  0x31, 4711),
+        0x0B: Coil(0x0B, MISSING, np.full(3, np.nan), np.full(3, np.nan), np.nan, 0x21, None)})
+    data = encode(('frame', frame, 3, 0.004))
+    assert LENGTH.unpack(data[:LENGTH.size])[0] == len(data) - LENGTH.size
+    kind, back, repeats, reply_time = decode(data[LENGTH.size:])
+    assert (kind, repeats, reply_time) == ('frame', 3, 0.004)
+    assert (back.receive_monotonic, back.receive_wall, back.system_status, back.frame_number) \
+        == (12.5, 1.7e9, 0x0100, 4711)
+    for handle, coil in frame.coils.items():
+        got = back.coils[handle]
+        assert isinstance(got.position, np.ndarray) and isinstance(got.axis, np.ndarray)
+        np.testing.assert_array_equal(got.position, coil.position)
+        np.testing.assert_array_equal(got.axis, coil.axis)
+        assert (got.handle, got.state, got.port_status, got.frame_number) == \
+            (coil.handle, coil.state, coil.port_status, coil.frame_number)
+    assert decode(encode(('failed', 'DeviceGone', 'gone'))[LENGTH.size:]) == \
+        ('failed', 'DeviceGone', 'gone')
+
+
+def test_a_report_cut_short_reads_as_the_end_of_the_worker():
+    class Cut:
+        stdout = io.BytesIO(encode(('repeated', 7, 2)) + encode(('bad_reply', 'crc'))[:-3])
+    worker = LinkProcess(None)
+    worker.proc = Cut
+    assert worker.read() == ('repeated', 7, 2)
+    assert worker.read() is None
 
 
 def test_the_link_process_reports_reopens_and_its_crash_is_seen(fed_aurora):
