@@ -1,4 +1,6 @@
 """Conversions between ROS messages and numpy (SI units, REP 103)."""
+import math
+
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Pose, Quaternion, Transform, TransformStamped, Vector3
 from needle_model.so3 import matrix_from_quat, quat_from_matrix
@@ -12,7 +14,7 @@ def stamp_to_sec(stamp: Time) -> float:
 
 def sec_to_stamp(t: float) -> Time:
     """Seconds to a message stamp."""
-    sec = int(np.floor(t))
+    sec = math.floor(t)
     return Time(sec=sec, nanosec=min(int(round((t - sec) * 1e9)), 999_999_999))
 
 

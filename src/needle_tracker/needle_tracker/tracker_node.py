@@ -49,8 +49,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Quaternion, Transform
 from needle_common import topics
-from needle_common.conversions import (
-    point, sec_to_stamp, stamp_to_sec, transform_stamped, vector3)
+from needle_common.conversions import sec_to_stamp, stamp_to_sec, transform_stamped, vector3
 from needle_common.node_clock import on_node_clock
 from needle_common.node_main import EVENTS, main_for
 from needle_common.param_spec import ConfigError
@@ -65,6 +64,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
 
@@ -148,6 +148,11 @@ class TrackerNode(Node):
         self.link_delays = collections.deque(maxlen=DELAY_WINDOW)
         self.report_at = math.nan           # monotonic time the report in hand was read
 
+        # (sample, target point) per frame, filled for each frame: a publish copies the
+        # message, and filling one costs an eighth of building one
+        self.messages = {frame: (TrackerSample(header=Header(frame_id=frame)),
+                                 PointStamped(header=Header(frame_id=frame)))
+                         for frame in (topics.TRACKER_FRAME, topics.BASE_FRAME)}
         self.raw_pub = self.create_publisher(TrackerSample, topics.TRACKER_RAW_SAMPLE, SENSOR)
         self.raw_target_pub = self.create_publisher(PointStamped, topics.TRACKER_RAW_TARGET,
                                                     SENSOR)
@@ -294,18 +299,17 @@ class TrackerNode(Node):
         target = frame.coils.get(self.target)
         target = target if target is not None and target.visible else None
         reg = self.registration
-        self.raw_pub.publish(self.sample(stamp, topics.TRACKER_FRAME, tip.position, tip.axis,
-                                         tip, number))
+        raw, base = self.messages[topics.TRACKER_FRAME], self.messages[topics.BASE_FRAME]
+        self.raw_pub.publish(self.sample(raw[0], stamp, tip.position, tip.axis, tip, number))
         self.publish_delays.append(time.monotonic() - frame.receive_monotonic)
         self.link_delays.append(self.report_at - frame.receive_monotonic)
         if target:
-            self.raw_target_pub.publish(self.target_point(stamp, topics.TRACKER_FRAME,
-                                                          target.position))
+            self.raw_target_pub.publish(self.target_point(raw[1], stamp, target.position))
         if reg is not None:
-            self.sample_pub.publish(self.sample(stamp, topics.BASE_FRAME,
+            self.sample_pub.publish(self.sample(base[0], stamp,
                                                 *reg.sample(tip.position, tip.axis), tip, number))
             if target:
-                self.target_pub.publish(self.target_point(stamp, topics.BASE_FRAME,
+                self.target_pub.publish(self.target_point(base[1], stamp,
                                                           reg.point(target.position)))
         with self.lock:
             c = self.collection
@@ -318,17 +322,21 @@ class TrackerNode(Node):
         self.clock.refit()      # the frame clock takes this frame in, its samples out
 
     @staticmethod
-    def sample(stamp, frame_id, position, tangent, coil, number) -> TrackerSample:
-        msg = TrackerSample(position=point(position), tangent=vector3(tangent),
-                            rms_error=float(coil.rms_error), visible=coil.visible,
-                            frame_number=number & 0xFFFFFFFF)
-        msg.header.stamp, msg.header.frame_id = stamp, frame_id
+    def sample(msg, stamp, position, tangent, coil, number) -> TrackerSample:
+        """Fill ``msg`` (one of :attr:`messages`) with a tip sample; return it."""
+        msg.header.stamp = stamp
+        p, t = msg.position, msg.tangent
+        p.x, p.y, p.z = map(float, position)
+        t.x, t.y, t.z = map(float, tangent)
+        msg.rms_error, msg.visible = float(coil.rms_error), coil.visible
+        msg.frame_number = number & 0xFFFFFFFF
         return msg
 
     @staticmethod
-    def target_point(stamp, frame_id, position) -> PointStamped:
-        msg = PointStamped(point=point(position))
-        msg.header.stamp, msg.header.frame_id = stamp, frame_id
+    def target_point(msg, stamp, position) -> PointStamped:
+        """Fill ``msg`` (one of :attr:`messages`) with a target point; return it."""
+        msg.header.stamp = stamp
+        msg.point.x, msg.point.y, msg.point.z = map(float, position)
         return msg
 
     # --- registration ---------------------------------------------------------------------
