@@ -4,8 +4,8 @@ CPU scheduling of the graph's processes, as bring-up and the experiment graph ap
 The driver gets SCHED_FIFO (a rig PC also runs viewers and recorders, which
 must not delay its heartbeat or a command), the rest of the latency path a
 raised nice level while it starts and SCHED_FIFO below the driver once the
-graph is ready, the tracker above the estimator and controller (see
-:func:`apply` and :func:`apply_ready`); processes that stand for hardware
+graph is ready, but the tracker above the driver (see :func:`apply` and
+:func:`apply_ready`); processes that stand for hardware
 (the sim plant's drives, bus and Aurora) get SCHED_RR above them and one
 core, as real hardware keeps its timing whatever the PC does, on processors of
 its own (starved, it misses heartbeats and the graph measures the simulator,
@@ -32,8 +32,13 @@ HARDWARE_RT_POLICY = os.SCHED_RR
 LATENCY_RT_PRIORITY = 20
 #: SCHED_FIFO priority of the tracker once the graph is ready: above the estimator and the
 #: controller, which wait for its samples (threads of one SCHED_FIFO priority never preempt
-#: each other: a frame read would wait behind a filter update), below the driver.
-DEVICE_READER_RT_PRIORITY = 22
+#: each other: a frame read would wait behind a filter update), and above the driver, whose
+#: master cycles would otherwise hold a frame between its reply and its sample (the driver's
+#: threads run 0.1-0.3 ms at a time). The tracker's work is bounded (a poll every few ms, a
+#: frame's decode and publishes at 40 Hz), which a heartbeat of 50 ms period does not feel; a
+#: tracker that spun would starve the driver on its core, and the drives, missing the
+#: heartbeat, stop. Below the hardware's, as it answers the tracker's polls.
+DEVICE_READER_RT_PRIORITY = 26
 #: Nice level where SCHED_FIFO is refused.
 RAISED_NICE = -10
 

@@ -101,12 +101,12 @@ def test_a_node_neither_on_the_latency_path_nor_hardware_keeps_the_default_polic
     ('needle_tracker', scheduling.DEVICE_READER_RT_PRIORITY),
     ('needle_estimator', scheduling.LATENCY_RT_PRIORITY),
     ('needle_controller', scheduling.LATENCY_RT_PRIORITY)])
-def test_once_ready_the_rest_of_the_latency_path_runs_real_time_below_the_driver(
+def test_once_ready_the_rest_of_the_latency_path_runs_real_time_the_tracker_above_the_driver(
         package, priority, child):
-    """The tracker reads frames above the nodes that wait for its samples."""
+    """The tracker reads frames above the nodes that wait for its samples and the driver."""
     line = scheduling.apply_ready(description.node(package), child)
-    assert scheduling.LATENCY_RT_PRIORITY < scheduling.DEVICE_READER_RT_PRIORITY \
-        < scheduling.MOTION_GUARD_RT_PRIORITY
+    assert scheduling.LATENCY_RT_PRIORITY < scheduling.MOTION_GUARD_RT_PRIORITY \
+        < scheduling.DEVICE_READER_RT_PRIORITY < scheduling.HARDWARE_RT_PRIORITY
     if os.sched_getscheduler(child) == os.SCHED_FIFO:
         assert os.sched_getparam(child).sched_priority == priority
         assert line == f'{package}: SCHED_FIFO priority {priority} (graph ready)'

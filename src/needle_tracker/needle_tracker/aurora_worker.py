@@ -30,6 +30,7 @@ reading a reply and publishing its sample; both ends are one interpreter.
 """
 from dataclasses import dataclass
 import marshal
+import os
 import pickle
 import random
 import signal
@@ -137,7 +138,10 @@ class LinkProcess:
 
     A spare process, its modules imported, waits for the next :meth:`start`,
     so that a worker killed or crashed is replaced without the seconds a
-    Python start takes on a busy host.
+    Python start takes on a busy host. The spare starts at the default
+    scheduling, so that this start never runs at the real-time priority the
+    node may hold (above the driver's); :meth:`start` gives the worker the
+    scheduling of the thread that calls it.
     """
 
     def __init__(self, config: WorkerConfig):
@@ -154,15 +158,32 @@ class LinkProcess:
     def start(self) -> None:
         """Hand the configuration to the spare (or a new process), and start the next spare."""
         self.proc = self.spare if self.spare is not None else self._spawn()
+        _schedule_as_caller(self.proc.pid)
         pickle.dump(self.config, self.proc.stdin)
         self.proc.stdin.flush()
         self.spare = self._spawn()
 
     @staticmethod
     def _spawn() -> subprocess.Popen:
-        """Start a worker process that waits for its configuration (stderr shared)."""
-        return subprocess.Popen([sys.executable, '-m', __name__], stdin=subprocess.PIPE,
-                                stdout=subprocess.PIPE)
+        """Start a worker process that waits for its configuration, at default scheduling."""
+        spawned = []
+
+        def spawn():                # a thread's scheduling is what a process it forks inherits
+            try:
+                os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+            except OSError:
+                pass                # not real time, or not allowed: as the caller
+            try:
+                spawned.append(subprocess.Popen([sys.executable, '-m', __name__],
+                                                stdin=subprocess.PIPE, stdout=subprocess.PIPE))
+            except OSError as exc:
+                spawned.append(exc)
+        thread = threading.Thread(target=spawn, name='link_spawn')
+        thread.start()
+        thread.join()
+        if isinstance(spawned[0], OSError):
+            raise spawned[0]
+        return spawned[0]
 
     def read(self):
         """Return the next report, or None once the worker has ended."""
@@ -201,6 +222,16 @@ class LinkProcess:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             self.proc.wait()
+
+
+def _schedule_as_caller(pid: int) -> None:
+    """Give process ``pid`` (one thread yet) the calling thread's real-time scheduling, if any."""
+    policy = os.sched_getscheduler(0)
+    if policy in (os.SCHED_FIFO, os.SCHED_RR):
+        try:
+            os.sched_setscheduler(pid, policy, os.sched_getparam(0))
+        except OSError:
+            pass                    # the node was allowed it, the child is not: as it is
 
 
 def main() -> None:

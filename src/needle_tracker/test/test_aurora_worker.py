@@ -2,11 +2,13 @@
 import io
 import os
 import signal
+import threading
 import time
 
 from needle_tracker.aurora_link import Coil, Frame, LinkConfig, MISSING, VISIBLE
 from needle_tracker.aurora_worker import decode, encode, LENGTH, LinkProcess, WorkerConfig
 import numpy as np
+import pytest
 from sim_plant.aurora_emulator import AuroraFault
 
 TIP = 0x0A
@@ -44,6 +46,32 @@ def test_a_report_and_its_frame_come_through_the_encoding_whole():
             (coil.handle, coil.state, coil.port_status, coil.frame_number)
     assert decode(encode(('failed', 'DeviceGone', 'gone'))[LENGTH.size:]) == \
         ('failed', 'DeviceGone', 'gone')
+
+
+def test_the_worker_runs_as_its_caller_and_the_spare_starts_at_default_scheduling():
+    """A spare's Python start never runs at the node's real-time priority."""
+    worker = LinkProcess(WorkerConfig(LinkConfig('/nonexistent/aurora', (TIP,)),
+                                      poll_period=0.002, reconnect_period=0.3))
+    errors = []
+
+    def start_real_time():
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
+        except PermissionError:
+            errors.append('SCHED_FIFO not allowed here')
+            return
+        worker.start()
+    thread = threading.Thread(target=start_real_time)
+    thread.start()
+    thread.join()
+    if errors:
+        pytest.skip(errors[0])
+    try:
+        assert os.sched_getscheduler(worker.proc.pid) == os.SCHED_FIFO
+        assert os.sched_getparam(worker.proc.pid).sched_priority == 10
+        assert os.sched_getscheduler(worker.spare.pid) == os.SCHED_OTHER
+    finally:
+        worker.stop()
 
 
 def test_a_report_cut_short_reads_as_the_end_of_the_worker():
