@@ -38,7 +38,7 @@ name, counts of frames, repeats, failures by kind, reconnections and link
 process restarts, the longest reply time of the period, and the p50 and p99
 of the delay from reading a reply (in the child) to publishing its sample
 (``publish_delay``) and of its part up to the report's arrival in the node
-(``link_delay``: decode, pickle, pipe).
+(``link_delay``: decode, encoding, pipe).
 """
 import collections
 import math
@@ -143,7 +143,7 @@ class TrackerNode(Node):
         self.reply_at = math.nan            # ... of the last reply (a new frame or a repeat)
         self.bad_replies = 0                # with a bad CRC, since the last diagnostics
         # from reading a reply (in the link process) to publishing its raw sample, and the part
-        # of it up to the report's arrival here (decode, pickle, pipe) [s]
+        # of it up to the report's arrival here (decode, encoding, pipe) [s]
         self.publish_delays = collections.deque(maxlen=DELAY_WINDOW)
         self.link_delays = collections.deque(maxlen=DELAY_WINDOW)
         self.report_at = math.nan           # monotonic time the report in hand was read
