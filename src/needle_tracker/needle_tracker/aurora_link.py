@@ -186,16 +186,16 @@ def decode_coil(handle: int, transform, port_status: int, frame_number: Optional
         return Coil(handle, why, np.full(3, np.nan), np.full(3, np.nan), math.nan,
                     port_status, frame_number)
     return Coil(handle, VISIBLE, np.array((px * 1e-3, py * 1e-3, pz * 1e-3)),
-                _rotated(w, x, y, z, *coil_axis), err * 1e-3, port_status, frame_number)
+                _rotated(2.0 / n2, w, x, y, z, *coil_axis), err * 1e-3, port_status,
+                frame_number)
 
 
-def _rotated(w, x, y, z, vx, vy, vz):
+def _rotated(s, w, x, y, z, vx, vy, vz):
     """
-    Return v rotated by the quaternion (w, x, y, z), which need not be of unit norm.
+    Return v rotated by the quaternion (w, x, y, z), ``s = 2 / |q|^2``: q need not be unit.
 
-    The matrix with ``s = 2 / |q|^2`` is orthogonal for any q != 0: a unit v stays unit.
+    The matrix with that ``s`` is orthogonal for any q != 0: a unit v stays unit.
     """
-    s = 2.0 / (w * w + x * x + y * y + z * z)
     return np.array((
         (1 - s * (y * y + z * z)) * vx + s * (x * y - w * z) * vy + s * (x * z + w * y) * vz,
         s * (x * y + w * z) * vx + (1 - s * (x * x + z * z)) * vy + s * (y * z - w * x) * vz,
